@@ -1,0 +1,1 @@
+"""anymal_bringup: launcher of the node graph, slip-test scenarios and bag analysis."""

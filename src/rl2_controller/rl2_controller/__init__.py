@@ -1,0 +1,1 @@
+"""rl2_controller: the policy task (observation, rewards), networks, checkpoints, node."""

@@ -1,0 +1,131 @@
+"""Reward terms of the thesis (Table 3.2, IsaacLab kernels): one small function per term.
+
+Each function returns the unscaled per-env value; `RewardWeights` holds the weights, and the
+total is sum(weight * value * POLICY_DT_S) (thesis Eq. 3-9). The same functions score training
+episodes and recorded slip-test bags, so "episode return" means the same thing everywhere.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from anymal_sim import constants as C
+
+TRACKING_STD: float = 0.5  # sqrt(0.25), IsaacLab std for both tracking kernels
+FEET_AIR_TIME_THRESHOLD_S: float = 0.5
+FEET_AIR_TIME_MIN_COMMAND_M_S: float = 0.1
+
+
+@dataclass(frozen=True)
+class RewardWeights:
+    """Thesis Table 3.2 (= IsaacLab rough ANYmal C defaults)."""
+
+    track_lin_vel_xy_exp: float = 1.0
+    track_ang_vel_z_exp: float = 0.5
+    lin_vel_z_l2: float = -2.0
+    ang_vel_xy_l2: float = -0.05
+    dof_torques_l2: float = -1.0e-5
+    dof_acc_l2: float = -2.5e-7
+    action_rate_l2: float = -0.01
+    feet_air_time: float = 0.125
+    undesired_contacts: float = -1.0
+
+    def as_dict(self) -> dict[str, float]:
+        return asdict(self)
+
+
+def track_lin_vel_xy_exp(command: np.ndarray, base_lin_vel_b: np.ndarray) -> np.ndarray:
+    err = np.sum((command[:, 0:2] - base_lin_vel_b[:, 0:2]) ** 2, axis=1)
+    return np.exp(-err / TRACKING_STD**2)
+
+
+def track_ang_vel_z_exp(command: np.ndarray, base_ang_vel_b: np.ndarray) -> np.ndarray:
+    err = (command[:, 2] - base_ang_vel_b[:, 2]) ** 2
+    return np.exp(-err / TRACKING_STD**2)
+
+
+def lin_vel_z_l2(base_lin_vel_b: np.ndarray) -> np.ndarray:
+    return base_lin_vel_b[:, 2] ** 2
+
+
+def ang_vel_xy_l2(base_ang_vel_b: np.ndarray) -> np.ndarray:
+    return np.sum(base_ang_vel_b[:, 0:2] ** 2, axis=1)
+
+
+def dof_torques_l2(joint_torque_nm: np.ndarray) -> np.ndarray:
+    return np.sum(joint_torque_nm**2, axis=1)
+
+
+def dof_acc_l2(joint_acc_rad_s2: np.ndarray) -> np.ndarray:
+    return np.sum(joint_acc_rad_s2**2, axis=1)
+
+
+def action_rate_l2(action: np.ndarray, last_action: np.ndarray) -> np.ndarray:
+    return np.sum((action - last_action) ** 2, axis=1)
+
+
+def feet_air_time(
+    first_contact: np.ndarray, last_air_time_s: np.ndarray, command: np.ndarray
+) -> np.ndarray:
+    """Sum over feet of (air time - 0.5 s) at touchdown; zero for near-zero commands."""
+    reward = np.sum((last_air_time_s - FEET_AIR_TIME_THRESHOLD_S) * first_contact, axis=1)
+    return reward * (np.linalg.norm(command[:, 0:2], axis=1) > FEET_AIR_TIME_MIN_COMMAND_M_S)
+
+
+def undesired_contacts(thigh_contacts: np.ndarray) -> np.ndarray:
+    return np.sum(thigh_contacts, axis=1).astype(np.float64)
+
+
+class FeetAirTime:
+    """Per-foot air/contact timers at the policy rate (IsaacLab contact sensor semantics)."""
+
+    def __init__(self, num_envs: int, num_feet: int = len(C.FOOT_NAMES)) -> None:
+        self.air_time_s = np.zeros((num_envs, num_feet))
+        self.contact_time_s = np.zeros((num_envs, num_feet))
+        self.last_air_time_s = np.zeros((num_envs, num_feet))
+
+    def reset(self, env_ids: np.ndarray) -> None:
+        for a in (self.air_time_s, self.contact_time_s, self.last_air_time_s):
+            a[env_ids] = 0.0
+
+    def update(self, in_contact: np.ndarray, dt_s: float) -> tuple[np.ndarray, np.ndarray]:
+        """Advance by dt; return (first_contact bool (N,4), last_air_time_s (N,4))."""
+        first_contact = in_contact & (self.air_time_s > 0)
+        self.last_air_time_s = np.where(
+            first_contact, self.air_time_s + dt_s, self.last_air_time_s
+        )
+        self.air_time_s = np.where(in_contact, 0.0, self.air_time_s + dt_s)
+        self.contact_time_s = np.where(in_contact, self.contact_time_s + dt_s, 0.0)
+        return first_contact, self.last_air_time_s
+
+
+def reward_terms(
+    weights: RewardWeights,
+    command: np.ndarray,
+    base_lin_vel_b: np.ndarray,
+    base_ang_vel_b: np.ndarray,
+    joint_torque_nm: np.ndarray,
+    joint_acc_rad_s2: np.ndarray,
+    action: np.ndarray,
+    last_action: np.ndarray,
+    first_contact: np.ndarray,
+    last_air_time_s: np.ndarray,
+    thigh_contacts: np.ndarray,
+    dt_s: float = C.POLICY_DT_S,
+) -> dict[str, np.ndarray]:
+    """Every term already multiplied by its weight and dt; their sum is the step reward."""
+    raw = {
+        "track_lin_vel_xy_exp": track_lin_vel_xy_exp(command, base_lin_vel_b),
+        "track_ang_vel_z_exp": track_ang_vel_z_exp(command, base_ang_vel_b),
+        "lin_vel_z_l2": lin_vel_z_l2(base_lin_vel_b),
+        "ang_vel_xy_l2": ang_vel_xy_l2(base_ang_vel_b),
+        "dof_torques_l2": dof_torques_l2(joint_torque_nm),
+        "dof_acc_l2": dof_acc_l2(joint_acc_rad_s2),
+        "action_rate_l2": action_rate_l2(action, last_action),
+        "feet_air_time": feet_air_time(first_contact, last_air_time_s, command),
+        "undesired_contacts": undesired_contacts(thigh_contacts),
+    }
+    w = weights.as_dict()
+    return {name: w[name] * value * dt_s for name, value in raw.items()}

@@ -1,0 +1,1 @@
+"""terrain_manager: friction conditions, schedules and terrain generators (ROS-free core)."""

@@ -1,0 +1,264 @@
+"""Vectorized ANYmal C velocity-tracking env (thesis §3.3): one class, explicit reset/step.
+
+Composition, each piece defined once elsewhere:
+  physics      anymal_sim.BatchWorld (mujoco.batch, C++ threads, no per-env Python loop)
+  actuator     actuator_net (IdealPD runs inside MuJoCo; learned/SEA models every 5 ms substep)
+  friction     terrain_manager.FrictionSampler (FI 0.0/0.1/0.5/1.0, RR, RI or a schedule)
+  observation  rl2_controller.observation.build_observation (48-D)
+  rewards      rl2_controller.rewards (Table 3.2 terms x dt)
+  commands     training.commands.VelocityCommand
+Envs that terminate (base contact, divergence) or time out (20 s, a truncation) are reset
+inside `step`; the returned observation is then the first one of the new episode.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from actuator_net.base import Actuator, IdealPD
+from anymal_sim import constants as C
+from anymal_sim.batch_world import BatchWorld
+from anymal_sim.model import SolverConfig
+from anymal_sim.randomize import ResetRandomization, sample_reset_state
+from rl2_controller import observation as obs_lib
+from rl2_controller import rewards as rew
+from terrain_manager.friction import DEFAULT_RANDOM_RANGE, DEFAULT_RI_INTERVAL_S, FrictionSampler
+from training.commands import CommandConfig, VelocityCommand
+
+
+@dataclass(frozen=True)
+class PushConfig:
+    enabled: bool = True
+    interval_s: tuple[float, float] = (10.0, 15.0)
+    velocity_half_range_m_s: float = 0.5  # adds U(-v, v) to world x and y base velocity
+
+
+@dataclass(frozen=True)
+class EnvConfig:
+    friction: str = "1.0"
+    friction_random_range: tuple[float, float] = DEFAULT_RANDOM_RANGE
+    friction_ri_interval_s: tuple[float, float] = DEFAULT_RI_INTERVAL_S
+    episode_length_s: float = C.EPISODE_LENGTH_S
+    reward_weights: rew.RewardWeights = field(default_factory=rew.RewardWeights)
+    # legged_gym clips the summed reward at 0 during training; the thesis/IsaacLab does not.
+    only_positive_rewards: bool = False
+    commands: CommandConfig = field(default_factory=CommandConfig)
+    observation_noise: bool = True
+    action_clip: float = 100.0
+    reset_randomization: ResetRandomization | None = field(default_factory=ResetRandomization)
+    push: PushConfig = field(default_factory=PushConfig)
+    solver: SolverConfig = field(default_factory=SolverConfig)
+    nthread: int | None = None
+
+
+class LocomotionEnv:
+    """`num_envs` ANYmal C robots tracking random velocity commands on flat ground.
+
+    Args:
+        cfg: environment config.
+        num_envs: number of parallel robots.
+        actuator: joint-target-to-torque model (default: ideal PD Kp 80, Kd 2).
+        seed: seed of every random draw in the env.
+
+    """
+
+    def __init__(
+        self,
+        cfg: EnvConfig | None = None,
+        num_envs: int = 1,
+        actuator: Actuator | None = None,
+        seed: int = 0,
+    ) -> None:
+        self.cfg = cfg = cfg or EnvConfig()
+        self.num_envs = n = num_envs
+        self.rng = np.random.default_rng(seed)
+        self.world = BatchWorld(n, nthread=cfg.nthread, solver=cfg.solver)
+        self.actuator = actuator or IdealPD()
+        if self.actuator.mujoco_pd_gains is not None:
+            self.world.set_pd_mode(*self.actuator.mujoco_pd_gains)
+        else:
+            self.world.set_torque_mode()
+        self.friction = FrictionSampler(
+            cfg.friction, n, self.rng, cfg.friction_random_range, cfg.friction_ri_interval_s
+        )
+        self.commands = VelocityCommand(cfg.commands, n, self.rng)
+        self.feet = rew.FeetAirTime(n)
+        self.obs_dim = obs_lib.PROPRIO_OBS_DIM
+        self.action_dim = C.NUM_JOINTS
+        self.max_episode_steps = round(cfg.episode_length_s / C.POLICY_DT_S)
+        self._noise = obs_lib.noise_scale_vector().astype(np.float32)
+        self.episode_step = np.zeros(n, dtype=np.int64)
+        self.last_action = np.zeros((n, C.NUM_JOINTS))
+        self.last_joint_vel = np.zeros((n, C.NUM_JOINTS))
+        self.push_time_left_s = np.zeros(n)
+        self.episode_return = np.zeros(n)
+        self.episode_terms = {k: np.zeros(n) for k in cfg.reward_weights.as_dict()}
+        self.episode_lin_err_sum = np.zeros(n)
+        self.diverged_count = 0
+        self._obs = np.zeros((n, self.obs_dim), dtype=np.float32)
+
+    # ------------------------------------------------------------------------------ reset
+    def reset(self) -> np.ndarray:
+        """Reset every env and return the first observation (N, 48)."""
+        self._reset_envs(np.arange(self.num_envs))
+        self._obs = self._observe()
+        return self._obs
+
+    def randomize_episode_progress(self) -> None:
+        """Spread episode start times so time-outs do not all happen at once (rsl_rl init)."""
+        self.episode_step[:] = self.rng.integers(0, self.max_episode_steps, self.num_envs)
+
+    def _reset_envs(self, ids: np.ndarray) -> None:
+        if ids.size == 0:
+            return
+        state = sample_reset_state(self.rng, ids.size, self.cfg.reset_randomization)
+        self.world.reset(ids, **state)
+        self.friction.reset(ids)
+        self.world.set_ground_friction(ids, self.friction.coefficient[ids])
+        self.commands.resample(ids)
+        self.feet.reset(ids)
+        self.actuator.reset(ids)
+        self.episode_step[ids] = 0
+        self.last_action[ids] = 0.0
+        self.last_joint_vel[ids] = self.world.joint_vel_rad_s[ids]
+        self.push_time_left_s[ids] = self.rng.uniform(*self.cfg.push.interval_s, ids.size)
+        self.episode_return[ids] = 0.0
+        self.episode_lin_err_sum[ids] = 0.0
+        for v in self.episode_terms.values():
+            v[ids] = 0.0
+
+    # ------------------------------------------------------------------------------ step
+    def step(
+        self, action: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict]:
+        """Apply raw actions (N, 12) for one 20 ms policy step.
+
+        Returns:
+            obs (N, 48) float32, reward (N,), terminated (N,) bool, truncated (N,) bool, info
+            with per-term rewards ("reward_terms"), the unclipped thesis-scale reward
+            ("thesis_reward"), tracking errors, and "episode" stats of envs that just ended.
+
+        """
+        action = np.asarray(action, dtype=np.float64)
+        if action.shape != (self.num_envs, C.NUM_JOINTS):
+            raise ValueError(f"action must have shape ({self.num_envs}, 12), got {action.shape}")
+        if not np.all(np.isfinite(action)):
+            raise ValueError("action contains NaN or Inf")
+        action = np.clip(action, -self.cfg.action_clip, self.cfg.action_clip)
+        targets = C.joint_targets_from_action(action)
+        self._advance_physics(targets)
+
+        dt = C.POLICY_DT_S
+        self.episode_step += 1
+        self._apply_friction_changes(self.friction.step(dt))
+        self._apply_pushes(dt)
+
+        w = self.world
+        base_lin_vel_b = w.base_lin_vel_b
+        base_ang_vel_b = w.base_ang_vel_b
+        joint_vel = w.joint_vel_rad_s
+        joint_acc = (joint_vel - self.last_joint_vel) / dt
+        in_contact = w.foot_contact_force_n > C.CONTACT_FORCE_THRESHOLD_N
+        first_contact, last_air = self.feet.update(in_contact, dt)
+        command = self.commands.command
+        terms = rew.reward_terms(
+            self.cfg.reward_weights,
+            command,
+            base_lin_vel_b,
+            base_ang_vel_b,
+            w.joint_torque_nm,
+            joint_acc,
+            action,
+            self.last_action,
+            first_contact,
+            last_air,
+            w.thigh_contacts,
+            dt,
+        )
+        thesis_reward = sum(terms.values())
+        reward = (
+            np.maximum(thesis_reward, 0.0) if self.cfg.only_positive_rewards else thesis_reward
+        )
+        lin_err = np.linalg.norm(command[:, 0:2] - base_lin_vel_b[:, 0:2], axis=1)
+        ang_err = np.abs(command[:, 2] - base_ang_vel_b[:, 2])
+
+        diverged = w.diverged()
+        self.diverged_count += int(diverged.sum())
+        terminated = w.base_contact | diverged
+        truncated = (self.episode_step >= self.max_episode_steps) & ~terminated
+        if diverged.any():  # never hand NaN to the learner: score 0, reset the world
+            reward = np.where(diverged, 0.0, reward)
+            thesis_reward = np.where(diverged, 0.0, thesis_reward)
+
+        self.episode_return += thesis_reward
+        self.episode_lin_err_sum += lin_err
+        for k, v in terms.items():
+            self.episode_terms[k] += v
+        self.last_action = action
+        self.last_joint_vel = joint_vel
+        self.commands.step(dt)
+
+        info = {
+            "reward_terms": terms,
+            "thesis_reward": thesis_reward,
+            "lin_vel_error_m_s": lin_err,
+            "ang_vel_error_rad_s": ang_err,
+        }
+        done = np.nonzero(terminated | truncated)[0]
+        if done.size:
+            steps = np.maximum(self.episode_step[done], 1)
+            info["episode"] = {
+                "env_ids": done,
+                "return": self.episode_return[done].copy(),
+                "length_steps": self.episode_step[done].copy(),
+                "fell": terminated[done].copy(),
+                "lin_vel_error_m_s": self.episode_lin_err_sum[done] / steps,
+                "terms": {k: v[done].copy() for k, v in self.episode_terms.items()},
+            }
+            self._reset_envs(done)
+        self._obs = self._observe()
+        return self._obs, reward, terminated, truncated, info
+
+    def _advance_physics(self, targets: np.ndarray) -> None:
+        if self.actuator.mujoco_pd_gains is not None:
+            self.world.step(targets, nstep=C.DECIMATION)
+            return
+        for _ in range(C.DECIMATION):
+            tau = self.actuator.torques(
+                targets, self.world.joint_pos_rad, self.world.joint_vel_rad_s
+            )
+            self.world.step(tau, nstep=1)
+
+    def _apply_friction_changes(self, ids: np.ndarray) -> None:
+        if ids.size:
+            self.world.set_ground_friction(ids, self.friction.coefficient[ids])
+
+    def _apply_pushes(self, dt: float) -> None:
+        if not self.cfg.push.enabled:
+            return
+        self.push_time_left_s -= dt
+        due = np.nonzero(self.push_time_left_s <= 0)[0]
+        if due.size:
+            v = self.cfg.push.velocity_half_range_m_s
+            kick = np.zeros((due.size, 3))
+            kick[:, 0:2] = self.rng.uniform(-v, v, (due.size, 2))
+            self.world.add_base_velocity_w(due, kick)
+            self.push_time_left_s[due] = self.rng.uniform(*self.cfg.push.interval_s, due.size)
+
+    # ------------------------------------------------------------------------------ observation
+    def _observe(self) -> np.ndarray:
+        w = self.world
+        obs = obs_lib.build_observation(
+            w.base_lin_vel_b,
+            w.base_ang_vel_b,
+            w.projected_gravity_b,
+            self.commands.command,
+            w.joint_pos_rad,
+            w.joint_vel_rad_s,
+            self.last_action,
+        )
+        if self.cfg.observation_noise:
+            obs += self._noise * self.rng.uniform(-1.0, 1.0, obs.shape).astype(np.float32)
+        return obs
