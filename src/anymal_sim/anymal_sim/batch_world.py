@@ -91,6 +91,7 @@ class BatchWorld:
             raise RuntimeError("MJCF actuator order differs from constants.JOINT_NAMES")
         self.pd_gains: tuple[float, float] | None = None
         self._diverged = np.zeros(num_envs, dtype=bool)
+        self._rotation: np.ndarray | None = None  # cached per state, cleared by step/reset
         self.set_torque_mode()
         self.reset(np.arange(num_envs))
 
@@ -119,6 +120,7 @@ class BatchWorld:
         self._ctrl[:] = ctrl
         expected_time = self._time + nstep * self.model.opt.timestep
         self._batch.step(nstep=nstep)
+        self._rotation = None
         # MuJoCo resets a world whose accelerations blow up (and warns); its clock restarts.
         self._diverged |= self._time < expected_time - 1e-9
         self._diverged |= ~np.isfinite(self._qpos).all(axis=1)
@@ -159,6 +161,7 @@ class BatchWorld:
         self._ctrl[ids] = 0.0
         self._diverged[ids] = False
         self._batch.forward(ids)
+        self._rotation = None
 
     def set_ground_friction(self, env_ids: np.ndarray, mu: np.ndarray | float) -> None:
         """Set the ground's Coulomb coefficient in worlds `env_ids` (it has contact priority)."""
@@ -204,8 +207,10 @@ class BatchWorld:
         return q / np.linalg.norm(q, axis=1, keepdims=True)
 
     def base_rotation(self) -> np.ndarray:
-        """(N, 3, 3) base-to-world rotation."""
-        return _quat_to_rotmat(self.base_quat_wxyz)
+        """(N, 3, 3) base-to-world rotation (computed once per state)."""
+        if self._rotation is None:
+            self._rotation = _quat_to_rotmat(self.base_quat_wxyz)
+        return self._rotation
 
     @property
     def base_lin_vel_b(self) -> np.ndarray:

@@ -79,7 +79,7 @@ def build_observation(
     ]
     if height_scan is not None:
         parts.append(height_scan)
-    obs = np.concatenate([np.atleast_2d(p) for p in parts], axis=1).astype(np.float32)
+    obs = np.concatenate(parts, axis=-1, dtype=np.float32)
     expected = PROPRIO_OBS_DIM if height_scan is None else SENSOR_OBS_DIM
     if obs.shape[1] != expected:
         raise ValueError(f"observation has {obs.shape[1]} dims, expected {expected}")

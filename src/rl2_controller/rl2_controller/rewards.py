@@ -127,5 +127,4 @@ def reward_terms(
         "feet_air_time": feet_air_time(first_contact, last_air_time_s, command),
         "undesired_contacts": undesired_contacts(thigh_contacts),
     }
-    w = weights.as_dict()
-    return {name: w[name] * value * dt_s for name, value in raw.items()}
+    return {name: getattr(weights, name) * value * dt_s for name, value in raw.items()}
