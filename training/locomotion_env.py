@@ -19,12 +19,14 @@ import numpy as np
 
 from actuator_net.base import Actuator, IdealPD
 from anymal_sim import constants as C
-from anymal_sim.batch_world import BatchWorld
-from anymal_sim.model import SolverConfig
+from anymal_sim.batch_world import BatchWorld, yaw_from_quat
+from anymal_sim.model import HeightField, SolverConfig
 from anymal_sim.randomize import ResetRandomization, sample_reset_state
 from rl2_controller import observation as obs_lib
 from rl2_controller import rewards as rew
 from terrain_manager.friction import DEFAULT_RANDOM_RANGE, DEFAULT_RI_INTERVAL_S, FrictionSampler
+from terrain_manager.height_scan import height_scan
+from terrain_manager.terrain import Terrain, TerrainConfig, build_terrain
 from training.commands import CommandConfig, VelocityCommand
 
 
@@ -51,6 +53,9 @@ class EnvConfig:
     push: PushConfig = field(default_factory=PushConfig)
     solver: SolverConfig = field(default_factory=SolverConfig)
     nthread: int | None = None
+    # Rough ground (None = flat plane) and the PPO-Sensor height scan (48 -> 235 dims).
+    terrain: TerrainConfig | None = None
+    height_scan: bool = False
 
 
 class LocomotionEnv:
@@ -74,7 +79,13 @@ class LocomotionEnv:
         self.cfg = cfg = cfg or EnvConfig()
         self.num_envs = n = num_envs
         self.rng = np.random.default_rng(seed)
-        self.world = BatchWorld(n, nthread=cfg.nthread, solver=cfg.solver)
+        self.terrain: Terrain | None = None
+        hfield = None
+        if cfg.terrain is not None and cfg.terrain.kind != "flat":
+            self.terrain = build_terrain(cfg.terrain)
+            hfield = HeightField(self.terrain.heights_m, self.terrain.horizontal_scale_m)
+        self.world = BatchWorld(n, nthread=cfg.nthread, solver=cfg.solver, terrain=hfield)
+        self._init_terrain_levels()
         self.actuator = actuator or IdealPD()
         if self.actuator.mujoco_pd_gains is not None:
             self.world.set_pd_mode(*self.actuator.mujoco_pd_gains)
@@ -85,10 +96,10 @@ class LocomotionEnv:
         )
         self.commands = VelocityCommand(cfg.commands, n, self.rng)
         self.feet = rew.FeetAirTime(n)
-        self.obs_dim = obs_lib.PROPRIO_OBS_DIM
+        self.obs_dim = obs_lib.SENSOR_OBS_DIM if cfg.height_scan else obs_lib.PROPRIO_OBS_DIM
         self.action_dim = C.NUM_JOINTS
         self.max_episode_steps = round(cfg.episode_length_s / C.POLICY_DT_S)
-        self._noise = obs_lib.noise_scale_vector().astype(np.float32)
+        self._noise = obs_lib.noise_scale_vector(cfg.height_scan).astype(np.float32)
         self.episode_step = np.zeros(n, dtype=np.int64)
         self.last_action = np.zeros((n, C.NUM_JOINTS))
         self.last_joint_vel = np.zeros((n, C.NUM_JOINTS))
@@ -110,10 +121,48 @@ class LocomotionEnv:
         """Spread episode start times so time-outs do not all happen at once (rsl_rl init)."""
         self.episode_step[:] = self.rng.integers(0, self.max_episode_steps, self.num_envs)
 
+    # ------------------------------------------------------------------------------ terrain
+    def _init_terrain_levels(self) -> None:
+        """Spread envs evenly over terrain types; start at random levels <= max_init_level."""
+        n = self.num_envs
+        self.terrain_type = np.zeros(n, dtype=np.int64)
+        self.terrain_level = np.zeros(n, dtype=np.int64)
+        self.env_origin_w = np.zeros((n, 3))
+        if self.terrain is None:
+            return
+        levels, types = self.terrain.origins_w.shape[:2]
+        self.terrain_type = (np.arange(n) * types) // n
+        top = min(self.cfg.terrain.max_init_level, levels - 1)
+        self.terrain_level = self.rng.integers(0, top + 1, n)
+        self.env_origin_w = self.terrain.origins_w[self.terrain_level, self.terrain_type].copy()
+
+    def _update_terrain_curriculum(self, ids: np.ndarray) -> None:
+        """Move up a level after walking out of the tile, down after walking < half the command."""
+        if self.terrain is None or not self.cfg.terrain.curriculum or ids.size == 0:
+            return
+        walked = np.linalg.norm(
+            self.world.base_pos_w[ids, 0:2] - self.env_origin_w[ids, 0:2], axis=1
+        )
+        commanded = (
+            np.linalg.norm(self.commands.command[ids, 0:2], axis=1) * self.cfg.episode_length_s
+        )
+        up = walked > self.cfg.terrain.tile_size_m / 2
+        down = (walked < 0.5 * commanded) & ~up
+        levels = self.terrain.origins_w.shape[0]
+        new = self.terrain_level[ids] + up - down
+        solved = new >= levels
+        new[solved] = self.rng.integers(0, levels, int(solved.sum()))
+        self.terrain_level[ids] = np.maximum(new, 0)
+        self.env_origin_w[ids] = self.terrain.origins_w[
+            self.terrain_level[ids], self.terrain_type[ids]
+        ]
+
     def _reset_envs(self, ids: np.ndarray) -> None:
         if ids.size == 0:
             return
+        self._update_terrain_curriculum(ids)
         state = sample_reset_state(self.rng, ids.size, self.cfg.reset_randomization)
+        state["base_pos"] = state["base_pos"] + self.env_origin_w[ids]
         self.world.reset(ids, **state)
         self.friction.reset(ids)
         self.world.set_ground_friction(ids, self.friction.coefficient[ids])
@@ -250,6 +299,9 @@ class LocomotionEnv:
     # ------------------------------------------------------------------------------ observation
     def _observe(self) -> np.ndarray:
         w = self.world
+        scan = None
+        if self.cfg.height_scan:
+            scan = height_scan(self.terrain, w.base_pos_w, yaw_from_quat(w.base_quat_wxyz))
         obs = obs_lib.build_observation(
             w.base_lin_vel_b,
             w.base_ang_vel_b,
@@ -258,6 +310,7 @@ class LocomotionEnv:
             w.joint_pos_rad,
             w.joint_vel_rad_s,
             self.last_action,
+            scan,
         )
         if self.cfg.observation_noise:
             obs += self._noise * self.rng.uniform(-1.0, 1.0, obs.shape).astype(np.float32)

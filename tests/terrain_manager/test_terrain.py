@@ -1,0 +1,152 @@
+import dataclasses
+
+import numpy as np
+import pytest
+
+from terrain_manager.height_scan import NUM_SCAN_POINTS, SCAN_POINTS_B, height_scan
+from terrain_manager.terrain import (
+    HORIZONTAL_SCALE_M,
+    TERRAIN_TYPES,
+    Terrain,
+    TerrainConfig,
+    build_terrain,
+    generate_tile,
+)
+from training.locomotion_env import EnvConfig, LocomotionEnv, PushConfig
+
+
+def _centre(tile: np.ndarray, half_m: float) -> np.ndarray:
+    n = tile.shape[0]
+    c = (np.arange(n) - (n - 1) / 2) * HORIZONTAL_SCALE_M
+    inside = np.abs(c) <= half_m + 1e-9
+    return tile[np.ix_(inside, inside)]
+
+
+@pytest.mark.parametrize("d", [0.0, 0.5, 1.0])
+def test_boxes_have_the_requested_height_range_and_a_flat_platform(d):
+    tile = generate_tile("boxes", d, seed=1)
+    h = 0.05 + 0.15 * d
+    assert tile.min() >= -h - 1e-12 and tile.max() <= h + 1e-12
+    assert tile.max() - tile.min() > h  # cells really vary
+    np.testing.assert_allclose(_centre(tile, 1.0), h)
+
+
+def test_random_rough_heights_are_on_the_002_m_grid_between_002_and_010():
+    tile = generate_tile("random_rough", 0.5, seed=2)
+    assert tile.min() >= 0.02 - 1e-12 and tile.max() <= 0.10 + 1e-12
+    np.testing.assert_allclose(np.round(tile / 0.02), tile / 0.02, atol=1e-9)
+    assert len(np.unique(np.round(tile, 6))) == 5
+
+
+@pytest.mark.parametrize("kind,sign", [("pyramid_slope", 1.0), ("pyramid_slope_inv", -1.0)])
+def test_pyramid_slopes_rise_at_04_d_to_a_flat_platform(kind, sign):
+    d = 1.0
+    tile = generate_tile(kind, d, seed=0)
+    top = sign * 0.4 * d * (8.0 / 2 - 2.0 / 2)  # rise over the sloped run of 3 m
+    np.testing.assert_allclose(_centre(tile, 1.0), top, atol=1e-9)
+    assert np.isclose(tile[0, 0], 0.0) and np.isclose(tile[0, 40], 0.0)
+    # Rise over run along the centre line is 0.4 d.
+    n = tile.shape[0]
+    row = tile[(n - 1) // 2]
+    np.testing.assert_allclose(np.diff(row[5:25]) / HORIZONTAL_SCALE_M, sign * 0.4 * d, atol=1e-9)
+
+
+@pytest.mark.parametrize("kind", TERRAIN_TYPES)
+def test_terrain_seeds_reproduce_the_same_field(kind):
+    np.testing.assert_array_equal(generate_tile(kind, 0.7, 5), generate_tile(kind, 0.7, 5))
+
+
+def test_different_seeds_give_different_boxes():
+    assert not np.array_equal(generate_tile("boxes", 0.7, 5), generate_tile("boxes", 0.7, 6))
+
+
+@pytest.mark.parametrize(
+    "kwargs",
+    [
+        {"kind": "lava"},
+        {"max_difficulty": 1.5},
+        {"max_difficulty": -0.1},
+        {"tile_size_m": -8.0},
+        {"num_levels": 0},
+        {"border_m": -1.0},
+    ],
+)
+def test_bad_terrain_parameters_raise_clear_errors(kwargs):
+    with pytest.raises(ValueError):
+        TerrainConfig(**kwargs)
+
+
+def test_difficulty_outside_0_1_is_rejected_by_every_generator():
+    for kind in TERRAIN_TYPES:
+        with pytest.raises(ValueError, match="difficulty"):
+            generate_tile(kind, 1.2, 0)
+
+
+def test_height_scan_of_flat_plane_at_known_height_is_analytic():
+    plane = Terrain(np.full((101, 101), 0.3), 0.1, np.zeros((1, 1, 3)), ("flat",), np.zeros(1))
+    base = np.array([[0.5, -0.2, 0.9], [1.0, 1.0, 3.0]])
+    scan = height_scan(plane, base, np.array([0.3, -1.0]))
+    assert scan.shape == (2, NUM_SCAN_POINTS) == (2, 187)
+    np.testing.assert_allclose(scan[0], 0.9 - 0.3 - 0.5)
+    np.testing.assert_allclose(scan[1], 1.0)  # clipped
+
+
+def test_height_scan_sees_a_single_box_where_it_is_in_the_yaw_aligned_grid():
+    h = np.zeros((201, 201))
+    # A 0.4 x 0.4 m box of height 0.2 m centred at world (0.5, 0.0).
+    xs = (np.arange(201) - 100) * 0.1
+    in_x = np.abs(xs - 0.5) <= 0.2 + 1e-9
+    in_y = np.abs(xs) <= 0.2 + 1e-9
+    h[np.ix_(in_y, in_x)] = 0.2
+    terrain = Terrain(h, 0.1, np.zeros((1, 1, 3)), ("box",), np.zeros(1))
+    # Base at the origin facing +y (yaw 90 deg): the box lies to its right, at body y = -0.5.
+    scan = height_scan(terrain, np.array([[0.0, 0.0, 0.6]]), np.array([np.pi / 2]))[0]
+    px, py = SCAN_POINTS_B[:, 0], SCAN_POINTS_B[:, 1]
+    wx, wy = -py, px  # body -> world for yaw 90 deg
+    inside = (np.abs(wx - 0.5) < 0.15) & (np.abs(wy) < 0.15)
+    outside = (np.abs(wx - 0.5) > 0.35) | (np.abs(wy) > 0.35)
+    np.testing.assert_allclose(scan[inside], 0.6 - 0.2 - 0.5, atol=1e-9)
+    np.testing.assert_allclose(scan[outside], 0.6 - 0.0 - 0.5, atol=1e-9)
+    assert inside.sum() == 6  # body y in {-0.4, -0.5} x body x in {-0.1, 0, 0.1}
+
+
+def test_mixed_terrain_has_levels_by_types_origins_on_platforms():
+    t = build_terrain(TerrainConfig(num_levels=3))
+    assert t.origins_w.shape == (3, 4, 3)
+    z = t.height_at(t.origins_w[..., 0], t.origins_w[..., 1])
+    np.testing.assert_allclose(z, t.origins_w[..., 2], atol=1e-9)
+
+
+@pytest.mark.parametrize("kind", TERRAIN_TYPES)
+def test_robot_spawns_on_the_platform_without_interpenetration(kind):
+    cfg = EnvConfig(
+        terrain=TerrainConfig(kind=kind, num_levels=2, max_init_level=1, tile_size_m=4.0),
+        reset_randomization=None,
+        push=PushConfig(enabled=False),
+        nthread=1,
+    )
+    env = LocomotionEnv(cfg, num_envs=2, seed=0)
+    env.reset()
+    w = env.world
+    clearance = w.base_pos_w[:, 2] - env.env_origin_w[:, 2]
+    np.testing.assert_allclose(clearance, 0.6, atol=1e-9)
+    for _ in range(50):  # 1 s standing with the PD holding the default pose
+        env.step(np.zeros((2, 12)))
+    stand = w.base_pos_w[:, 2] - env.env_origin_w[:, 2]
+    assert np.all((stand > 0.42) & (stand < 0.62)), stand
+    assert not w.illegal_contact.any()
+
+
+def test_sensor_env_observation_has_235_dims_and_reads_the_ground():
+    cfg = dataclasses.replace(
+        EnvConfig(),
+        height_scan=True,
+        observation_noise=False,
+        reset_randomization=None,
+        push=PushConfig(enabled=False),
+        nthread=1,
+    )
+    env = LocomotionEnv(cfg, num_envs=2, seed=0)
+    obs = env.reset()
+    assert obs.shape == (2, 235)
+    np.testing.assert_allclose(obs[:, 48:], 0.6 - 0.5, atol=1e-6)
