@@ -1,0 +1,159 @@
+"""Self-describing checkpoints: plain tensors and types, loaded with `weights_only=True`.
+
+A checkpoint is one `torch.save`d dict of tensors, numbers, strings, lists and dicts; nothing
+in it is pickled code, so loading a file from elsewhere cannot execute anything. Its
+"metadata" dict says everything a user needs to run the policy (architecture, GRU config,
+observation layout, joint order, default pose, action scale, training friction, actuator, code
+version); the same dict is written beside exports as policy.json.
+Writes are atomic (temp file + os.replace): a crash or Ctrl-C never leaves a half-written file.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import subprocess
+import tempfile
+from pathlib import Path
+from typing import Any
+
+import torch
+
+from anymal_sim import constants as C
+from rl2_controller.networks import ActorCritic, ModelConfig
+from rl2_controller.observation import obs_layout
+
+FORMAT_VERSION = 1
+CHECKPOINT_KIND = "anymal_rl2.checkpoint"
+
+
+class CheckpointError(ValueError):
+    """Missing, corrupt, foreign or incompatible checkpoint file."""
+
+
+def code_version() -> str:
+    """Git commit of the code that produced a file (+ "-dirty" with local changes)."""
+    root = Path(__file__).resolve().parents[3]
+    try:
+        sha = subprocess.run(
+            ["git", "rev-parse", "--short=12", "HEAD"],
+            cwd=root,
+            capture_output=True,
+            text=True,
+            timeout=5,
+            check=True,
+        ).stdout.strip()
+        dirty = subprocess.run(
+            ["git", "status", "--porcelain", "--untracked-files=no"],
+            cwd=root,
+            capture_output=True,
+            text=True,
+            timeout=5,
+            check=True,
+        ).stdout.strip()
+        return sha + ("-dirty" if dirty else "")
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+
+
+def policy_metadata(
+    cfg: ModelConfig,
+    obs_dim: int,
+    action_dim: int,
+    train_friction: str,
+    actuator: str,
+    **extra: Any,
+) -> dict[str, Any]:
+    """The metadata every checkpoint and export carries (JSON-able plain types)."""
+    return {
+        "format_version": FORMAT_VERSION,
+        "algo": cfg.algo,
+        "obs_dim": obs_dim,
+        "action_dim": action_dim,
+        "joint_names": list(C.JOINT_NAMES),
+        "default_joint_pos_rad": [float(x) for x in C.DEFAULT_JOINT_POS_RAD],
+        "action_scale": C.ACTION_SCALE,
+        "policy_dt_s": C.POLICY_DT_S,
+        "gru": cfg.gru_dict(),
+        "rl2_carry_hidden": cfg.rl2_carry_hidden,
+        "train_friction": train_friction,
+        "actuator": actuator,
+        "code_version": code_version(),
+        "obs_layout": [[name, start, stop] for name, start, stop in obs_layout()],
+        "model_config": {
+            f.name: (list(v) if isinstance(v := getattr(cfg, f.name), tuple) else v)
+            for f in dataclasses.fields(cfg)
+        },
+        **extra,
+    }
+
+
+def model_config_from_metadata(metadata: dict[str, Any]) -> ModelConfig:
+    data = dict(metadata["model_config"])
+    known = {f.name for f in dataclasses.fields(ModelConfig)}
+    if set(data) - known:
+        raise CheckpointError(f"unknown model_config keys {sorted(set(data) - known)}")
+    data["mlp_dims"] = tuple(data.get("mlp_dims", ModelConfig.mlp_dims))
+    return ModelConfig(**data)
+
+
+def atomic_torch_save(obj: Any, path: str | Path) -> Path:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    os.close(fd)
+    try:
+        torch.save(obj, tmp)
+        os.chmod(tmp, 0o644)  # mkstemp creates 0600; artefacts are shared
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+    return path
+
+
+def save_checkpoint(path: str | Path, metadata: dict[str, Any], **state: Any) -> Path:
+    """Write {kind, format_version, metadata, **state}; state holds state_dicts and plain types."""
+    payload = {"kind": CHECKPOINT_KIND, "format_version": FORMAT_VERSION, "metadata": metadata}
+    return atomic_torch_save({**payload, **state}, path)
+
+
+def load_checkpoint(path: str | Path) -> dict[str, Any]:
+    """Load and validate a checkpoint; raise CheckpointError with the reason otherwise."""
+    path = Path(path)
+    if not path.is_file():
+        raise CheckpointError(f"checkpoint {path} does not exist")
+    try:
+        data = torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as exc:  # corrupt zip, pickled code, truncated file, ...
+        raise CheckpointError(
+            f"{path} is not a readable checkpoint (corrupt, truncated, or contains pickled "
+            f"code that weights_only loading refuses): {type(exc).__name__}: {exc}"
+        ) from exc
+    if not isinstance(data, dict) or data.get("kind") != CHECKPOINT_KIND:
+        raise CheckpointError(
+            f"{path} is not an anymal_rl2 checkpoint (no kind={CHECKPOINT_KIND!r})"
+        )
+    if data.get("format_version") != FORMAT_VERSION:
+        raise CheckpointError(
+            f"{path} has format_version {data.get('format_version')}, expected {FORMAT_VERSION}"
+        )
+    meta = data.get("metadata", {})
+    if list(meta.get("joint_names", [])) != list(C.JOINT_NAMES):
+        raise CheckpointError(f"{path}: joint order {meta.get('joint_names')} != {C.JOINT_NAMES}")
+    for key in ("model", "metadata"):
+        if key not in data:
+            raise CheckpointError(f"{path} lacks {key!r}")
+    return data
+
+
+def model_from_checkpoint(data: dict[str, Any], num_envs: int = 1) -> ActorCritic:
+    """Rebuild the ActorCritic of a loaded checkpoint (weights and normalizer)."""
+    meta = data["metadata"]
+    cfg = model_config_from_metadata(meta)
+    model = ActorCritic(meta["obs_dim"], meta["action_dim"], cfg, num_envs)
+    try:
+        model.load_state_dict(data["model"])
+    except RuntimeError as exc:
+        raise CheckpointError(f"weights do not match the architecture in metadata: {exc}") from exc
+    return model

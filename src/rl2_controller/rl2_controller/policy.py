@@ -1,0 +1,143 @@
+"""Deployment API: load an exported policy and run it one observation at a time.
+
+This is the contract the controller node uses. A policy directory holds policy.pt (TorchScript,
+normalizer baked in) and policy.json (metadata). The GRU state is kept across `act` calls and
+is only zeroed by `reset()`: RL² carry-over, the adaptation memory survives episode boundaries.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from anymal_sim import constants as C
+from rl2_controller.checkpoint import FORMAT_VERSION, policy_metadata
+from rl2_controller.export import METADATA_FILE, POLICY_FILE, export_policy
+from rl2_controller.networks import ActorCritic, default_model
+from rl2_controller.observation import PROPRIO_OBS_DIM
+
+REQUIRED_KEYS: tuple[str, ...] = (
+    "format_version", "algo", "obs_dim", "action_dim", "joint_names", "default_joint_pos_rad",
+    "action_scale", "policy_dt_s", "gru", "rl2_carry_hidden", "train_friction", "actuator",
+    "code_version", "obs_layout",
+)  # fmt: skip
+
+
+class PolicyLoadError(ValueError):
+    """Missing, corrupt or incompatible policy file."""
+
+
+def _resolve(path: str | Path) -> tuple[Path, Path | None]:
+    p = Path(path)
+    if p.is_dir():
+        return p / POLICY_FILE, p / METADATA_FILE
+    return p, p.with_name(METADATA_FILE)
+
+
+def _check_metadata(meta: Any, where: Path) -> dict[str, Any]:
+    if not isinstance(meta, dict):
+        raise PolicyLoadError(f"{where}: metadata is not a JSON object")
+    missing = [k for k in REQUIRED_KEYS if k not in meta]
+    if missing:
+        raise PolicyLoadError(f"{where}: metadata lacks {missing}")
+    if meta["format_version"] != FORMAT_VERSION:
+        raise PolicyLoadError(
+            f"{where}: format_version {meta['format_version']}, this code reads {FORMAT_VERSION}"
+        )
+    if list(meta["joint_names"]) != list(C.JOINT_NAMES):
+        raise PolicyLoadError(
+            f"{where}: joint order {meta['joint_names']} differs from {list(C.JOINT_NAMES)}"
+        )
+    if meta["obs_dim"] != PROPRIO_OBS_DIM:
+        raise PolicyLoadError(f"{where}: obs_dim {meta['obs_dim']} != {PROPRIO_OBS_DIM}")
+    if meta["action_dim"] != C.NUM_JOINTS:
+        raise PolicyLoadError(f"{where}: action_dim {meta['action_dim']} != {C.NUM_JOINTS}")
+    return meta
+
+
+class DeployedPolicy:
+    """A loaded TorchScript policy with its GRU state (single robot, batch size 1)."""
+
+    def __init__(self, module: torch.jit.ScriptModule, metadata: dict[str, Any]) -> None:
+        self.module = module
+        self.metadata = metadata
+        gru = metadata["gru"]
+        self._h_shape = (gru["layers"], 1, gru["hidden_size"]) if gru else (1, 1, 1)
+        self._is_recurrent = gru is not None
+        self._h = torch.zeros(self._h_shape)
+
+    @classmethod
+    def load(cls, path: str | Path) -> DeployedPolicy:
+        """Load a policy directory (policy.pt + policy.json) or a policy.pt file."""
+        pt, meta_path = _resolve(path)
+        if not pt.is_file():
+            raise PolicyLoadError(f"policy file {pt} does not exist")
+        extra = {"metadata.json": ""}
+        try:
+            module = torch.jit.load(str(pt), map_location="cpu", _extra_files=extra)
+        except Exception as exc:  # not a TorchScript archive, truncated, ...
+            raise PolicyLoadError(
+                f"{pt} is not a loadable TorchScript policy: {type(exc).__name__}: {exc}"
+            ) from exc
+        try:
+            if meta_path is not None and meta_path.is_file():
+                meta = json.loads(meta_path.read_text())
+                where = meta_path
+            elif extra["metadata.json"]:
+                meta = json.loads(extra["metadata.json"])
+                where = pt
+            else:
+                raise PolicyLoadError(f"{pt}: no {METADATA_FILE} beside it and none embedded")
+        except json.JSONDecodeError as exc:
+            raise PolicyLoadError(f"metadata of {pt} is not valid JSON: {exc}") from exc
+        policy = cls(module.eval(), _check_metadata(meta, where))
+        policy._self_test()
+        return policy
+
+    def _self_test(self) -> None:
+        """One forward pass on zeros, so a shape mismatch fails at load, not at 50 Hz."""
+        try:
+            a, h = self.module(
+                torch.zeros(1, self.metadata["obs_dim"]), torch.zeros(self._h_shape)
+            )
+        except Exception as exc:
+            raise PolicyLoadError(f"policy does not run on its declared shapes: {exc}") from exc
+        if tuple(a.shape) != (1, self.metadata["action_dim"]) or tuple(h.shape) != self._h_shape:
+            raise PolicyLoadError(f"policy returned shapes {tuple(a.shape)}, {tuple(h.shape)}")
+
+    def reset(self) -> None:
+        """Zero the GRU state (no-op for the MLP)."""
+        self._h.zero_()
+
+    def act(self, obs: np.ndarray) -> np.ndarray:
+        """Raw action (12,) float64 for one observation (obs_dim,), deterministic mean."""
+        x = np.asarray(obs, dtype=np.float32).reshape(-1)
+        if x.shape[0] != self.metadata["obs_dim"]:
+            raise ValueError(f"obs must have {self.metadata['obs_dim']} values, got {x.shape[0]}")
+        with torch.inference_mode():
+            action, h = self.module(torch.from_numpy(x).unsqueeze(0), self._h)
+        self._h = h.clone()
+        return action.squeeze(0).numpy().astype(np.float64)
+
+    @property
+    def hidden_state(self) -> np.ndarray | None:
+        """Flat copy of the GRU state (layers * hidden,), or None for the MLP."""
+        return self._h.reshape(-1).numpy().copy() if self._is_recurrent else None
+
+
+def export_untrained_policy(
+    out_dir: str | Path, algo: str = "ppo-rnn-concat", seed: int = 0
+) -> Path:
+    """Write policy.pt + policy.json of a randomly initialised network (for node tests)."""
+    torch.manual_seed(seed)
+    cfg = default_model(algo)
+    model = ActorCritic(PROPRIO_OBS_DIM, C.NUM_JOINTS, cfg)
+    meta = policy_metadata(
+        cfg, PROPRIO_OBS_DIM, C.NUM_JOINTS, train_friction="none", actuator="none",
+        trained=False, seed=seed,
+    )  # fmt: skip
+    return export_policy(model, meta, out_dir)

@@ -1,0 +1,74 @@
+"""Checkpoints load without unpickling code, describe themselves, and reject bad files."""
+
+import pickle
+
+import pytest
+import torch
+
+from anymal_sim import constants as C
+from rl2_controller.checkpoint import (
+    CheckpointError,
+    load_checkpoint,
+    model_from_checkpoint,
+    policy_metadata,
+    save_checkpoint,
+)
+from rl2_controller.networks import ActorCritic, default_model
+
+
+def _save(tmp_path):
+    cfg = default_model("ppo-rnn-hidden")
+    m = ActorCritic(48, 12, cfg)
+    meta = policy_metadata(cfg, 48, 12, "RR", "ideal_pd")
+    return save_checkpoint(tmp_path / "c.pt", meta, model=m.state_dict()), m
+
+
+def test_roundtrip_rebuilds_the_same_network(tmp_path):
+    path, m = _save(tmp_path)
+    data = load_checkpoint(path)
+    meta = data["metadata"]
+    assert meta["gru"] == {"layers": 1, "hidden_size": 48, "seq_len": 64}
+    assert meta["default_joint_pos_rad"] == list(C.DEFAULT_JOINT_POS_RAD)
+    assert meta["action_scale"] == C.ACTION_SCALE and meta["train_friction"] == "RR"
+    assert meta["obs_layout"][0] == ["base_lin_vel", 0, 3]
+    m2 = model_from_checkpoint(data)
+    for a, b in zip(m.state_dict().values(), m2.state_dict().values()):
+        torch.testing.assert_close(a, b)
+
+
+def test_atomic_write_leaves_no_temp_files(tmp_path):
+    _save(tmp_path)
+    assert [p.name for p in tmp_path.iterdir()] == ["c.pt"]
+
+
+def test_corrupt_file_gives_clear_error(tmp_path):
+    path, _ = _save(tmp_path)
+    path.write_bytes(path.read_bytes()[:100])
+    with pytest.raises(CheckpointError, match="not a readable checkpoint"):
+        load_checkpoint(path)
+
+
+class _Evil:
+    def __reduce__(self):
+        return (print, ("pwned",))
+
+
+def test_pickled_code_is_refused(tmp_path):
+    path = tmp_path / "evil.pt"
+    torch.save({"kind": "anymal_rl2.checkpoint", "x": _Evil()}, path)
+    with pytest.raises(CheckpointError, match="pickled"):
+        load_checkpoint(path)
+    with open(tmp_path / "plain.pkl", "wb") as f:
+        pickle.dump({"a": 1}, f)
+
+
+def test_foreign_checkpoint_gives_clear_error(tmp_path):
+    path = tmp_path / "foreign.pt"
+    torch.save({"state_dict": {"w": torch.zeros(2)}}, path)
+    with pytest.raises(CheckpointError, match="not an anymal_rl2 checkpoint"):
+        load_checkpoint(path)
+
+
+def test_missing_checkpoint(tmp_path):
+    with pytest.raises(CheckpointError, match="does not exist"):
+        load_checkpoint(tmp_path / "none.pt")

@@ -1,0 +1,74 @@
+"""End-to-end: a 2-iteration run writes a checkpoint + export; --resume continues exactly."""
+
+import copy
+
+import numpy as np
+import pytest
+import torch
+import yaml
+
+from rl2_controller.checkpoint import CheckpointError, load_checkpoint, model_from_checkpoint
+from rl2_controller.policy import DeployedPolicy
+from training import train
+
+TINY = {
+    "runner": {"num_envs": 4, "num_steps_per_env": 16, "save_interval_minutes": 0.0},
+    "model": {"seq_len": 8},
+    "env": {"nthread": 1},
+}
+
+
+def _run(tmp_path, name, *extra):
+    cfg = tmp_path / "tiny.yaml"
+    cfg.write_text(yaml.safe_dump(TINY))
+    return train.main([
+        "--algo", "ppo-rnn-concat", "--friction", "RR", "--config", str(cfg),
+        "--out", str(tmp_path / name), "--no-progress", *extra,
+    ])  # fmt: skip
+
+
+def test_smoke_run_writes_checkpoint_export_and_logs(tmp_path):
+    runner = _run(tmp_path, "run", "--iterations", "2")
+    out = tmp_path / "run"
+    data = load_checkpoint(out / "checkpoints" / "last.pt")
+    assert data["counters"]["iteration"] == 2
+    assert data["metadata"]["train_friction"] == "RR"
+    assert data["metadata"]["actuator"] == "ideal_pd"
+    rows = (out / "progress.csv").read_text().strip().splitlines()
+    assert len(rows) == 3 and "episode_return" in rows[0] and "term/feet_air_time" in rows[0]
+    assert any((out / "tb").iterdir())
+    # checkpoint network and TorchScript export agree
+    policy = DeployedPolicy.load(out / "policy")
+    model = model_from_checkpoint(data)
+    obs = np.random.default_rng(0).normal(size=(5, 48)).astype(np.float32)
+    with torch.no_grad():
+        for o in obs:
+            x = model.normalizer(torch.from_numpy(o).unsqueeze(0))
+            ref = model.step(x)[0].squeeze(0).double().numpy()
+            np.testing.assert_allclose(policy.act(o), ref, rtol=1e-5, atol=1e-6)
+    assert runner.iteration == 2
+
+
+def test_resume_restores_the_learner_exactly(tmp_path):
+    """After --resume, the next PPO update on the same rollout gives identical losses."""
+    a = _run(tmp_path, "a", "--iterations", "2")
+    b = train.main(["--resume", str(tmp_path / "a"), "--iterations", "0", "--no-progress",
+                    "--out", str(tmp_path / "b")])  # fmt: skip
+    assert b.iteration == 2 and b.env_steps == a.env_steps
+    torch.testing.assert_close(b.model.get_hidden_state(), a.model.get_hidden_state())
+    # Same rollout into both learners, same RNG for the mini-batch shuffle.
+    obs = torch.from_numpy(a.env.reset())
+    a._rollout(obs)
+    b.alg.storage = copy.deepcopy(a.alg.storage)
+    state = torch.get_rng_state()
+    losses_a = a.alg.update()
+    torch.set_rng_state(state)
+    losses_b = b.alg.update()
+    assert losses_a == losses_b
+
+
+def test_resume_rejects_foreign_file(tmp_path):
+    bad = tmp_path / "x.pt"
+    torch.save({"hello": 1}, bad)
+    with pytest.raises(CheckpointError, match="not an anymal_rl2 checkpoint"):
+        train.main(["--resume", str(bad), "--no-progress"])

@@ -1,0 +1,130 @@
+"""Train PPO, PPO-RNN-Hidden or PPO-RNN-Concat on the blind ANYmal C task.
+
+Config precedence: code defaults < training/configs/<algo>.yaml < --config file < CLI flags.
+A resumed run takes its config from the checkpoint; only budgets and --out may change.
+
+Examples:
+    python training/train.py --algo ppo-rnn-concat --friction RR --out runs/concat_rr_s0
+    python training/train.py --resume runs/concat_rr_s0 --max-minutes 90
+
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from rl2_controller.checkpoint import load_checkpoint
+from rl2_controller.networks import ALGOS, default_model
+from training.config import from_dict, load_yaml, to_dict
+from training.runner import Runner, TrainConfig
+
+CONFIG_DIR = Path(__file__).resolve().parent / "configs"
+FRICTIONS = ("0.0", "0.1", "0.5", "1.0", "RR", "RI")
+ACTUATORS = ("ideal_pd", "learned")
+
+
+def deep_merge(base: dict[str, Any], override: dict[str, Any]) -> dict[str, Any]:
+    """New dict: `override` merged into `base` recursively (inputs untouched)."""
+    out = dict(base)
+    for k, v in override.items():
+        out[k] = (
+            deep_merge(out[k], v) if isinstance(v, dict) and isinstance(out.get(k), dict) else v
+        )
+    return out
+
+
+def build_config(
+    algo: str, config_file: str | None = None, overrides: dict[str, Any] | None = None
+) -> TrainConfig:
+    data = to_dict(TrainConfig(model=default_model(algo)))
+    preset = CONFIG_DIR / f"{algo.replace('-', '_')}.yaml"
+    for layer in (load_yaml(preset) if preset.exists() else {},
+                  load_yaml(config_file) if config_file else {}, overrides or {}):  # fmt: skip
+        data = deep_merge(data, layer)
+    if data["model"]["algo"] != algo:
+        raise ValueError(f"config sets model.algo={data['model']['algo']} but --algo is {algo}")
+    return from_dict(TrainConfig, data)
+
+
+def make_actuator(name: str, num_envs: int) -> Any:
+    """None (ideal PD inside MuJoCo) or the learned actuator net with its shipped weights."""
+    if name == "ideal_pd":
+        return None
+    from actuator_net.net import LearnedActuator
+
+    try:
+        return LearnedActuator(num_envs)
+    except (OSError, ValueError) as exc:
+        raise SystemExit(
+            f"--actuator learned: cannot load the actuator net weights: {exc}"
+        ) from exc
+
+
+def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+    p.add_argument("--algo", choices=ALGOS, default="ppo-rnn-concat")
+    p.add_argument("--friction", choices=FRICTIONS, default=None, help="training condition")
+    p.add_argument("--seed", type=int, default=None)
+    p.add_argument("--num-envs", type=int, default=None)
+    p.add_argument("--steps", type=int, default=None, help="total env steps (samples)")
+    p.add_argument("--max-minutes", type=float, default=None, help="wall-clock budget")
+    p.add_argument("--iterations", type=int, default=None, help="stop after this many (smoke)")
+    p.add_argument("--config", default=None, help="YAML overrides (unknown keys are errors)")
+    p.add_argument("--resume", default=None, help="checkpoint file or run directory")
+    p.add_argument(
+        "--out", default=None, help="run directory (default runs/<algo>_<friction>_s<seed>)"
+    )
+    p.add_argument("--actuator", choices=ACTUATORS, default="ideal_pd")
+    p.add_argument("--no-progress", action="store_true")
+    return p.parse_args(argv)
+
+
+def _cli_overrides(a: argparse.Namespace) -> dict[str, Any]:
+    runner: dict[str, Any] = {}
+    for key, value in (("seed", a.seed), ("num_envs", a.num_envs), ("max_env_steps", a.steps),
+                       ("max_minutes", a.max_minutes)):  # fmt: skip
+        if value is not None:
+            runner[key] = value
+    out: dict[str, Any] = {"runner": runner} if runner else {}
+    if a.friction is not None:
+        out["env"] = {"friction": a.friction}
+    return out
+
+
+def main(argv: list[str] | None = None) -> Runner:
+    a = parse_args(argv)
+    # Limit BLAS/OpenMP threads before torch spins up its pool (shared 2-core machine).
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    resume_path = None
+    if a.resume:
+        resume_path = Path(a.resume)
+        if resume_path.is_dir():
+            resume_path = resume_path / "checkpoints" / "last.pt"
+        data = load_checkpoint(resume_path)
+        saved = data["train_config"]
+        budget = {k: v for k, v in _cli_overrides(a).get("runner", {}).items()
+                  if k in ("max_env_steps", "max_minutes")}  # fmt: skip
+        cfg = from_dict(TrainConfig, deep_merge(saved, {"runner": budget}))
+        actuator_name = data["metadata"]["actuator"]
+        out = Path(a.out) if a.out else resume_path.parent.parent
+    else:
+        cfg = build_config(a.algo, a.config, _cli_overrides(a))
+        actuator_name = a.actuator
+        out = Path(a.out or f"runs/{a.algo}_{cfg.env.friction}_s{cfg.runner.seed}")
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "config.yaml").write_text(yaml.safe_dump(to_dict(cfg), sort_keys=False))
+    runner = Runner(cfg, out, make_actuator(actuator_name, cfg.runner.num_envs), actuator_name)
+    if resume_path is not None:
+        runner.load(resume_path)
+    runner.learn(max_iterations=a.iterations, progress=not a.no_progress)
+    print(f"saved {out / 'checkpoints' / 'last.pt'} and export {out / 'policy'}")
+    return runner
+
+
+if __name__ == "__main__":
+    main()
