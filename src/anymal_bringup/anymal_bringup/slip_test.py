@@ -1,27 +1,350 @@
-"""Main job. Until the ROS 2 stack lands this runs a short in-process simulation demo."""
+"""`anymal_slip_test`: the main job. Four nodes, a scenario, a bag, a summary and a plot.
+
+It starts terrain_manager, actuator_net, rl2_controller and anymal_sim as separate processes
+(own ROS_DOMAIN_ID, localhost discovery), records every topic into bags/<time>/bag (rosbag2,
+MCAP, raw CDR via rosbags) from this process, plays the scenario's /cmd_vel schedule
+(TwistStamped, each sent `lead_s` ahead and valid from its stamp), starts the lockstep sim, and
+at the end of the scenario (or on Ctrl-C) stops the nodes with SIGINT, drains and finalizes the
+bag. It then recomputes the summary from the bag on disk (`anymal_analyze` does the same),
+checks that every published message was recorded, writes summary.json and slip_test.png next
+to the bag and prints one line per friction segment.
+"""
 
 from __future__ import annotations
 
+import argparse
 import json
+import os
+import resource
+import signal
+import sys
+import time
+from datetime import datetime
+from pathlib import Path
 
-import numpy as np
+import rclpy
+from geometry_msgs.msg import TwistStamped
+from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
+from std_srvs.srv import Trigger
 
-from training.locomotion_env import EnvConfig, LocomotionEnv
+from anymal_bringup.analyze import format_summary, read_bag, summarize
+from anymal_bringup.launcher import Launcher, default_domain_id
+from anymal_bringup.recorder import BagRecorder
+from anymal_bringup.scenario import Scenario
+from anymal_sim import lockstep as L
+from anymal_sim.ros_common import latched_qos, make_executor, set_stamp
+
+REPO_ROOT = Path(__file__).resolve().parents[3]
+ACTUATOR_MODELS = ("learned", "ideal_pd", "sea")
 
 
-def main() -> None:
-    env = LocomotionEnv(EnvConfig(friction="RI", reset_randomization=None), num_envs=4, seed=0)
-    env.reset()
-    heights = []
-    for _ in range(250):  # 5 s of standing under the ideal PD
-        env.step(np.zeros((4, 12)))
-        heights.append(env.world.base_height_m.mean())
-    print(
-        json.dumps(
-            {"demo": "standing", "sim_s": 5.0, "mean_base_height_m": float(np.mean(heights))}
+def policy_actuator(policy_path: str) -> str:
+    """The actuator model a policy was trained with (ideal_pd if it does not say)."""
+    from rl2_controller.node import default_policy_path
+
+    path = Path(policy_path) if policy_path else default_policy_path()
+    meta_path = path / "policy.json" if path.is_dir() else path.with_name("policy.json")
+    try:
+        actuator = json.loads(meta_path.read_text()).get("actuator", "")
+    except (OSError, ValueError):
+        return "learned"
+    return actuator if actuator in ACTUATOR_MODELS else "ideal_pd"
+
+
+class SlipTestNode(Node):
+    """The launcher's own node: bag recorder, /cmd_vel player and the sim's start client."""
+
+    def __init__(self, scenario: Scenario, bag_path: Path, lead_s: float = 0.5) -> None:
+        super().__init__("slip_test")
+        self.scenario = scenario
+        self.lead_ns = L.seconds_to_ns(lead_s)
+        self.recorder = BagRecorder(self, bag_path, on_clock=self._on_clock)
+        self.cmd_pub = self.create_publisher(TwistStamped, "/cmd_vel", latched_qos(64))
+        self.cmd_published = 0
+        self._next_cmd = 0
+        self.start_client = self.create_client(Trigger, "/anymal_sim/start")
+        self._on_clock(0)
+
+    def _on_clock(self, clock_ns: int) -> None:
+        rows = self.scenario.cmd_vel
+        while self._next_cmd < len(rows):
+            t_s, vx, vy, wz = rows[self._next_cmd]
+            t_ns = L.seconds_to_ns(t_s)
+            if t_ns - self.lead_ns > clock_ns:
+                return
+            msg = TwistStamped()
+            set_stamp(msg.header.stamp, t_ns)
+            msg.header.frame_id = "base"
+            msg.twist.linear.x, msg.twist.linear.y, msg.twist.angular.z = vx, vy, wz
+            self.cmd_pub.publish(msg)
+            self.cmd_published += 1
+            self._next_cmd += 1
+
+
+class SlipTest:
+    """One run: processes, recorder, scenario player; `run()` returns the result dict."""
+
+    REQUIRED_SUBSCRIBERS = {  # topic -> readers that must be matched before step 0
+        "/joint_states": 3,
+        "/odom": 2,
+        "/joint_targets": 2,
+        "/joint_torques": 2,
+        "/cmd_vel": 2,
+        "/friction": 2,
+    }
+
+    def __init__(self, scenario: Scenario, out_dir: Path, args: argparse.Namespace) -> None:
+        self.scenario, self.out, self.a = scenario, out_dir, args
+        self.bag_path = out_dir / "bag"
+        self.stats_dir = out_dir / "stats"
+        self.stop_requested = 0
+        self.messages: list[str] = []
+
+    def _node_overrides(self) -> dict[str, dict[str, object]]:
+        a, s = self.a, self.scenario
+        stats = {pkg: str(self.stats_dir / f"{pkg}.json") for pkg in
+                 ("terrain_manager", "actuator_net", "rl2_controller", "anymal_sim")}  # fmt: skip
+        return {
+            "terrain_manager": {
+                "condition": s.friction, "seed": s.seed, "horizon_s": s.duration_s + 1.0,
+                "stats_file": stats["terrain_manager"],
+            },
+            "actuator_net": {
+                "model": a.actuator, "mode": a.mode, "stats_file": stats["actuator_net"],
+            },
+            "rl2_controller": {
+                "policy_path": a.policy, "publish_hidden": not a.no_hidden,
+                "stats_file": stats["rl2_controller"],
+            },
+            "anymal_sim": {
+                "mode": a.mode, "real_time_factor": a.rtf, "duration_s": s.duration_s,
+                "autostart": False, "min_state_subscribers": 3,
+                "stats_file": stats["anymal_sim"],
+            },
+        }  # fmt: skip
+
+    def _log(self, text: str) -> None:
+        print(f"[slip_test] {text}", flush=True)
+
+    def _on_sigint(self, _sig: int, _frame: object) -> None:
+        self.stop_requested += 1
+        if self.stop_requested == 1:
+            self._log("Ctrl-C: stopping the nodes and finalizing the bag (Ctrl-C again to force)")
+
+    def run(self) -> dict[str, object]:
+        self.out.mkdir(parents=True, exist_ok=True)
+        launcher = Launcher(self.out / "logs", self.a.domain_id)
+        previous = signal.signal(signal.SIGINT, self._on_sigint)
+        for key in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE"):
+            os.environ[key] = launcher.env[key]  # this process joins the children's graph
+        rclpy.init(args=[], signal_handler_options=SignalHandlerOptions.NO)
+        node = None
+        status = "completed"
+        wall0 = time.perf_counter()
+        try:
+            for pkg, overrides in self._node_overrides().items():
+                launcher.start(pkg, overrides)
+            node = SlipTestNode(self.scenario, self.bag_path)
+            executor = make_executor("events")
+            executor.add_node(node)
+            status = self._wait_ready(node, executor, launcher)
+            if status == "ready":
+                status = self._play(node, executor, launcher)
+        finally:
+            spin = (lambda t: executor.spin_once(timeout_sec=t)) if node else None
+            codes = launcher.stop(timeout_s=10.0 if self.stop_requested < 2 else 0.5, spin=spin)
+            if node is not None:
+                end = time.monotonic() + 0.5
+                while time.monotonic() < end:
+                    executor.spin_once(timeout_sec=0.05)
+                node.recorder.close()
+                cmd_published = node.cmd_published
+                node.destroy_node()
+            else:
+                cmd_published = 0
+            rclpy.try_shutdown()
+            signal.signal(signal.SIGINT, previous)
+        wall_s = time.perf_counter() - wall0
+        usage = resource.getrusage(resource.RUSAGE_SELF)
+        self.launcher_cpu_s = usage.ru_utime + usage.ru_stime
+        return self._report(status, codes, cmd_published, launcher, wall_s)
+
+    def _wait_ready(self, node: SlipTestNode, executor: object, launcher: Launcher) -> str:
+        deadline = time.monotonic() + self.a.startup_timeout
+        self._log(
+            f"starting 4 nodes (ROS_DOMAIN_ID={launcher.domain_id}), logs in {launcher.log_dir}"
         )
+        while time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.1)
+            if self.stop_requested:
+                return "interrupted"
+            if launcher.failed():
+                return "node_failed"
+            node.recorder.discover()
+            if not node.start_client.service_is_ready():
+                continue
+            if all(node.count_subscribers(t) >= n for t, n in self.REQUIRED_SUBSCRIBERS.items()):
+                if "/clock" in node.recorder.topics and "/joint_torques" in node.recorder.topics:
+                    settle = time.monotonic() + 1.0
+                    while time.monotonic() < settle:
+                        executor.spin_once(timeout_sec=0.05)
+                        node.recorder.discover()
+                    return "ready"
+        return "startup_timeout"
+
+    def _play(self, node: SlipTestNode, executor: object, launcher: Launcher) -> str:
+        future = node.start_client.call_async(Trigger.Request())
+        t_start = time.monotonic()
+        while not future.done() and time.monotonic() - t_start < 10.0:
+            executor.spin_once(timeout_sec=0.05)
+        if not future.done() or not future.result().success:
+            return "start_failed"
+        self._log(f"running {self.scenario.duration_s:g} s of sim time ({self.a.mode})")
+        end_ns = L.seconds_to_ns(self.scenario.duration_s)
+        wall0 = time.perf_counter()
+        last_total, last_change = -1, time.monotonic()
+        next_report = 5.0
+        max_wall = self.a.max_wall
+        while True:
+            executor.spin_once(timeout_sec=0.05)
+            rec = node.recorder
+            now = time.monotonic()
+            if rec.total() != last_total:
+                last_total, last_change = rec.total(), now
+            if self.stop_requested:
+                return "interrupted"
+            if launcher.failed():
+                return "node_failed"
+            if rec.clock_ns >= end_ns and now - last_change > 0.5:
+                return "completed"
+            if now - t_start > max_wall:
+                return "wall_timeout"
+            sim_s = rec.clock_ns * 1e-9
+            if sim_s >= next_report:
+                wall = time.perf_counter() - wall0
+                self._log(f"t = {sim_s:5.1f} s sim, {wall:6.1f} s wall (RTF {sim_s / wall:.2f})")
+                next_report += 5.0
+            if int(now * 2) != int((now - 0.05) * 2):
+                rec.discover()
+
+    def _report(
+        self, status: str, codes: dict, cmd_published: int, launcher: Launcher, wall_s: float
+    ) -> dict[str, object]:
+        result: dict[str, object] = {
+            "status": status,
+            "out_dir": str(self.out),
+            "exit_codes": codes,
+        }
+        if status in ("node_failed", "startup_timeout", "start_failed"):
+            for n in launcher.nodes:
+                if n.returncode() not in (None, 0) or status != "node_failed":
+                    self._log(f"{n.name} (exit {n.returncode()}):\n{n.log_tail()}")
+        stats = {}
+        for path in sorted(self.stats_dir.glob("*.json")):
+            try:
+                stats[path.stem] = json.loads(path.read_text())
+            except ValueError:
+                pass
+        published: dict[str, int] = {"/cmd_vel": cmd_published}
+        for s in stats.values():
+            published.update(s.get("published", {}))
+        result["published"] = dict(sorted(published.items()))
+        result["node_stats"] = stats
+        try:
+            data = read_bag(self.bag_path)
+        except Exception as exc:  # an empty or missing bag after a failed start
+            result["error"] = f"cannot read the bag: {exc}"
+            return result
+        recorded = data.counts
+        result["recorded"] = dict(sorted(recorded.items()))
+        result["missing"] = {t: n - recorded.get(t, 0) for t, n in published.items()
+                             if recorded.get(t, 0) != n}  # fmt: skip
+        sim = stats.get("anymal_sim", {})
+        result["sim_s"] = sim.get("sim_s")
+        result["sim_wall_s"] = sim.get("wall_s")
+        if sim.get("wall_s"):
+            result["real_time_factor"] = sim["sim_s"] / sim["wall_s"]
+        result["controller_tick_ms_p99"] = stats.get("rl2_controller", {}).get("tick_ms_p99")
+        result["wall_s"] = wall_s
+        result["launcher_cpu_s"] = getattr(self, "launcher_cpu_s", None)
+        try:
+            summary = summarize(data)
+        except ValueError as exc:
+            result["error"] = f"cannot summarize: {exc}"
+            return result
+        result["summary"] = summary
+        if not self.a.no_plot:
+            from anymal_bringup.plot import plot_run
+
+            result["plot"] = str(plot_run(data, summary, self.out / "slip_test.png"))
+        return result
+
+
+def parse_args(argv: list[str] | None) -> argparse.Namespace:
+    ap = argparse.ArgumentParser(prog="anymal_slip_test", description=__doc__.splitlines()[0])
+    ap.add_argument("--scenario", type=Path, help="scenario YAML (default: built-in, 30 s, RI)")
+    ap.add_argument("--duration", type=float, help="sim seconds (overrides the scenario)")
+    ap.add_argument("--friction", help="0.0|0.1|0.5|1.0|RR|RI|schedule.yaml (overrides)")
+    ap.add_argument("--seed", type=int, help="RR/RI seed (overrides the scenario)")
+    ap.add_argument("--policy", default="", help="policy dir or .pt (default: shipped RR policy)")
+    ap.add_argument("--actuator", default="auto", choices=("auto", *ACTUATOR_MODELS))
+    ap.add_argument("--mode", default="lockstep", choices=("lockstep", "realtime"))
+    ap.add_argument("--rtf", type=float, default=1.0, help="realtime mode: real-time factor")
+    ap.add_argument("--out", type=Path, help="output dir (default: bags/<timestamp>)")
+    ap.add_argument("--domain-id", type=int, default=None)
+    ap.add_argument("--no-hidden", action="store_true", help="do not record the GRU state")
+    ap.add_argument("--no-plot", action="store_true")
+    ap.add_argument("--sim2sim", action="store_true", help="also run the training env; compare")
+    ap.add_argument("--startup-timeout", type=float, default=180.0, help="wall s")
+    ap.add_argument("--max-wall", type=float, default=1800.0, help="wall s for the run itself")
+    ap.add_argument("--json", action="store_true", help="print the result as one JSON line")
+    a = ap.parse_args(argv)
+    a.domain_id = default_domain_id() if a.domain_id is None else a.domain_id
+    if a.actuator == "auto":
+        a.actuator = policy_actuator(a.policy)
+    return a
+
+
+def main(argv: list[str] | None = None) -> int:
+    a = parse_args(argv)
+    scenario = Scenario.from_yaml(a.scenario) if a.scenario else Scenario()
+    scenario = scenario.with_overrides(duration_s=a.duration, friction=a.friction, seed=a.seed)
+    out = a.out or REPO_ROOT / "bags" / datetime.now().strftime("%Y%m%d_%H%M%S")
+    if (out / "bag").exists():
+        print(f"anymal_slip_test: {out / 'bag'} exists; choose another --out", file=sys.stderr)
+        return 2
+    result = SlipTest(scenario, out, a).run()
+    summary = result.get("summary")
+    if summary and a.sim2sim:
+        from anymal_bringup.sim2sim import compare_with_env
+
+        result["sim2sim"] = compare_with_env(scenario, a.policy, a.actuator, summary)
+    (out / "summary.json").write_text(json.dumps(result, indent=1, default=str))
+    if summary:
+        print(format_summary(summary))
+    if "sim2sim" in result:
+        s = result["sim2sim"]
+        print(f"sim-to-sim: ROS return {s['ros_return']:.3f}, training env {s['env_return']:.3f}, "
+              f"gap {s['gap_pct']:.3f} %")  # fmt: skip
+    ok = result["status"] == "completed" and not result.get("missing") and summary is not None
+    rtf = result.get("real_time_factor")
+    print(
+        f"[slip_test] {result['status']}: RTF {rtf:.2f}, "
+        if rtf
+        else f"[slip_test] {result['status']}: ",
+        end="",
     )
+    print(
+        f"recorded == published: {not result.get('missing')} "
+        f"{result.get('missing') or ''}; bag, summary.json, slip_test.png in {out}"
+    )
+    if a.json:
+        print(json.dumps({k: v for k, v in result.items() if k != "node_stats"}, default=str))
+    if result["status"] == "interrupted":
+        return 130
+    return 0 if ok else 1
 
 
 if __name__ == "__main__":
-    main()
+    raise SystemExit(main())

@@ -1,0 +1,300 @@
+"""actuator_net node: joint targets + joint states -> joint torques, once per physics step.
+
+It wraps one `Actuator` model with N = 1 (`model`: the learned net by default, the ideal PD, or
+the ground-truth SEA model) and calls `torques()` once per received joint state, so a model
+with memory keeps its per-joint history across messages exactly as in training.
+
+Lockstep (default): on a policy-tick state (k % 4 == 0) the torques need the targets stamped
+with that tick; the node waits for them (target_timeout_s of wall time). Safe states:
+  * targets missing, stale (older than max_target_age_s of sim time), invalid, or late after
+    the wait: the model holds the DEFAULT POSE (default targets; the PD inside every model
+    damps the motion), until valid targets return;
+  * joint state invalid (unknown/missing names, NaN, absurd values, stamps going backwards):
+    ZERO TORQUE for that message, since no feedback law can be evaluated on it.
+Each cause is logged once per episode of trouble. Torques are always finite and within
++-TORQUE_LIMIT_NM.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import torch
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Header
+
+from actuator_net.base import Actuator, IdealPD
+from anymal_sim import constants as C
+from anymal_sim import lockstep as L
+from anymal_sim.ros_common import (
+    CountedPublisher,
+    RawTemplate,
+    StartupError,
+    declare_params,
+    latched_qos,
+    published_counts,
+    reliable_qos,
+    spin_node,
+    stamp_ns,
+    steady_clock,
+)
+from anymal_sim.safety import InputError, JointNameMap, StampGuard, TroubleTracker, check_vector
+
+MODELS = ("learned", "ideal_pd", "sea")
+
+
+def _array(values: object) -> np.ndarray:
+    """Zero-copy float64 view of a message's array.array field (empty -> size 0)."""
+    return np.frombuffer(values, dtype=np.float64) if len(values) else np.empty(0)
+
+
+def make_actuator(model: str, weights_path: str = "") -> Actuator:
+    """Build the selected model for one robot; raise StartupError with the reason if it fails."""
+    if model == "ideal_pd":
+        return IdealPD()
+    if model == "sea":
+        from actuator_net.sea import SeaActuator
+
+        return SeaActuator(1)
+    if model == "learned":
+        try:
+            from actuator_net.net import LearnedActuator
+        except ImportError as exc:
+            raise StartupError(f"learned actuator net unavailable: {exc}") from exc
+        try:
+            return LearnedActuator(1, weights=weights_path or None)
+        except FileNotFoundError as exc:
+            raise StartupError(f"actuator weights not found: {exc.filename or exc}") from exc
+        except (OSError, ValueError, KeyError, EOFError) as exc:
+            raise StartupError(
+                f"actuator weights {weights_path or '(default)'} are corrupt or incompatible: "
+                f"{type(exc).__name__}: {exc}"
+            ) from exc
+    raise StartupError(f"model must be one of {MODELS}, got {model!r}")
+
+
+class ActuatorNetNode(Node):
+    """Per-step torque server for the simulator; see the module docstring for safe states."""
+
+    def __init__(self) -> None:
+        super().__init__("actuator_net")
+        p = declare_params(
+            self,
+            {
+                "model": ("learned", "learned | ideal_pd | sea"),
+                "weights_path": ("", "learned-net .npz (empty: the shipped weights)"),
+                "mode": ("lockstep", "lockstep: wait for tick targets | realtime: latest"),
+                "target_timeout_s": (1.0, "wall time to wait for the targets of a tick"),
+                "max_target_age_s": (0.05, "targets older than this (sim s) are stale"),
+                "max_joint_pos_rad": (10.0, "|q| beyond this: invalid state"),
+                "max_joint_vel_rad_s": (100.0, "|qd| beyond this: invalid state"),
+                "max_target_offset_rad": (3.2, "|target - default| beyond this: invalid"),
+                "joint_states_topic": ("/joint_states", "sensor_msgs/JointState in"),
+                "joint_targets_topic": ("/joint_targets", "sensor_msgs/JointState in (position)"),
+                "torques_topic": ("/joint_torques", "sensor_msgs/JointState out (effort)"),
+                "reset_event_topic": ("/anymal_sim/reset_event", "std_msgs/Header in"),
+                "torch_threads": (1, "torch intra-op threads (1: no spinning workers)"),
+                "qos_depth": (1000, "history depth of the 200 Hz topics"),
+                "stats_file": ("", "write counters as JSON here at exit"),
+                "executor": ("events", "events | single"),
+            },
+        )
+        if p.mode not in ("lockstep", "realtime"):
+            raise StartupError(f"mode must be lockstep or realtime, got {p.mode!r}")
+        self.p = p
+        self.stats_file = p.stats_file
+        self.executor_kind = p.executor
+        self.lockstep = p.mode == "lockstep"
+        torch.set_num_threads(max(1, p.torch_threads))
+        self.model = make_actuator(p.model, p.weights_path)
+        self._check_model()
+        self._state_names = JointNameMap()
+        self._target_names = JointNameMap()
+        self._state_stamps = StampGuard(max_forward_ns=L.seconds_to_ns(1.0))
+        self._target_stamps = StampGuard(max_forward_ns=L.seconds_to_ns(1.0))
+        self._default = C.DEFAULT_JOINT_POS_RAD[None].copy()
+        self._targets = self._default.copy()
+        self._targets_ns: int | None = None
+        self._pending: tuple[int, np.ndarray, np.ndarray] | None = None
+        self.counters = {"torques": 0, "hold_steps": 0, "zero_steps": 0, "waits": 0}
+        self.counters.update({"timeouts": 0, "resets": 0})
+        self._compute_s = np.zeros(1 << 16)
+        log = self.get_logger()
+        self.state_trouble = TroubleTracker("joint states", log.warning, log.info, "zero torque")
+        self.target_trouble = TroubleTracker(
+            "joint targets", log.warning, log.info, "hold default pose"
+        )
+        self.pub_torques = CountedPublisher(
+            self, JointState, p.torques_topic, reliable_qos(p.qos_depth)
+        )
+        zeros = np.zeros(C.NUM_JOINTS)
+        self.raw = RawTemplate(
+            JointState(name=list(C.JOINT_NAMES), position=zeros, velocity=zeros, effort=zeros),
+            {"position": "position", "velocity": "velocity", "effort": "effort"},
+        )
+        self.create_subscription(
+            JointState, p.joint_states_topic, self._on_state, reliable_qos(p.qos_depth)
+        )
+        self.create_subscription(
+            JointState, p.joint_targets_topic, self._on_targets, reliable_qos(p.qos_depth)
+        )
+        self.create_subscription(Header, p.reset_event_topic, self._on_reset, latched_qos(10))
+        self._watchdog = self.create_timer(
+            p.target_timeout_s, self._on_watchdog, clock=steady_clock(), autostart=False
+        )
+        log.info(f"ready: model {p.model}, {p.mode}")
+
+    def _check_model(self) -> None:
+        """One call on the default pose: a model that cannot produce finite torques fails here."""
+        q = C.DEFAULT_JOINT_POS_RAD[None]
+        tau = self.model.torques(q, q, np.zeros_like(q))
+        if tau.shape != (1, C.NUM_JOINTS) or not np.all(np.isfinite(tau)):
+            raise StartupError(f"actuator model returned {tau!r} for the default pose")
+        self.model.reset(np.array([0]))
+
+    # ------------------------------------------------------------------ inputs
+    def _on_state(self, msg: JointState) -> None:
+        t_ns = stamp_ns(msg.header.stamp)
+        try:
+            if self._state_stamps.check(t_ns):  # the sim restarted: forget the old timeline
+                self._targets_ns, self._pending = None, None
+                self._target_stamps = StampGuard(max_forward_ns=L.seconds_to_ns(1.0))
+        except InputError as exc:  # a stamp we cannot answer: no output for it
+            self.state_trouble.report(str(exc), exc.kind)
+            return
+        try:
+            perm = self._state_names.permutation(msg.name)
+            n, p = C.NUM_JOINTS, self.p
+            q = check_vector(_array(msg.position), n, p.max_joint_pos_rad, "position")
+            qd = check_vector(_array(msg.velocity), n, p.max_joint_vel_rad_s, "velocity")
+        except InputError as exc:
+            self.state_trouble.report(str(exc), exc.kind)
+            self.counters["zero_steps"] += 1
+            self._publish(t_ns, np.zeros((1, C.NUM_JOINTS)), None, None)
+            return
+        self.state_trouble.clear()
+        q = self._state_names.reorder(q, perm)[None]
+        qd = self._state_names.reorder(qd, perm)[None]
+        if self._pending is not None:  # a newer state overtook a pending one: serve it first
+            self._resolve_pending()
+        tick_ns = L.policy_tick_ns(t_ns)
+        waiting_for_tick = (
+            self.lockstep
+            and L.is_policy_step(L.step_index(t_ns))
+            and (self._targets_ns is None or self._targets_ns < tick_ns)
+        )
+        if waiting_for_tick:
+            self._pending = (t_ns, q, qd)
+            self.counters["waits"] += 1
+            self._watchdog.reset()
+            return
+        self._compute(t_ns, q, qd)
+
+    def _parse_targets(self, msg: JointState) -> tuple[int, np.ndarray]:
+        t_ns = stamp_ns(msg.header.stamp)
+        latest_state = self._state_stamps.last_ns
+        if latest_state is not None and t_ns > latest_state + L.POLICY_DT_NS:
+            raise InputError(f"targets stamped {t_ns * 1e-9:.3f} s, ahead of the state", "stamp")
+        perm = self._target_names.permutation(msg.name)
+        x = check_vector(_array(msg.position), C.NUM_JOINTS, 1e6, "targets")
+        x = self._target_names.reorder(x, perm)
+        offset = np.abs(x - C.DEFAULT_JOINT_POS_RAD)
+        if np.any(offset > self.p.max_target_offset_rad):
+            raise InputError(
+                f"target {float(offset.max()):.3g} rad from the default pose "
+                f"> {self.p.max_target_offset_rad:g}",
+                "magnitude",
+            )
+        self._target_stamps.check(t_ns)
+        return t_ns, x[None]
+
+    def _on_targets(self, msg: JointState) -> None:
+        try:
+            t_ns, targets = self._parse_targets(msg)
+        except InputError as exc:
+            self.target_trouble.report(str(exc), exc.kind)
+            self._targets_ns = None  # hold until valid targets return
+            if self._pending is not None:
+                self._resolve_pending()
+            return
+        self._targets, self._targets_ns = targets, t_ns
+        if self._pending is not None and L.policy_tick_ns(self._pending[0]) <= t_ns:
+            self._resolve_pending()
+
+    def _on_reset(self, msg: Header) -> None:
+        self.model.reset(np.array([0]))
+        self.counters["resets"] += 1
+        self.get_logger().info(f"model state reset ({msg.frame_id})")
+
+    def _on_watchdog(self) -> None:
+        if self._pending is None:
+            self._watchdog.cancel()
+            return
+        self.counters["timeouts"] += 1
+        self.target_trouble.report(
+            f"no targets for t={self._pending[0] * 1e-9:.3f} s "
+            f"within {self.p.target_timeout_s:g} s",
+            "timeout",
+        )
+        self._resolve_pending()
+
+    def _resolve_pending(self) -> None:
+        self._watchdog.cancel()
+        pending, self._pending = self._pending, None
+        if pending is not None:
+            self._compute(*pending)
+
+    # ------------------------------------------------------------------ output
+    def _compute(self, t_ns: int, q: np.ndarray, qd: np.ndarray) -> None:
+        t0 = time.perf_counter()
+        age_ns = None if self._targets_ns is None else t_ns - self._targets_ns
+        if age_ns is not None and 0 <= age_ns <= L.seconds_to_ns(self.p.max_target_age_s):
+            targets = self._targets
+            self.target_trouble.clear()
+        else:
+            if age_ns is None:
+                self.target_trouble.report("no valid targets", "missing")
+            else:
+                self.target_trouble.report(f"targets {age_ns * 1e-9:+.3f} s old", "stale")
+            targets = self._default
+            self.counters["hold_steps"] += 1
+        tau = self.model.torques(targets, q, qd)
+        tau = np.clip(np.nan_to_num(tau, nan=0.0), -C.TORQUE_LIMIT_NM, C.TORQUE_LIMIT_NM)
+        self._publish(t_ns, tau, q, qd)
+        n = self.counters["torques"]
+        self._compute_s[n % self._compute_s.size] = time.perf_counter() - t0
+
+    def _publish(self, t_ns: int, tau: np.ndarray, q: np.ndarray | None, qd: np.ndarray | None):
+        """Torques in effort; position/velocity echo the state they answer (never empty)."""
+        raw = self.raw
+        raw.set_stamp(max(t_ns, 0))
+        raw.views["position"][:] = 0.0 if q is None else q[0]
+        raw.views["velocity"][:] = 0.0 if qd is None else qd[0]
+        raw.views["effort"][:] = tau[0]
+        self.pub_torques.publish(raw.data())
+        self.counters["torques"] += 1
+
+    def stats(self) -> dict[str, object]:
+        n = min(self.counters["torques"], self._compute_s.size)
+        ms = self._compute_s[:n] * 1e3
+        return {
+            "node": self.get_name(),
+            "model": self.p.model,
+            "published": published_counts(self.pub_torques),
+            "counters": dict(self.counters),
+            "compute_ms_p50": float(np.percentile(ms, 50)) if n else None,
+            "compute_ms_p99": float(np.percentile(ms, 99)) if n else None,
+            "state_input": self.state_trouble.stats(),
+            "target_input": self.target_trouble.stats(),
+        }
+
+
+def main(args: list[str] | None = None) -> None:
+    """Run the actuator node until Ctrl-C; exit code 2 if the model cannot be loaded."""
+    raise SystemExit(spin_node(ActuatorNetNode, args))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,359 @@
+"""`anymal_analyze BAG`: the slip-test summary recomputed from a recorded bag (ROS-free).
+
+Everything comes from the bag: joint states, odometry, contacts, joint targets, /cmd_vel, the
+friction actually applied by the sim (or the terrain manager's schedule) and reset events.
+Per policy step (20 ms) it rebuilds what the training env would have scored, with the training
+reward kernels (`rl2_controller.rewards.reward_terms`), so "return" is on the thesis's scale.
+Per friction segment it reports the mean velocity-tracking error, falls, foot-slip distance,
+return, and the adaptation time after the change: the time from the change to the start of the
+first `window_s` window whose mean tracking error is below `threshold_m_s`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections import defaultdict
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from rosbags.highlevel import AnyReader
+from rosbags.typesys import Stores, get_typestore
+
+from anymal_sim import constants as C
+from anymal_sim import lockstep as L
+from rl2_controller import rewards as rew
+
+ADAPT_THRESHOLD_M_S = 0.25
+ADAPT_WINDOW_S = 0.5
+TOPICS = {
+    "joint_states": "/joint_states",
+    "odom": "/odom",
+    "contacts": "/contacts",
+    "targets": "/joint_targets",
+    "cmd_vel": "/cmd_vel",
+    "applied_friction": "/anymal_sim/applied_friction",
+    "friction": "/friction",
+    "reset_event": "/anymal_sim/reset_event",
+}
+
+
+@dataclass
+class BagData:
+    """Per-topic arrays in sim-time order (stamps in ns)."""
+
+    counts: dict[str, int] = field(default_factory=dict)
+    state_ns: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    q: np.ndarray = field(default_factory=lambda: np.zeros((0, 12)))
+    qd: np.ndarray = field(default_factory=lambda: np.zeros((0, 12)))
+    tau: np.ndarray = field(default_factory=lambda: np.zeros((0, 12)))
+    odom_ns: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    pos_w: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    lin_vel_b: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    ang_vel_b: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    contacts: np.ndarray = field(default_factory=lambda: np.zeros((0, 12)))
+    target_ns: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    targets: np.ndarray = field(default_factory=lambda: np.zeros((0, 12)))
+    cmd: list[tuple[int, np.ndarray]] = field(default_factory=list)
+    friction: list[tuple[int, float, float, float]] = field(default_factory=list)
+    resets: list[tuple[int, str]] = field(default_factory=list)
+
+
+def _deserialize(reader: AnyReader, raw: bytes, msgtype: str) -> object:
+    """Deserialize; tolerate the trailing pad bytes some CDR writers add (rosbags is strict)."""
+    try:
+        return reader.deserialize(raw, msgtype)
+    except Exception:
+        for cut in (4, 8):
+            try:
+                return reader.deserialize(raw[:-cut], msgtype)
+            except Exception:
+                continue
+        raise
+
+
+def _ns(stamp: object) -> int:
+    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
+
+
+def _joint_order(names: list[str]) -> np.ndarray:
+    index = {n: i for i, n in enumerate(names)}
+    return np.array([index[n] for n in C.JOINT_NAMES])
+
+
+def read_bag(path: str | Path) -> BagData:
+    """Load the topics the summary needs (any bag with these standard types works)."""
+    data = BagData()
+    rows: dict[str, list] = defaultdict(list)
+    with AnyReader([Path(path)], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as reader:
+        for conn in reader.connections:
+            data.counts[conn.topic] = data.counts.get(conn.topic, 0) + conn.msgcount
+        wanted = {v: k for k, v in TOPICS.items()}
+        conns = [c for c in reader.connections if c.topic in wanted]
+        for conn, _t, raw in reader.messages(connections=conns):
+            kind = wanted[conn.topic]
+            msg = _deserialize(reader, raw, conn.msgtype)
+            rows[kind].append(msg)
+    for msg in rows["joint_states"]:
+        order = _joint_order(list(msg.name))
+        rows["_state"].append((_ns(msg.header.stamp), msg.position[order], msg.velocity[order],
+                               msg.effort[order]))  # fmt: skip
+    rows["_state"].sort(key=lambda r: r[0])
+    if rows["_state"]:
+        data.state_ns = np.array([r[0] for r in rows["_state"]], dtype=np.int64)
+        data.q, data.qd, data.tau = (np.array([r[i] for r in rows["_state"]]) for i in (1, 2, 3))
+    odom = sorted(rows["odom"], key=lambda m: _ns(m.header.stamp))
+    if odom:
+        data.odom_ns = np.array([_ns(m.header.stamp) for m in odom], dtype=np.int64)
+        data.pos_w = np.array([[p.x, p.y, p.z] for p in (m.pose.pose.position for m in odom)])
+        tw = [m.twist.twist for m in odom]
+        data.lin_vel_b = np.array([[t.linear.x, t.linear.y, t.linear.z] for t in tw])
+        data.ang_vel_b = np.array([[t.angular.x, t.angular.y, t.angular.z] for t in tw])
+    if rows["contacts"]:  # no stamp: one message per physics step, in order
+        data.contacts = np.array([np.asarray(m.data, dtype=np.float64) for m in rows["contacts"]])
+    tg = []
+    for m in rows["targets"]:
+        order = _joint_order(list(m.name))
+        tg.append((_ns(m.header.stamp), m.position[order]))
+    tg.sort(key=lambda r: r[0])
+    if tg:
+        data.target_ns = np.array([r[0] for r in tg], dtype=np.int64)
+        data.targets = np.array([r[1] for r in tg])
+    for m in rows["cmd_vel"]:
+        tw = m.twist if hasattr(m, "twist") else m
+        stamp = _ns(m.header.stamp) if hasattr(m, "header") else 0
+        data.cmd.append((stamp, np.array([tw.linear.x, tw.linear.y, tw.angular.z])))
+    friction_rows = rows["applied_friction"] or rows["friction"]
+    for m in friction_rows:
+        s, d, mu, t_s = (float(v) for v in np.asarray(m.data)[:4])
+        data.friction.append((L.snap_up_to_policy_grid_ns(L.seconds_to_ns(t_s)), s, d, mu))
+    data.friction = sorted(dict((r[0], r) for r in data.friction).values())
+    data.resets = sorted((_ns(m.stamp), m.frame_id) for m in rows["reset_event"])
+    return data
+
+
+def _queue_value(entries: list[tuple[int, object]], t_ns: int, default: object) -> object:
+    value = default
+    for stamp, v in entries:
+        if stamp <= t_ns + L.GRID_TOLERANCE_NS:
+            value = v
+    return value
+
+
+@dataclass
+class StepSeries:
+    """Policy-rate series: index i is the step from tick t_i to tick t_i + 20 ms."""
+
+    t_s: np.ndarray
+    command: np.ndarray
+    lin_vel_b: np.ndarray
+    ang_vel_b: np.ndarray
+    lin_err: np.ndarray
+    reward: np.ndarray
+    terms: dict[str, np.ndarray]
+
+
+def policy_steps(data: BagData, weights: rew.RewardWeights | None = None) -> StepSeries:
+    """Re-score the run step by step exactly like `LocomotionEnv.step` (thesis-scale reward)."""
+    weights = weights or rew.RewardWeights()
+    if data.state_ns.size == 0 or data.odom_ns.size == 0:
+        raise ValueError("bag has no joint states or odometry")
+    state_k = {int(L.step_index(t)): i for i, t in enumerate(data.state_ns)}
+    odom_k = {int(L.step_index(t)): i for i, t in enumerate(data.odom_ns)}
+    target_k = {int(L.step_index(t)): i for i, t in enumerate(data.target_ns)}
+    contacts_ok = data.contacts.shape[0] == data.state_ns.size
+    reset_k = {int(L.step_index(t)) for t, _ in data.resets}
+    first = int(L.step_index(int(data.state_ns[0])))
+    first += (-first) % C.DECIMATION
+    last = int(L.step_index(int(data.state_ns[-1])))
+    feet = rew.FeetAirTime(1)
+    dt = C.POLICY_DT_S
+    last_action = np.zeros((1, 12))
+    rows: dict[str, list] = defaultdict(list)
+    for k in range(first, last - C.DECIMATION + 1, C.DECIMATION):
+        k1 = k + C.DECIMATION
+        if k not in state_k or k1 not in state_k or k1 not in odom_k:
+            continue
+        t_ns = L.step_stamp_ns(k)
+        command = np.asarray(_queue_value(data.cmd, t_ns, np.zeros(3)))[None]
+        if k in target_k:
+            action = (data.targets[target_k[k]] - C.DEFAULT_JOINT_POS_RAD) / C.ACTION_SCALE
+        else:
+            action = np.zeros(12)
+        action = action[None]
+        i0, i1, o1 = state_k[k], state_k[k1], odom_k[k1]
+        v, w = data.lin_vel_b[o1][None], data.ang_vel_b[o1][None]
+        joint_acc = ((data.qd[i1] - data.qd[i0]) / dt)[None]
+        if contacts_ok:
+            row = data.contacts[i1]
+            in_contact = (row[0:4] > C.CONTACT_FORCE_THRESHOLD_N)[None]
+            thighs = (row[8:12] > 0.5)[None]
+        else:
+            in_contact = np.zeros((1, 4), dtype=bool)
+            thighs = np.zeros((1, 4), dtype=bool)
+        first_contact, last_air = feet.update(in_contact, dt)
+        terms = rew.reward_terms(
+            weights, command, v, w, data.tau[i1][None], joint_acc, action, last_action,
+            first_contact, last_air, thighs, dt,
+        )  # fmt: skip
+        rows["t"].append(t_ns * 1e-9)
+        rows["cmd"].append(command[0])
+        rows["v"].append(v[0])
+        rows["w"].append(w[0])
+        rows["err"].append(float(np.linalg.norm(command[0, :2] - v[0, :2])))
+        rows["reward"].append(float(sum(x[0] for x in terms.values())))
+        for name, x in terms.items():
+            rows[f"term/{name}"].append(float(x[0]))
+        last_action = action
+        if k1 in reset_k:  # a new episode starts at k1: fresh timers and no last action
+            feet.reset(np.array([0]))
+            last_action = np.zeros((1, 12))
+    terms_out = {k[5:]: np.array(v) for k, v in rows.items() if k.startswith("term/")}
+    return StepSeries(
+        np.array(rows["t"]), np.array(rows["cmd"]).reshape(-1, 3),
+        np.array(rows["v"]).reshape(-1, 3), np.array(rows["w"]).reshape(-1, 3),
+        np.array(rows["err"]), np.array(rows["reward"]), terms_out,
+    )  # fmt: skip
+
+
+def adaptation_time_s(
+    t_s: np.ndarray,
+    err: np.ndarray,
+    start_s: float,
+    end_s: float,
+    threshold: float,
+    window_s: float,
+) -> float | None:
+    """Time from `start_s` to the first full `window_s` window with mean error < `threshold`.
+
+    Only samples inside [start_s, end_s) count; None if the segment has no such window.
+    """
+    sel = (t_s >= start_s - 1e-9) & (t_s < end_s - 1e-9)
+    ts, es = t_s[sel], err[sel]
+    n = max(1, round(window_s / C.POLICY_DT_S))
+    if es.size < n:
+        return None
+    means = np.convolve(es, np.ones(n) / n, mode="valid")
+    good = np.nonzero(means < threshold)[0]
+    return None if good.size == 0 else float(ts[good[0]] - start_s)
+
+
+def summarize(
+    data: BagData,
+    threshold_m_s: float = ADAPT_THRESHOLD_M_S,
+    window_s: float = ADAPT_WINDOW_S,
+) -> dict[str, object]:
+    """The slip-test summary: totals plus one row per friction segment."""
+    steps = policy_steps(data)
+    end_s = float(data.state_ns[-1]) * 1e-9
+    changes = data.friction or [(0, float("nan"), float("nan"), float("nan"))]
+    slip_t = data.state_ns * 1e-9
+    slip = data.contacts[:, 4:8].sum(axis=1) * C.PHYSICS_DT_S if data.contacts.size else None
+    if slip is not None and slip.size != slip_t.size:
+        slip = None
+    falls = [t * 1e-9 for t, reason in data.resets if reason in ("fall", "diverged")]
+    segments = []
+    for j, (t_ns, static, dynamic, mu) in enumerate(changes):
+        start = t_ns * 1e-9
+        stop = changes[j + 1][0] * 1e-9 if j + 1 < len(changes) else end_s
+        if stop <= start:
+            continue
+        sel = (steps.t_s >= start - 1e-9) & (steps.t_s < stop - 1e-9)
+        seg_return = float(steps.reward[sel].sum())
+        duration = stop - start
+        adapt = adaptation_time_s(steps.t_s, steps.lin_err, start, stop, threshold_m_s, window_s)
+        segments.append(
+            {
+                "start_s": round(start, 3),
+                "end_s": round(stop, 3),
+                "static": static,
+                "dynamic": dynamic,
+                "mujoco_mu": mu,
+                "mean_tracking_error_m_s": float(steps.lin_err[sel].mean()) if sel.any() else None,
+                "falls": sum(1 for f in falls if start <= f < stop),
+                "foot_slip_m": None
+                if slip is None
+                else float(slip[(slip_t >= start) & (slip_t < stop)].sum()),
+                "return": seg_return,
+                "return_per_20s": seg_return * C.EPISODE_LENGTH_S / duration,
+                "adaptation_time_s": None if j == 0 else adapt,
+            }
+        )
+    total_return = float(steps.reward.sum())
+    return {
+        "sim_s": end_s,
+        "policy_steps": int(steps.t_s.size),
+        "return": total_return,
+        "return_per_20s": total_return
+        * C.EPISODE_LENGTH_S
+        / max(steps.t_s.size * C.POLICY_DT_S, 1e-9),
+        "mean_tracking_error_m_s": float(steps.lin_err.mean()) if steps.lin_err.size else None,
+        "falls": len(falls),
+        "foot_slip_m": None if slip is None else float(slip.sum()),
+        "final_base_pos_w": [float(v) for v in data.pos_w[-1]],
+        "adaptation": {"threshold_m_s": threshold_m_s, "window_s": window_s},
+        "segments": segments,
+        "recorded": dict(sorted(data.counts.items())),
+    }
+
+
+def format_summary(summary: dict[str, object]) -> str:
+    """A fixed-width table, one line per friction segment."""
+    head = (
+        f"{'segment [s]':>15} {'mu_s':>5} {'mu_d':>5} {'mu':>5} {'err m/s':>8} {'falls':>5} "
+        f"{'slip m':>7} {'return':>7} {'/20s':>6} {'adapt s':>8}"
+    )
+    lines = [head, "-" * len(head)]
+    for s in summary["segments"]:
+        adapt = s["adaptation_time_s"]
+        adapt_txt = (
+            "-"
+            if s is summary["segments"][0]
+            else ("not rec." if adapt is None else f"{adapt:.2f}")
+        )
+        err = s["mean_tracking_error_m_s"]
+        slip = s["foot_slip_m"]
+        lines.append(
+            f"{s['start_s']:6.2f}-{s['end_s']:6.2f}  {s['static']:5.2f} {s['dynamic']:5.2f} "
+            f"{s['mujoco_mu']:5.2f} {err if err is not None else float('nan'):8.3f} "
+            f"{s['falls']:5d} {slip if slip is not None else float('nan'):7.2f} "
+            f"{s['return']:7.2f} {s['return_per_20s']:6.2f} {adapt_txt:>8}"
+        )
+    lines.append(
+        f"total {summary['sim_s']:.1f} s: return {summary['return']:.2f} "
+        f"({summary['return_per_20s']:.2f} per 20 s, thesis scale), tracking error "
+        f"{summary['mean_tracking_error_m_s']:.3f} m/s, {summary['falls']} falls, "
+        f"foot slip {summary['foot_slip_m'] or 0:.2f} m"
+    )
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """CLI: print the summary of BAG (and its JSON with --json)."""
+    ap = argparse.ArgumentParser(prog="anymal_analyze", description=__doc__.splitlines()[0])
+    ap.add_argument("bag", type=Path, help="rosbag2 directory (MCAP or sqlite3)")
+    ap.add_argument("--threshold", type=float, default=ADAPT_THRESHOLD_M_S)
+    ap.add_argument("--window", type=float, default=ADAPT_WINDOW_S)
+    ap.add_argument("--json", type=Path, help="also write the summary JSON here")
+    ap.add_argument("--plot", type=Path, help="also write the PNG plot here")
+    a = ap.parse_args(argv)
+    try:
+        data = read_bag(a.bag)
+        summary = summarize(data, a.threshold, a.window)
+    except (OSError, ValueError) as exc:
+        print(f"anymal_analyze: {a.bag}: {exc}", file=sys.stderr)
+        return 1
+    print(format_summary(summary))
+    if a.json:
+        a.json.write_text(json.dumps(summary, indent=1))
+    if a.plot:
+        from anymal_bringup.plot import plot_run
+
+        plot_run(data, summary, a.plot)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

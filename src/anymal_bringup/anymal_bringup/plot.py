@@ -1,0 +1,69 @@
+"""The slip-test figure: commanded vs actual velocity with friction shading, and foot slip."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from anymal_bringup.analyze import BagData, policy_steps  # noqa: E402
+from anymal_sim import constants as C  # noqa: E402
+
+
+def _shade(ax: plt.Axes, summary: dict, label: bool = False) -> None:
+    cmap = plt.get_cmap("YlOrBr_r")
+    for seg in summary["segments"]:
+        mu = seg["mujoco_mu"]
+        color = cmap(min(max(mu, 0.0), 1.0) * 0.8) if np.isfinite(mu) else "0.9"
+        ax.axvspan(seg["start_s"], seg["end_s"], color=color, alpha=0.35, lw=0)
+        if label:
+            ax.text(
+                seg["start_s"] + 0.1, 1.0, f"mu {mu:.2f}", transform=ax.get_xaxis_transform(),
+                va="top", fontsize=7,
+            )  # fmt: skip
+
+
+def plot_run(data: BagData, summary: dict, path: str | Path) -> Path:
+    """Write the PNG: vx, vy, wz (commanded dashed, actual solid), tracking error, foot slip."""
+    steps = policy_steps(data)
+    fig, axes = plt.subplots(4, 1, figsize=(11, 9), sharex=True, constrained_layout=True)
+    labels = (("v_x [m/s]", 0, steps.lin_vel_b), ("v_y [m/s]", 1, steps.lin_vel_b))
+    for ax, (name, i, actual) in zip(axes[:2], labels):
+        _shade(ax, summary, label=(i == 0))
+        ax.plot(steps.t_s, steps.command[:, i], "k--", lw=1.2, label="command")
+        ax.plot(steps.t_s, actual[:, i], "C0", lw=1.0, label="actual (odometry)")
+        ax.set_ylabel(name)
+    axes[0].legend(loc="lower right", fontsize=8)
+    ax = axes[2]
+    _shade(ax, summary)
+    ax.plot(steps.t_s, steps.command[:, 2], "k--", lw=1.2)
+    ax.plot(steps.t_s, steps.ang_vel_b[:, 2], "C2", lw=1.0)
+    ax.set_ylabel("w_z [rad/s]")
+    ax = axes[3]
+    _shade(ax, summary)
+    if data.contacts.shape[0] == data.state_ns.size and data.contacts.size:
+        t = data.state_ns * 1e-9
+        slip = data.contacts[:, 4:8]
+        for j, foot in enumerate(C.FOOT_NAMES):
+            ax.plot(t, slip[:, j], lw=0.6, label=foot)
+        ax2 = ax.twinx()
+        ax2.plot(t, np.cumsum(slip.sum(axis=1)) * C.PHYSICS_DT_S, "k", lw=1.2)
+        ax2.set_ylabel("cumulative slip [m]")
+        ax.legend(loc="upper left", fontsize=7, ncol=4)
+    ax.set_ylabel("foot slip speed [m/s]")
+    ax.set_xlabel("sim time [s]")
+    for t_fall in (t * 1e-9 for t, r in data.resets if r in ("fall", "diverged")):
+        for a in axes:
+            a.axvline(t_fall, color="r", lw=1.0)
+    fig.suptitle(
+        f"slip test: return {summary['return']:.2f} ({summary['return_per_20s']:.2f} / 20 s), "
+        f"tracking error {summary['mean_tracking_error_m_s']:.3f} m/s, {summary['falls']} falls"
+    )
+    path = Path(path)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path

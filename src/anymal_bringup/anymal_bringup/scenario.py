@@ -1,0 +1,95 @@
+"""Slip-test scenarios: duration, a /cmd_vel schedule and a friction condition (ROS-free).
+
+A scenario is the whole input of a run. The ROS launcher plays it (TwistStamped commands valid
+from their stamp, the terrain manager's friction schedule) and the sim-to-sim check feeds the
+very same schedules to the training env, so the two runs see identical inputs.
+YAML form (every key optional):
+
+    duration_s: 30
+    friction: RI          # 0.0 | 0.1 | 0.5 | 1.0 | RR | RI | path/to/friction_schedule.yaml
+    seed: 0
+    cmd_vel:              # [time_s, vx, vy, wz], piecewise constant
+      - [0.0, 0.0, 0.0, 0.0]
+      - [1.0, 0.6, 0.0, 0.0]
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from anymal_sim import constants as C
+from anymal_sim import lockstep as L
+from terrain_manager.friction import normalize_condition
+from terrain_manager.timeline import FrictionChange, resolve_changes
+
+# Stand for 1 s after the drop, walk, walk and turn, walk faster.
+DEFAULT_CMD_VEL: tuple[tuple[float, float, float, float], ...] = (
+    (0.0, 0.0, 0.0, 0.0),
+    (1.0, 0.6, 0.0, 0.0),
+    (10.0, 0.4, 0.0, 0.4),
+    (20.0, 0.8, 0.0, 0.0),
+)
+
+
+@dataclass(frozen=True)
+class Scenario:
+    duration_s: float = 30.0
+    friction: str = "RI"
+    seed: int = 0
+    cmd_vel: tuple[tuple[float, float, float, float], ...] = field(
+        default_factory=lambda: DEFAULT_CMD_VEL
+    )
+
+    def __post_init__(self) -> None:
+        if not self.duration_s > 0:
+            raise ValueError(f"duration_s must be > 0, got {self.duration_s}")
+        rows = [tuple(float(v) for v in row) for row in self.cmd_vel]
+        if not rows or any(len(r) != 4 for r in rows):
+            raise ValueError("cmd_vel must be a non-empty list of [time_s, vx, vy, wz]")
+        times = [r[0] for r in rows]
+        if times[0] != 0.0 or any(b <= a for a, b in zip(times, times[1:])):
+            raise ValueError(f"cmd_vel times must start at 0 and increase, got {times}")
+        if not np.all(np.isfinite(rows)):
+            raise ValueError("cmd_vel contains NaN or Inf")
+        object.__setattr__(self, "cmd_vel", tuple(rows))
+        if not Path(self.friction).suffix:
+            object.__setattr__(self, "friction", normalize_condition(self.friction))
+
+    @staticmethod
+    def from_yaml(path: str | Path) -> Scenario:
+        data = yaml.safe_load(Path(path).read_text()) or {}
+        if not isinstance(data, dict):
+            raise ValueError(f"{path}: a scenario is a mapping")
+        unknown = set(data) - {"duration_s", "friction", "seed", "cmd_vel"}
+        if unknown:
+            raise ValueError(f"{path}: unknown scenario keys {sorted(unknown)}")
+        if "cmd_vel" in data:
+            data["cmd_vel"] = tuple(tuple(r) for r in data["cmd_vel"])
+        if "friction" in data:
+            friction = str(data["friction"])
+            relative = Path(path).parent / friction
+            data["friction"] = str(relative) if relative.is_file() else friction
+        return Scenario(**data)
+
+    def with_overrides(self, **changes: object) -> Scenario:
+        return replace(self, **{k: v for k, v in changes.items() if v is not None})
+
+    # ------------------------------------------------------------------ schedules
+    def command_at_ns(self, t_ns: int) -> np.ndarray:
+        """(vx, vy, wz) in force at sim time t_ns (same rule as the controller's queue)."""
+        cmd = np.zeros(3)
+        for t_s, vx, vy, wz in self.cmd_vel:
+            if L.seconds_to_ns(t_s) <= t_ns + L.GRID_TOLERANCE_NS:
+                cmd = np.array([vx, vy, wz])
+        return cmd
+
+    def friction_changes(self) -> list[FrictionChange]:
+        return resolve_changes(self.friction, self.duration_s, C.POLICY_DT_S, self.seed)
+
+    @property
+    def policy_steps(self) -> int:
+        return round(self.duration_s / C.POLICY_DT_S)

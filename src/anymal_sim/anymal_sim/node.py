@@ -1,0 +1,468 @@
+"""anymal_sim node: steps the MuJoCo world (BatchWorld, N = 1) and publishes its sensors.
+
+Lockstep (default): after publishing the state of physics step k (stamp t_k) the node waits for
+/joint_torques stamped t_k, applies them for one 5 ms step and publishes step k+1 - the training
+loop, one message hop per substep. A late (lockstep_timeout_s of wall time) or invalid torque
+message puts the step in the safe state instead (`safe_torque`: hold the default pose with the
+training PD gains, or zero torque), counted and logged once per episode of trouble.
+Real-time mode steps on a wall timer at 200 Hz x real_time_factor with the latest torques.
+Friction changes (/friction, stamped with their effective time) and falls (base contact -> reset)
+are handled on policy boundaries only, exactly where the training env handles them.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+from nav_msgs.msg import Odometry
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import Imu, JointState
+from std_msgs.msg import Float64MultiArray, Header, MultiArrayDimension
+from std_srvs.srv import Trigger
+
+from anymal_sim import constants as C
+from anymal_sim import lockstep as L
+from anymal_sim.batch_world import BatchWorld
+from anymal_sim.randomize import ResetRandomization, sample_reset_state
+from anymal_sim.ros_common import (
+    CountedPublisher,
+    RawTemplate,
+    StartupError,
+    declare_params,
+    latched_qos,
+    published_counts,
+    reliable_qos,
+    set_stamp,
+    spin_node,
+    stamp_ns,
+    steady_clock,
+)
+from anymal_sim.safety import InputError, JointNameMap, TroubleTracker, check_vector
+
+XYZW = [1, 2, 3, 0]  # wxyz (MuJoCo) -> xyzw (geometry_msgs/Quaternion) index order
+CONTACT_ROWS = ("foot_normal_force_n", "foot_slip_speed_m_s", "thigh_contact")
+FRICTION_FIELDS = ("static", "dynamic", "mujoco_mu", "effective_time_s")
+
+
+def _xyz(prefix: str, axes: str = "xyz") -> list[str]:
+    return [f"{prefix}.{a}" for a in axes]
+
+
+def contacts_layout() -> list[MultiArrayDimension]:
+    """(3 x 4) row-major: rows CONTACT_ROWS, columns the legs LF, RF, LH, RH."""
+    n = len(C.LEG_NAMES)
+    return [
+        MultiArrayDimension(label=",".join(CONTACT_ROWS), size=len(CONTACT_ROWS), stride=3 * n),
+        MultiArrayDimension(label=",".join(C.FOOT_NAMES), size=n, stride=n),
+    ]
+
+
+def friction_layout() -> list[MultiArrayDimension]:
+    return [MultiArrayDimension(label=",".join(FRICTION_FIELDS), size=4, stride=4)]
+
+
+class AnymalSimNode(Node):
+    """The simulated ANYmal C; see the module docstring for the stepping protocol."""
+
+    def __init__(self) -> None:
+        super().__init__("anymal_sim")
+        p = declare_params(
+            self,
+            {
+                "mode": ("lockstep", "lockstep | realtime"),
+                "real_time_factor": (1.0, "realtime mode: sim seconds per wall second"),
+                "duration_s": (0.0, "stop stepping at this sim time (0 = never)"),
+                "autostart": (True, "start when peers are up (else wait for ~/start)"),
+                "min_state_subscribers": (1, "autostart waits for this many state readers"),
+                "start_timeout_s": (30.0, "autostart anyway after this wall time"),
+                "settle_s": (0.3, "wall time between 'peers up' and step 0 (DDS matching)"),
+                "lockstep_timeout_s": (2.0, "wall time to wait for the torques of a step"),
+                "first_step_timeout_s": (10.0, "the same for step 0 (peers warming up)"),
+                "max_torque_age_s": (0.02, "realtime: older torques are stale (sim s)"),
+                "safe_torque": ("hold", "late/invalid torques: hold (default-pose PD) | zero"),
+                "absurd_torque_nm": (1000.0, "torques beyond this are invalid; up to it: clip"),
+                "auto_reset_on_fall": (True, "reset the robot on base contact (a fall)"),
+                "initial_friction": (1.0, "ground coefficient until /friction says otherwise"),
+                "clock_every_n_steps": (4, "publish /clock every n physics steps (4: 50 Hz)"),
+                "seed": (0, "reset randomization seed (reset_randomization only)"),
+                "reset_randomization": (False, "randomize resets like training (else default)"),
+                "joint_states_topic": ("/joint_states", "sensor_msgs/JointState out"),
+                "imu_topic": ("/imu", "sensor_msgs/Imu out"),
+                "odom_topic": ("/odom", "nav_msgs/Odometry out (state-estimator stand-in)"),
+                "contacts_topic": ("/contacts", "std_msgs/Float64MultiArray out (3 x 4)"),
+                "torques_topic": ("/joint_torques", "sensor_msgs/JointState in (effort)"),
+                "friction_topic": ("/friction", "std_msgs/Float64MultiArray in (latched)"),
+                "applied_friction_topic": ("~/applied_friction", "friction in force (latched)"),
+                "reset_event_topic": ("~/reset_event", "std_msgs/Header: stamp, reason"),
+                "qos_depth": (1000, "history depth of the 200 Hz topics"),
+                "latched_depth": (10, "history depth of latched topics"),
+                "stats_file": ("", "write counters as JSON here at exit"),
+                "executor": ("events", "events | single"),
+            },
+        )
+        if p.mode not in ("lockstep", "realtime"):
+            raise StartupError(f"mode must be lockstep or realtime, got {p.mode!r}")
+        if p.safe_torque not in ("hold", "zero"):
+            raise StartupError(f"safe_torque must be hold or zero, got {p.safe_torque!r}")
+        if not p.real_time_factor > 0 or p.clock_every_n_steps < 1:
+            raise StartupError("real_time_factor must be > 0 and clock_every_n_steps >= 1")
+        self.p = p
+        self.stats_file = p.stats_file
+        self.executor_kind = p.executor
+        self.lockstep = p.mode == "lockstep"
+        self.rng = np.random.default_rng(p.seed)
+        self.world = BatchWorld(1, nthread=0)
+        self.world.set_torque_mode()
+        self._reset_world()
+        self.world.set_ground_friction([0], p.initial_friction)
+        self.friction = (p.initial_friction, p.initial_friction, p.initial_friction)
+        self.step = 0
+        self.end_step = round(p.duration_s / C.PHYSICS_DT_S) if p.duration_s > 0 else -1
+        self.started = False
+        self.done = False
+        self._reset_reason: str | None = None
+        self._names = JointNameMap()
+        self._friction_queue: L.StampedQueue[tuple[float, float, float]] = L.StampedQueue()
+        self._latest_tau: np.ndarray | None = None  # realtime mode
+        self._latest_tau_ns = -1
+        self.counters = {"steps": 0, "safe_steps": 0, "timeouts": 0, "falls": 0, "resets": 0}
+        self.counters.update({"late_torques": 0, "friction_changes": 0, "diverged": 0})
+        log = self.get_logger()
+        safe = "hold default pose (PD)" if p.safe_torque == "hold" else "zero torque"
+        self.trouble = TroubleTracker("torques", log.warning, log.info, safe)
+        self.friction_trouble = TroubleTracker("friction", log.warning, log.info, "keep current")
+
+        hot, latched = reliable_qos(p.qos_depth), latched_qos(p.latched_depth)
+        self.pub_clock = CountedPublisher(self, Clock, "/clock", hot)
+        self.pub_joints = CountedPublisher(self, JointState, p.joint_states_topic, hot)
+        self.pub_imu = CountedPublisher(self, Imu, p.imu_topic, hot)
+        self.pub_odom = CountedPublisher(self, Odometry, p.odom_topic, hot)
+        self.pub_contacts = CountedPublisher(self, Float64MultiArray, p.contacts_topic, hot)
+        self.pub_friction = CountedPublisher(
+            self, Float64MultiArray, p.applied_friction_topic, latched
+        )
+        self.pub_reset = CountedPublisher(self, Header, p.reset_event_topic, latched)
+        self._counted = (
+            self.pub_clock,
+            self.pub_joints,
+            self.pub_imu,
+            self.pub_odom,
+            self.pub_contacts,
+            self.pub_friction,
+            self.pub_reset,
+        )
+        self._init_messages()
+        self.create_subscription(JointState, p.torques_topic, self._on_torques, reliable_qos(100))
+        self.create_subscription(
+            Float64MultiArray, p.friction_topic, self._on_friction, latched_qos(p.latched_depth)
+        )
+        self.create_service(Trigger, "~/reset", self._on_reset_service)
+        self.create_service(Trigger, "~/start", self._on_start_service)
+
+        steady = steady_clock()
+        self._watchdog = self.create_timer(1.0, self._on_watchdog, clock=steady, autostart=False)
+        self._rt_timer = None
+        self._startup_wall = time.monotonic()
+        self._ready_wall: float | None = None
+        self._start_timer = self.create_timer(0.05, self._poll_start, clock=steady)
+        self._publish_friction()
+        self.wall_start = 0.0
+        self.wall_end = 0.0
+        log.info(f"ready: {p.mode}, duration {p.duration_s:g} s, safe torque {p.safe_torque}")
+
+    # ------------------------------------------------------------------ messages
+    def _init_messages(self) -> None:
+        """Serialize each 200 Hz message once; every step only patches stamps and values."""
+        zeros = np.zeros(C.NUM_JOINTS)
+        self.raw_clock = RawTemplate(Clock(), {})
+        js = JointState(name=list(C.JOINT_NAMES), position=zeros, velocity=zeros, effort=zeros)
+        self.raw_joints = RawTemplate(
+            js, {"position": "position", "velocity": "velocity", "effort": "effort"}
+        )
+        imu = Imu()
+        imu.header.frame_id = "imu_link"
+        self.raw_imu = RawTemplate(
+            imu,
+            {
+                "orientation_xyzw": _xyz("orientation", "xyzw"),
+                "angular_velocity": _xyz("angular_velocity"),
+                "linear_acceleration": _xyz("linear_acceleration"),
+            },
+        )
+        odom = Odometry()
+        odom.header.frame_id = "odom"
+        odom.child_frame_id = C.BASE_BODY
+        self.raw_odom = RawTemplate(
+            odom,
+            {
+                "position": _xyz("pose.pose.position"),
+                "orientation_xyzw": _xyz("pose.pose.orientation", "xyzw"),
+                "linear": _xyz("twist.twist.linear"),
+                "angular": _xyz("twist.twist.angular"),
+            },
+        )
+        contacts = Float64MultiArray(data=np.zeros(3 * len(C.LEG_NAMES)))
+        contacts.layout.dim = contacts_layout()
+        self.raw_contacts = RawTemplate(contacts, {"data": "data"}, stamp=False)
+        self.msg_friction = Float64MultiArray()
+        self.msg_friction.layout.dim = friction_layout()
+
+    def _publish_state(self) -> None:
+        """Publish /clock (every n steps), joint states, IMU, odometry and contacts of step k."""
+        w = self.world
+        ns = L.step_stamp_ns(self.step)
+        if self.step % self.p.clock_every_n_steps == 0:
+            self.raw_clock.set_stamp(ns)
+            self.pub_clock.publish(self.raw_clock.data())
+        raw = self.raw_joints
+        raw.set_stamp(ns)
+        raw.views["position"][:] = w.joint_pos_rad[0]
+        raw.views["velocity"][:] = w.joint_vel_rad_s[0]
+        raw.views["effort"][:] = w.joint_torque_nm[0]
+        self.pub_joints.publish(raw.data())
+        raw = self.raw_imu
+        raw.set_stamp(ns)
+        raw.views["orientation_xyzw"][:] = w.imu_quat_wxyz[0, XYZW]
+        raw.views["angular_velocity"][:] = w.imu_ang_vel_b[0]
+        raw.views["linear_acceleration"][:] = w.imu_lin_acc_b[0]
+        self.pub_imu.publish(raw.data())
+        raw = self.raw_odom
+        raw.set_stamp(ns)
+        raw.views["position"][:] = w.base_pos_w[0]
+        raw.views["orientation_xyzw"][:] = w.base_quat_wxyz[0, XYZW]
+        raw.views["linear"][:] = w.base_lin_vel_b[0]
+        raw.views["angular"][:] = w.base_ang_vel_b[0]
+        self.pub_odom.publish(raw.data())
+        data = self.raw_contacts.views["data"]
+        data[0:4] = w.foot_contact_force_n[0]
+        data[4:8] = w.foot_slip_vel_m_s[0]
+        data[8:12] = w.thigh_contacts[0]
+        self.pub_contacts.publish(self.raw_contacts.data())
+
+    def _publish_friction(self) -> None:
+        self.msg_friction.data = [*self.friction, L.step_stamp_ns(self.step) * 1e-9]
+        self.pub_friction.publish(self.msg_friction)
+
+    # ------------------------------------------------------------------ start-up
+    def _peers_ready(self) -> bool:
+        p = self.p
+        return (
+            self.count_publishers(p.torques_topic) >= 1
+            and self.count_subscribers(p.joint_states_topic) >= p.min_state_subscribers
+        )
+
+    def _poll_start(self) -> None:
+        if self.started or not self.p.autostart:
+            return
+        now = time.monotonic()
+        if self._ready_wall is None:
+            if self._peers_ready():
+                self._ready_wall = now
+            elif now - self._startup_wall > self.p.start_timeout_s:
+                self.get_logger().warning("peers not up after start_timeout_s; starting anyway")
+                self._ready_wall = now - self.p.settle_s
+        if self._ready_wall is not None and now - self._ready_wall >= self.p.settle_s:
+            self._start()
+
+    def _on_start_service(self, _req: Trigger.Request, res: Trigger.Response) -> Trigger.Response:
+        res.success = not self.started
+        res.message = "started" if not self.started else "already running"
+        if not self.started:
+            self._start()
+        return res
+
+    def _start(self) -> None:
+        self.started = True
+        self._start_timer.cancel()
+        self.wall_start = time.perf_counter()
+        self.get_logger().info(f"stepping ({self.p.mode})")
+        self._publish_state()
+        if self.lockstep:
+            self._arm_watchdog(self.p.first_step_timeout_s)
+        else:
+            period = C.PHYSICS_DT_S / self.p.real_time_factor
+            self._rt_timer = self.create_timer(period, self._on_rt_tick, clock=steady_clock())
+
+    # ------------------------------------------------------------------ inputs
+    def _parse_torques(self, msg: JointState) -> tuple[int, np.ndarray]:
+        t_ns = stamp_ns(msg.header.stamp)
+        perm = self._names.permutation(msg.name)
+        tau = np.frombuffer(msg.effort, dtype=np.float64) if len(msg.effort) else np.empty(0)
+        tau = self._names.reorder(
+            check_vector(tau, C.NUM_JOINTS, self.p.absurd_torque_nm, "effort"), perm
+        )
+        return t_ns, np.clip(tau, -C.TORQUE_LIMIT_NM, C.TORQUE_LIMIT_NM)
+
+    def _on_torques(self, msg: JointState) -> None:
+        if not self.started or self.done:
+            return
+        expected = L.step_stamp_ns(self.step)
+        try:
+            t_ns, tau = self._parse_torques(msg)
+        except InputError as exc:
+            self.trouble.report(str(exc), exc.kind)
+            if self.lockstep:  # the answer for this step is garbage: safe step now
+                self._advance(None)
+            return
+        if self.lockstep:
+            if t_ns != expected:  # an answer to an older step (after a timeout) or bogus
+                self.counters["late_torques"] += 1
+                return
+            self._advance(tau)
+            return
+        if t_ns > self._latest_tau_ns:
+            self._latest_tau, self._latest_tau_ns = tau, t_ns
+
+    def _on_friction(self, msg: Float64MultiArray) -> None:
+        try:
+            values = np.asarray(msg.data, dtype=np.float64)
+            if values.size == 3:  # no effective time: from now
+                values = np.append(values, 0.0)
+            check_vector(values, 4, 1e6, "friction")
+            static, dynamic, mu, eff_s = (float(v) for v in values)
+            if min(static, dynamic, mu, eff_s) < 0 or max(static, dynamic, mu) > 10:
+                raise InputError(f"friction values {values[:3]} outside [0, 10]", "range")
+        except InputError as exc:
+            self.friction_trouble.report(str(exc), exc.kind)
+            return
+        self.friction_trouble.clear()
+        self._friction_queue.push(
+            L.snap_up_to_policy_grid_ns(L.seconds_to_ns(eff_s)), (static, dynamic, mu)
+        )
+        if not self.started:  # before step 0: everything due at t = 0 applies now
+            self._apply_friction()
+
+    def _on_reset_service(self, _req: Trigger.Request, res: Trigger.Response) -> Trigger.Response:
+        self._reset_reason = "service"
+        res.success = True
+        res.message = "reset at the next policy boundary"
+        return res
+
+    # ------------------------------------------------------------------ stepping
+    def _safe_torques(self) -> np.ndarray:
+        if self.p.safe_torque == "zero":
+            return np.zeros(C.NUM_JOINTS)
+        w = self.world
+        tau = C.PD_KP_NM_PER_RAD * (C.DEFAULT_JOINT_POS_RAD - w.joint_pos_rad[0])
+        tau -= C.PD_KD_NM_S_PER_RAD * w.joint_vel_rad_s[0]
+        return np.clip(tau, -C.TORQUE_LIMIT_NM, C.TORQUE_LIMIT_NM)
+
+    def _arm_watchdog(self, timeout_s: float) -> None:
+        period_ns = int(timeout_s * 1e9)
+        if self._watchdog.timer_period_ns != period_ns:
+            self._watchdog.timer_period_ns = period_ns
+        self._watchdog.reset()
+
+    def _on_watchdog(self) -> None:
+        self._watchdog.cancel()
+        if self.lockstep and self.started and not self.done:
+            self.counters["timeouts"] += 1
+            self.trouble.report(
+                f"no torques for t={self.step * C.PHYSICS_DT_S:.3f} s within "
+                f"{self.p.lockstep_timeout_s:g} s",
+                "timeout",
+            )
+            self._advance(None)
+
+    def _on_rt_tick(self) -> None:
+        if self.done:
+            return
+        age_ns = L.step_stamp_ns(self.step) - self._latest_tau_ns
+        if self._latest_tau is None or age_ns > L.seconds_to_ns(self.p.max_torque_age_s):
+            self.trouble.report("torques missing or stale", "stale")
+            self._advance(None, report=False)
+        else:
+            self._advance(self._latest_tau)
+
+    def _advance(self, tau: np.ndarray | None, report: bool = True) -> None:
+        """Apply `tau` (None: the safe torque) for one physics step and publish the new state."""
+        self._watchdog.cancel()
+        if tau is None:
+            tau = self._safe_torques()
+            self.counters["safe_steps"] += 1
+        elif report:
+            self.trouble.clear()
+        if L.is_policy_step(self.step):
+            self._apply_friction()
+        self.world.step(tau[None], nstep=1)
+        self.step += 1
+        self.counters["steps"] += 1
+        if L.is_policy_step(self.step):
+            self._check_reset()
+        if self.step == self.end_step:
+            self._finish()
+        self._publish_state()
+        if self.lockstep and not self.done:
+            self._arm_watchdog(self.p.lockstep_timeout_s)
+
+    def _apply_friction(self) -> None:
+        now = L.step_stamp_ns(self.step)
+        if not self._friction_queue.due(now):
+            return
+        value = self._friction_queue.value_at(now)
+        if value is None or value == self.friction:
+            return
+        self.friction = value
+        self.world.set_ground_friction([0], value[2])
+        self.counters["friction_changes"] += 1
+        self._publish_friction()
+
+    def _check_reset(self) -> None:
+        w = self.world
+        reason = self._reset_reason
+        if w.diverged()[0]:
+            reason = "diverged"
+            self.counters["diverged"] += 1
+        elif self.p.auto_reset_on_fall and w.base_contact[0]:
+            reason = "fall"
+            self.counters["falls"] += 1
+        if reason is None:
+            return
+        self._reset_reason = None
+        self._reset_world()
+        self.counters["resets"] += 1
+        event = Header(frame_id=reason)
+        set_stamp(event.stamp, L.step_stamp_ns(self.step))
+        self.pub_reset.publish(event)
+        self.get_logger().info(f"reset ({reason}) at t={self.step * C.PHYSICS_DT_S:.2f} s")
+
+    def _reset_world(self) -> None:
+        cfg = ResetRandomization() if self.p.reset_randomization else None
+        self.world.reset(np.array([0]), **sample_reset_state(self.rng, 1, cfg))
+
+    def _finish(self) -> None:
+        self.done = True
+        self.wall_end = time.perf_counter()
+        if self._rt_timer is not None:
+            self._rt_timer.cancel()
+        wall = self.wall_end - self.wall_start
+        sim = self.step * C.PHYSICS_DT_S
+        self.get_logger().info(
+            f"done: {sim:.2f} s sim in {wall:.2f} s wall (RTF {sim / max(wall, 1e-9):.2f}), "
+            f"{self.counters['timeouts']} timeouts, {self.counters['falls']} falls"
+        )
+
+    # ------------------------------------------------------------------ stats
+    def stats(self) -> dict[str, object]:
+        end = self.wall_end or time.perf_counter()
+        return {
+            "node": self.get_name(),
+            "published": published_counts(*self._counted),
+            "sim_s": self.step * C.PHYSICS_DT_S,
+            "wall_s": end - self.wall_start if self.started else 0.0,
+            "done": self.done,
+            "counters": dict(self.counters),
+            "torque_input": self.trouble.stats(),
+            "friction_input": self.friction_trouble.stats(),
+        }
+
+
+def main(args: list[str] | None = None) -> None:
+    """Run the simulator node until Ctrl-C; exit code 2 if it cannot start."""
+    raise SystemExit(spin_node(AnymalSimNode, args))
+
+
+if __name__ == "__main__":
+    main()

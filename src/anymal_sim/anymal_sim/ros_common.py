@@ -1,0 +1,242 @@
+"""rclpy plumbing shared by the four nodes: parameters, QoS, stamps, counters, the main loop.
+
+Kept apart from the ROS-free cores. Everything on the 200 Hz path here is measured to be cheap:
+the nodes spin rclpy's C++ EventsExecutor with `spin_once` (a Python loop, so SIGINT/SIGTERM
+end it cleanly) because the Python SingleThreadedExecutor costs ~0.5 ms per message round trip
+on the 2-core target machine (docs/ROS.md, "Executor").
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import resource
+import struct
+import sys
+from collections.abc import Callable
+from pathlib import Path
+from types import SimpleNamespace
+from typing import Any
+
+import numpy as np
+import rclpy
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.clock import Clock, ClockType
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+# Exit code of a node that refuses to start (missing/corrupt/incompatible file or parameter).
+EXIT_STARTUP_ERROR = 2
+
+
+class StartupError(RuntimeError):
+    """A node cannot start; the message says why and main() exits with EXIT_STARTUP_ERROR."""
+
+
+def declare_params(node: Node, spec: dict[str, tuple[Any, str]]) -> SimpleNamespace:
+    """Declare `name: (default, description)` parameters and return their values.
+
+    Every parameter has a typed default, so a YAML value of the wrong type is refused by rcl
+    at start-up instead of misbehaving later.
+    """
+    values = {}
+    for name, (default, description) in spec.items():
+        param = node.declare_parameter(name, default, ParameterDescriptor(description=description))
+        values[name] = param.value
+    return SimpleNamespace(**values)
+
+
+def reliable_qos(depth: int) -> QoSProfile:
+    """Reliable, volatile, keep-last `depth`: the 200 Hz lockstep topics (nothing may drop)."""
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST,
+        depth=depth,
+        reliability=ReliabilityPolicy.RELIABLE,
+        durability=DurabilityPolicy.VOLATILE,
+    )
+
+
+def latched_qos(depth: int) -> QoSProfile:
+    """Reliable, transient-local: late joiners (and the recorder) get the last `depth` values."""
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST,
+        depth=depth,
+        reliability=ReliabilityPolicy.RELIABLE,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL,
+    )
+
+
+def steady_clock() -> Clock:
+    """Wall-clock (monotonic) time for watchdogs: they must fire even when sim time stops."""
+    return Clock(clock_type=ClockType.STEADY_TIME)
+
+
+def stamp_ns(stamp: Any) -> int:
+    """builtin_interfaces/Time -> int nanoseconds."""
+    return stamp.sec * 1_000_000_000 + stamp.nanosec
+
+
+def set_stamp(stamp: Any, ns: int) -> None:
+    """Write int nanoseconds into a builtin_interfaces/Time in place."""
+    stamp.sec, stamp.nanosec = divmod(int(ns), 1_000_000_000)
+
+
+class RawTemplate:
+    """A message serialized once whose float64 fields are then patched in place.
+
+    Publishing the bytes (`Publisher.publish(bytes)`) skips rclpy's Python-to-C conversion and
+    the CDR serialization: on the 200 Hz path that halves the per-message cost. The template
+    keeps every string and sequence length of `msg` (joint names, frame ids), so only values
+    may change. Field offsets are found by serializing sentinel values, never hard-coded.
+
+    Args:
+        msg: the message to serialize (its strings and array lengths are kept).
+        fields: name -> attribute path of a float64 array ("position") or a list of scalar
+            attribute paths that lie consecutively in the CDR ("pose.pose.position.x", ...).
+        stamp: the message starts with a Header (or is a Clock): expose `set_stamp`.
+
+    """
+
+    _STAMP = struct.Struct("<iI")
+
+    def __init__(self, msg: Any, fields: dict[str, str | list[str]], stamp: bool = True) -> None:
+        from rclpy.serialization import serialize_message
+
+        sentinels: dict[str, list[float]] = {}
+        k = 0
+        for name, path in fields.items():
+            n = len(_get(msg, path)) if isinstance(path, str) else len(path)
+            values = [1.2345678901234567e300 * (1.0 + 1e-6 * (k + i)) for i in range(n)]
+            k += n
+            sentinels[name] = values
+            if isinstance(path, str):
+                _set(msg, path, values)
+            else:
+                for p, v in zip(path, values):
+                    _set(msg, p, v)
+        self.buffer = bytearray(serialize_message(msg))
+        self.views: dict[str, np.ndarray] = {}
+        for name, values in sentinels.items():
+            packed = struct.pack(f"<{len(values)}d", *values)
+            offset = self.buffer.find(packed)
+            if offset < 0 or self.buffer.find(packed, offset + 1) >= 0:
+                raise RuntimeError(f"cannot locate field {name} in the serialized template")
+            view = np.frombuffer(self.buffer, dtype=np.float64, count=len(values), offset=offset)
+            view[:] = 0.0
+            self.views[name] = view
+        self._stamped = stamp
+
+    def set_stamp(self, ns: int) -> None:
+        sec, nanosec = divmod(int(ns), 1_000_000_000)
+        self._STAMP.pack_into(self.buffer, 4, sec, nanosec)
+
+    def data(self) -> bytes:
+        return bytes(self.buffer)
+
+
+def _get(obj: Any, path: str) -> Any:
+    for part in path.split("."):
+        obj = getattr(obj, part)
+    return obj
+
+
+def _set(obj: Any, path: str, value: Any) -> None:
+    head, _, last = path.rpartition(".")
+    setattr(_get(obj, head) if head else obj, last, value)
+
+
+class CountedPublisher:
+    """A publisher that counts what it sent (the slip test compares this with the bag)."""
+
+    __slots__ = ("count", "publisher", "topic")
+
+    def __init__(self, node: Node, msg_type: type, topic: str, qos: QoSProfile) -> None:
+        self.publisher = node.create_publisher(msg_type, topic, qos)
+        self.topic = self.publisher.topic_name
+        self.count = 0
+
+    def publish(self, msg: Any) -> None:
+        """Publish a message object or its serialized bytes (see RawTemplate)."""
+        self.publisher.publish(msg)
+        self.count += 1
+
+
+def published_counts(*publishers: CountedPublisher) -> dict[str, int]:
+    return {p.topic: p.count for p in publishers}
+
+
+def write_stats(path: str, stats: dict[str, Any]) -> None:
+    """Write a node's counters as JSON (atomic rename, so a reader never sees half a file)."""
+    if not path:
+        return
+    target = Path(path)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    tmp = target.with_suffix(target.suffix + ".tmp")
+    tmp.write_text(json.dumps(stats, indent=1, sort_keys=True, default=float))
+    os.replace(tmp, target)
+
+
+def make_executor(kind: str) -> Any:
+    """'events' (rclpy's C++ EventsExecutor, default) or 'single' (SingleThreadedExecutor)."""
+    if kind == "events":
+        from rclpy.experimental import EventsExecutor
+
+        return EventsExecutor()
+    if kind == "single":
+        return SingleThreadedExecutor()
+    raise StartupError(f"executor must be 'events' or 'single', got {kind!r}")
+
+
+def spin_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
+    """Init rclpy, build the node, spin until Ctrl-C/SIGTERM, write stats; return exit code.
+
+    The node may define `stats() -> dict` (written to its `stats_file` parameter at exit) and
+    `executor_kind`. A StartupError (or a bad parameter) is logged as FATAL and returns
+    EXIT_STARTUP_ERROR; Ctrl-C and SIGTERM are a normal, quiet exit (code 0).
+    """
+    rclpy.init(args=args if args is not None else sys.argv)
+    node: Node | None = None
+    code = 0
+    cpu_ready = 0.0
+    try:
+        node = factory()
+        cpu_ready = _cpu_s()
+        executor = make_executor(getattr(node, "executor_kind", "events"))
+        executor.add_node(node)
+        while rclpy.ok():
+            executor.spin_once(timeout_sec=0.1)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except StartupError as exc:
+        _fatal(node, factory, str(exc))
+        code = EXIT_STARTUP_ERROR
+    except Exception as exc:  # parameter type errors and the like, at start-up
+        if node is not None and getattr(node, "started", True):
+            raise
+        _fatal(node, factory, f"{type(exc).__name__}: {exc}")
+        code = EXIT_STARTUP_ERROR
+    finally:
+        if node is not None:
+            stats_fn = getattr(node, "stats", None)
+            path = getattr(node, "stats_file", "")
+            if stats_fn is not None and path:
+                cpu = _cpu_s()
+                write_stats(
+                    path, {**stats_fn(), "cpu_s": cpu, "cpu_after_startup_s": cpu - cpu_ready}
+                )
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code
+
+
+def _cpu_s() -> float:
+    """User + system CPU seconds of this process (all threads, DDS ones included)."""
+    usage = resource.getrusage(resource.RUSAGE_SELF)
+    return usage.ru_utime + usage.ru_stime
+
+
+def _fatal(node: Node | None, factory: Callable[[], Node], message: str) -> None:
+    name = node.get_name() if node is not None else getattr(factory, "__name__", "node")
+    rclpy.logging.get_logger(name).fatal(f"cannot start: {message}")
+    print(f"[FATAL] {name}: cannot start: {message}", file=sys.stderr, flush=True)

@@ -1,0 +1,32 @@
+# anymal_sim node parameters (--ros-args --params-file this.yaml). Declared defaults in node.py.
+anymal_sim:
+  ros__parameters:
+    use_sim_time: false          # this node IS the clock: it publishes /clock
+    mode: lockstep               # lockstep | realtime
+    real_time_factor: 1.0        # realtime mode only
+    duration_s: 0.0              # 0 = run until stopped
+    autostart: true              # false: wait for ~/start (the slip test starts it)
+    min_state_subscribers: 1
+    start_timeout_s: 30.0
+    settle_s: 0.3
+    lockstep_timeout_s: 2.0      # wall s; then the safe torque is applied for that step
+    first_step_timeout_s: 10.0
+    max_torque_age_s: 0.02       # realtime: torques older than this are stale
+    safe_torque: hold            # hold (default pose, Kp 80 / Kd 2) | zero
+    absurd_torque_nm: 1000.0
+    auto_reset_on_fall: true
+    initial_friction: 1.0
+    clock_every_n_steps: 4       # /clock at 50 Hz: each /clock costs every use_sim_time node ~0.1 ms
+    reset_randomization: false
+    seed: 0
+    joint_states_topic: /joint_states
+    imu_topic: /imu
+    odom_topic: /odom
+    contacts_topic: /contacts
+    torques_topic: /joint_torques
+    friction_topic: /friction
+    applied_friction_topic: ~/applied_friction
+    reset_event_topic: ~/reset_event
+    qos_depth: 1000
+    latched_depth: 10
+    executor: events

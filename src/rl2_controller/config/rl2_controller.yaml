@@ -1,0 +1,25 @@
+# rl2_controller node parameters (--ros-args --params-file this.yaml). Declared defaults in node.py.
+rl2_controller:
+  ros__parameters:
+    use_sim_time: true
+    policy_path: ""              # empty: <repo>/policies/ppo_rnn_concat_rr
+    joint_states_topic: /joint_states
+    odom_topic: /odom
+    cmd_vel_topic: /cmd_vel
+    cmd_vel_stamped: true        # TwistStamped valid from its stamp; false: Twist, latest wins
+    cmd_vel_timeout_s: 0.0       # 0 = a command holds until replaced
+    cmd_limits: [1.0, 1.0, 1.0]  # the training command range
+    absurd_cmd: 10.0
+    joint_targets_topic: /joint_targets
+    publish_hidden: false
+    hidden_topic: ~/hidden_state
+    reset_event_topic: /anymal_sim/reset_event
+    input_timeout_s: 0.5
+    max_input_age_s: 0.01
+    max_joint_pos_rad: 10.0
+    max_joint_vel_rad_s: 100.0
+    max_base_vel: 20.0
+    action_clip: 100.0
+    torch_threads: 1
+    qos_depth: 1000
+    executor: events

@@ -1,0 +1,415 @@
+"""rl2_controller node: the exported RL² policy at 50 Hz of sim time.
+
+On every policy tick (the first joint state of each 20 ms period, i.e. k % 4 == 0 in lockstep)
+it waits for the odometry with the same stamp, builds the 48-D observation with the training
+code (`observation.build_observation`), runs the policy (GRU state carried across ticks and
+episodes, RL²) and publishes joint targets = default + 0.5 * action stamped with the tick, so
+the actuator node can match them to the state. The velocity command comes from /cmd_vel as
+TwistStamped "valid from its stamp" (deterministic schedules) or plain Twist (latest wins).
+
+Safe state: on an invalid or stale input, a missing odometry (input_timeout_s of wall time) or
+a non-finite policy output, the tick publishes the DEFAULT POSE as targets (action 0; the
+actuator's PD holds it with damping) and the last action is zeroed. The policy resumes on the
+next valid tick. A missing, corrupt or incompatible policy stops the node at start-up (exit 2).
+"""
+
+from __future__ import annotations
+
+import struct
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+from geometry_msgs.msg import Twist, TwistStamped
+from nav_msgs.msg import Odometry
+from rclpy.node import Node
+from rclpy.serialization import deserialize_message
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float32MultiArray, Header, MultiArrayDimension
+
+from anymal_sim import constants as C
+from anymal_sim import lockstep as L
+from anymal_sim.batch_world import _quat_to_rotmat
+from anymal_sim.ros_common import (
+    CountedPublisher,
+    RawTemplate,
+    StartupError,
+    declare_params,
+    latched_qos,
+    published_counts,
+    reliable_qos,
+    spin_node,
+    stamp_ns,
+    steady_clock,
+)
+from anymal_sim.safety import InputError, JointNameMap, StampGuard, TroubleTracker, check_vector
+from rl2_controller.observation import PROPRIO_OBS_DIM, build_observation
+
+DEFAULT_POLICY = "ppo_rnn_concat_rr"
+
+
+_STAMP = struct.Struct("<iI")
+
+
+def raw_stamp_ns(data: bytes) -> int:
+    """Header stamp of a serialized message whose first field is std_msgs/Header."""
+    if len(data) < 12:
+        raise InputError(f"{len(data)}-byte message is too short", "malformed")
+    sec, nanosec = _STAMP.unpack_from(data, 4)
+    return sec * 1_000_000_000 + nanosec
+
+
+def _deserialize(data: bytes, msg_type: type) -> object:
+    try:
+        return deserialize_message(data, msg_type)
+    except Exception as exc:
+        raise InputError(f"cannot deserialize {msg_type.__name__}: {exc}", "malformed") from exc
+
+
+def _array(values: object) -> np.ndarray:
+    """Zero-copy float64 view of a message's array.array field (empty -> size 0)."""
+    return np.frombuffer(values, dtype=np.float64) if len(values) else np.empty(0)
+
+
+def default_policy_path() -> Path:
+    """The shipped policy: <repo>/policies/<DEFAULT_POLICY>, else share/rl2_controller/policies."""
+    candidates = [Path(__file__).resolve().parents[3] / "policies" / DEFAULT_POLICY]
+    try:
+        from ament_index_python.packages import get_package_share_directory
+
+        share = Path(get_package_share_directory("rl2_controller"))
+        candidates.append(share / "policies" / DEFAULT_POLICY)
+    except Exception:  # not installed with colcon: the source tree is the only place
+        pass
+    for path in candidates:
+        if path.exists():
+            return path
+    return candidates[0]
+
+
+def load_policy(path: str) -> object:
+    """Load and check a policy export; raise StartupError with the reason if it is unusable."""
+    try:
+        from rl2_controller.policy import DeployedPolicy, PolicyLoadError
+    except ImportError as exc:
+        raise StartupError(f"rl2_controller.policy unavailable: {exc}") from exc
+    target = Path(path) if path else default_policy_path()
+    try:
+        policy = DeployedPolicy.load(target)
+    except PolicyLoadError as exc:
+        raise StartupError(f"policy {target}: {exc}") from exc
+    except (OSError, ValueError, RuntimeError) as exc:
+        raise StartupError(f"policy {target}: {type(exc).__name__}: {exc}") from exc
+    meta = policy.metadata
+    checks = {
+        "obs_dim": (meta.get("obs_dim"), PROPRIO_OBS_DIM),
+        "action_dim": (meta.get("action_dim"), C.NUM_JOINTS),
+        "joint_names": (list(meta.get("joint_names", [])), list(C.JOINT_NAMES)),
+        "action_scale": (meta.get("action_scale"), C.ACTION_SCALE),
+        "policy_dt_s": (meta.get("policy_dt_s"), C.POLICY_DT_S),
+    }
+    for key, (got, want) in checks.items():
+        if got != want:
+            raise StartupError(f"policy {target} is incompatible: {key} = {got}, need {want}")
+    default = np.asarray(meta.get("default_joint_pos_rad", []), dtype=np.float64)
+    if default.shape != (C.NUM_JOINTS,) or not np.allclose(default, C.DEFAULT_JOINT_POS_RAD):
+        raise StartupError(f"policy {target} was trained with another default pose: {default}")
+    return policy
+
+
+class Rl2ControllerNode(Node):
+    """Observation -> policy -> joint targets at every policy tick of sim time."""
+
+    def __init__(self) -> None:
+        super().__init__("rl2_controller")
+        p = declare_params(
+            self,
+            {
+                "policy_path": ("", "policy dir or policy.pt (empty: the shipped RR policy)"),
+                "joint_states_topic": ("/joint_states", "sensor_msgs/JointState in"),
+                "odom_topic": ("/odom", "nav_msgs/Odometry in (base twist in base frame)"),
+                "cmd_vel_topic": ("/cmd_vel", "velocity command in"),
+                "cmd_vel_stamped": (True, "TwistStamped, valid from its stamp (else Twist)"),
+                "cmd_vel_timeout_s": (0.0, "zero the command if older (sim s); 0 = never"),
+                "cmd_limits": ([1.0, 1.0, 1.0], "clip |vx|, |vy|, |wz| to the training range"),
+                "absurd_cmd": (10.0, "commands beyond this are invalid (-> zero command)"),
+                "joint_targets_topic": ("/joint_targets", "sensor_msgs/JointState out"),
+                "publish_hidden": (False, "publish the GRU state (analysis)"),
+                "hidden_topic": ("~/hidden_state", "std_msgs/Float32MultiArray out"),
+                "reset_event_topic": ("/anymal_sim/reset_event", "std_msgs/Header in"),
+                "input_timeout_s": (0.5, "wall time to wait for the tick's odometry"),
+                "max_input_age_s": (0.01, "after the timeout, older odometry is stale (sim s)"),
+                "max_joint_pos_rad": (10.0, "|q| beyond this: invalid"),
+                "max_joint_vel_rad_s": (100.0, "|qd| beyond this: invalid"),
+                "max_base_vel": (20.0, "|v| (m/s) or |w| (rad/s) beyond this: invalid"),
+                "action_clip": (100.0, "clip raw actions like the training env"),
+                "torch_threads": (1, "torch intra-op threads (1: lowest latency here)"),
+                "qos_depth": (1000, "history depth of the 200 Hz topics"),
+                "stats_file": ("", "write counters as JSON here at exit"),
+                "executor": ("events", "events | single"),
+            },
+        )
+        self.p = p
+        self.stats_file = p.stats_file
+        self.executor_kind = p.executor
+        if len(p.cmd_limits) != 3 or min(p.cmd_limits) < 0:
+            raise StartupError(f"cmd_limits must be 3 values >= 0, got {p.cmd_limits}")
+        torch.set_num_threads(max(1, p.torch_threads))
+        self.policy = load_policy(p.policy_path)
+        self.carry_hidden = bool(self.policy.metadata.get("rl2_carry_hidden", True))
+        self._warm_up()
+        self._last_action = np.zeros(C.NUM_JOINTS)
+        self._last_tick = -1
+        self._state: tuple[int, np.ndarray, np.ndarray] | None = None
+        self._odom: tuple[int, bytes] | None = None  # latest odometry (stamp, raw CDR)
+        self._cmd: L.StampedQueue[np.ndarray] = L.StampedQueue(np.zeros(3))
+        self._cmd_rx_ns = 0
+        self._latest_state_ns = 0
+        self._names = JointNameMap()
+        self._state_stamps = StampGuard(max_forward_ns=L.seconds_to_ns(1.0))
+        self._odom_stamps = StampGuard(max_forward_ns=L.seconds_to_ns(1.0))
+        self._tick_ms = np.zeros(1 << 16)
+        self.counters = {"ticks": 0, "safe_ticks": 0, "timeouts": 0, "resets": 0}
+        log = self.get_logger()
+        self.trouble = TroubleTracker("controller inputs", log.warning, log.info, "default pose")
+        self.cmd_trouble = TroubleTracker("cmd_vel", log.warning, log.info, "zero command")
+
+        hot = reliable_qos(p.qos_depth)
+        self.pub_targets = CountedPublisher(self, JointState, p.joint_targets_topic, hot)
+        self.pub_hidden = (
+            CountedPublisher(self, Float32MultiArray, p.hidden_topic, hot)
+            if p.publish_hidden
+            else None
+        )
+        zeros = np.zeros(C.NUM_JOINTS)  # target velocity 0 and no feed-forward torque
+        self.raw_targets = RawTemplate(
+            JointState(name=list(C.JOINT_NAMES), position=zeros, velocity=zeros, effort=zeros),
+            {"position": "position"},
+        )
+        self.msg_hidden = Float32MultiArray()
+        self.create_subscription(JointState, p.joint_states_topic, self._on_state, hot, raw=True)
+        self.create_subscription(Odometry, p.odom_topic, self._on_odom, hot, raw=True)
+        cmd_type = TwistStamped if p.cmd_vel_stamped else Twist
+        self.create_subscription(cmd_type, p.cmd_vel_topic, self._on_cmd, latched_qos(64))
+        self.create_subscription(Header, p.reset_event_topic, self._on_reset, latched_qos(10))
+        self._watchdog = self.create_timer(
+            p.input_timeout_s, self._on_watchdog, clock=steady_clock(), autostart=False
+        )
+        meta = self.policy.metadata
+        log.info(
+            f"ready: {meta.get('algo')} trained on {meta.get('train_friction')} with "
+            f"{meta.get('actuator')} actuator, RL² carry {self.carry_hidden}"
+        )
+
+    def _warm_up(self) -> None:
+        """A few forward passes so the first real tick is not slowed by torch's lazy init."""
+        zeros = np.zeros(PROPRIO_OBS_DIM, dtype=np.float32)
+        for _ in range(5):
+            a = self.policy.act(zeros)
+            if np.asarray(a).shape != (C.NUM_JOINTS,):
+                raise StartupError(f"policy returned an action of shape {np.shape(a)}")
+        self.policy.reset()
+
+    # ------------------------------------------------------------------ inputs
+    # Joint states and odometry arrive at 200 Hz but only every 4th pair is used: both are
+    # subscribed raw, the stamp is read from the CDR bytes, and a message is deserialized and
+    # validated only when it belongs to a new policy tick.
+    def _on_state(self, data: bytes) -> None:
+        try:
+            t_ns = raw_stamp_ns(data)
+            if self._state_stamps.check(t_ns):  # the sim restarted: follow its new clock
+                self._last_tick, self._state, self._odom = -1, None, None
+        except InputError as exc:  # nothing to answer: the stamp itself is wrong
+            self.trouble.report(f"joint state: {exc}", exc.kind)
+            return
+        self._latest_state_ns = t_ns
+        if not self._is_new_tick(t_ns):
+            return
+        try:
+            msg = _deserialize(data, JointState)
+            perm = self._names.permutation(msg.name)
+            n, p = C.NUM_JOINTS, self.p
+            q = check_vector(_array(msg.position), n, p.max_joint_pos_rad, "position")
+            qd = check_vector(_array(msg.velocity), n, p.max_joint_vel_rad_s, "velocity")
+        except InputError as exc:
+            self.trouble.report(f"joint state: {exc}", exc.kind)
+            self._publish_safe(t_ns)  # answer the tick anyway, with the safe targets
+            return
+        self._state = (t_ns, self._names.reorder(q, perm), self._names.reorder(qd, perm))
+        self._try_tick()
+
+    def _is_new_tick(self, t_ns: int) -> bool:
+        return L.step_index(t_ns) // C.DECIMATION > self._last_tick
+
+    def _on_odom(self, data: bytes) -> None:
+        try:
+            t_ns = raw_stamp_ns(data)
+            if self._odom_stamps.check(t_ns):
+                self._odom = None
+        except InputError as exc:
+            self.trouble.report(f"odometry: {exc}", exc.kind)
+            return
+        self._odom = (t_ns, data)
+        if self._state is not None:
+            self._try_tick()
+
+    def _parse_odom(self, data: bytes) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        msg = _deserialize(data, Odometry)
+        tw, ori = msg.twist.twist, msg.pose.pose.orientation
+        bound = self.p.max_base_vel
+        v = check_vector(np.array([tw.linear.x, tw.linear.y, tw.linear.z]), 3, bound, "v")
+        w = check_vector(np.array([tw.angular.x, tw.angular.y, tw.angular.z]), 3, bound, "w")
+        quat = check_vector(np.array([ori.w, ori.x, ori.y, ori.z]), 4, 2.0, "orientation")
+        norm = float(np.linalg.norm(quat))
+        if abs(norm - 1.0) > 0.01:
+            raise InputError(f"orientation quaternion norm {norm:.3f}", "quaternion")
+        if abs(norm - 1.0) > 1e-9:
+            quat = quat / norm
+        return v, w, quat
+
+    def _on_cmd(self, msg: Twist | TwistStamped) -> None:
+        twist = msg.twist if isinstance(msg, TwistStamped) else msg
+        cmd = np.array([twist.linear.x, twist.linear.y, twist.angular.z])
+        try:
+            check_vector(cmd, 3, self.p.absurd_cmd, "cmd_vel")
+        except InputError as exc:
+            self.cmd_trouble.report(str(exc), exc.kind)
+            cmd = np.zeros(3)
+        else:
+            self.cmd_trouble.clear()
+            lim = np.asarray(self.p.cmd_limits)
+            cmd = np.clip(cmd, -lim, lim)
+        if isinstance(msg, TwistStamped):
+            self._cmd.push(stamp_ns(msg.header.stamp), cmd)
+        else:
+            self._cmd.push(0, cmd)
+            self._cmd_rx_ns = self._latest_state_ns
+
+    def _on_reset(self, msg: Header) -> None:
+        """A new episode: zero the last action; keep the GRU state (RL²) unless told not to."""
+        self._last_action[:] = 0.0
+        if not self.carry_hidden:
+            self.policy.reset()
+        self.counters["resets"] += 1
+        self.get_logger().info(f"episode reset ({msg.frame_id}); GRU kept: {self.carry_hidden}")
+
+    def _on_watchdog(self) -> None:
+        """The tick's odometry is late: use the latest one if fresh enough, else the safe pose."""
+        self._watchdog.cancel()
+        if self._state is None:
+            return
+        t_ns = self._state[0]
+        self.counters["timeouts"] += 1
+        odom = self._odom
+        max_age = L.seconds_to_ns(self.p.max_input_age_s)
+        if odom is not None and t_ns - max_age <= odom[0] <= t_ns:
+            self.trouble.report(f"odometry for t={t_ns * 1e-9:.3f} s late; using older", "late")
+            self._tick_with(odom[1])
+            return
+        self.trouble.report(f"no odometry for t={t_ns * 1e-9:.3f} s", "timeout")
+        self._publish_safe(t_ns)
+
+    # ------------------------------------------------------------------ tick
+    def _try_tick(self) -> None:
+        t_ns = self._state[0]
+        odom = self._odom
+        if odom is None or odom[0] < t_ns:
+            self._watchdog.reset()  # wait for the odometry of this tick
+            return
+        self._watchdog.cancel()
+        if odom[0] > t_ns:  # the state of this tick was skipped in between: odometry is newer
+            self.trouble.report("odometry newer than the joint state", "stamp_mismatch")
+            self._publish_safe(t_ns)
+            return
+        self._tick_with(odom[1])
+
+    def _tick_with(self, odom_data: bytes) -> None:
+        t_ns = self._state[0]
+        try:
+            v, w, quat = self._parse_odom(odom_data)
+        except InputError as exc:
+            self.trouble.report(f"odometry: {exc}", exc.kind)
+            self._publish_safe(t_ns)
+            return
+        self._tick(t_ns, *self._state[1:], v, w, quat)
+
+    def _command(self, t_ns: int) -> np.ndarray:
+        cmd = self._cmd.value_at(t_ns)
+        timeout = self.p.cmd_vel_timeout_s
+        if timeout > 0:
+            since = self._cmd.current_ns if self.p.cmd_vel_stamped else self._cmd_rx_ns
+            if self._cmd.current_ns is None or t_ns - (since or 0) > L.seconds_to_ns(timeout):
+                self.cmd_trouble.report("no recent velocity command", "stale")
+                return np.zeros(3)
+        return cmd
+
+    def _tick(self, t_ns, q, qd, v, w, quat) -> None:
+        t0 = time.perf_counter()
+        gravity_b = -_quat_to_rotmat(quat[None])[:, 2, :]
+        obs = build_observation(
+            v[None], w[None], gravity_b, self._command(t_ns)[None], q[None], qd[None],
+            self._last_action[None],
+        )[0]  # fmt: skip
+        action = np.asarray(self.policy.act(obs), dtype=np.float64)
+        if not np.all(np.isfinite(action)):
+            self.trouble.report("policy output is not finite", "policy_output")
+            self._publish_safe(t_ns)
+            return
+        action = np.clip(action, -self.p.action_clip, self.p.action_clip)
+        self._publish(t_ns, C.joint_targets_from_action(action))
+        self._last_action = action
+        self.trouble.clear()
+        self.counters["ticks"] += 1
+        n = self.counters["ticks"]
+        self._tick_ms[n % self._tick_ms.size] = (time.perf_counter() - t0) * 1e3
+
+    def _publish_safe(self, t_ns: int) -> None:
+        self._last_action = np.zeros(C.NUM_JOINTS)
+        self.counters["safe_ticks"] += 1
+        self._publish(t_ns, C.DEFAULT_JOINT_POS_RAD)
+
+    def _publish(self, t_ns: int, targets: np.ndarray) -> None:
+        self._last_tick = L.step_index(t_ns) // C.DECIMATION
+        self._state = None
+        self.raw_targets.set_stamp(t_ns)
+        self.raw_targets.views["position"][:] = targets
+        self.pub_targets.publish(self.raw_targets.data())
+        if self.pub_hidden is not None:
+            h = self.policy.hidden_state
+            if h is not None:
+                if not self.msg_hidden.layout.dim:
+                    gru = self.policy.metadata.get("gru") or {}
+                    layers = int(gru.get("layers", 1))
+                    units = h.size // max(layers, 1)
+                    self.msg_hidden.layout.dim = [
+                        MultiArrayDimension(label="layer", size=layers, stride=h.size),
+                        MultiArrayDimension(label="unit", size=units, stride=units),
+                    ]
+                self.msg_hidden.data = h.astype(np.float32)
+                self.pub_hidden.publish(self.msg_hidden)
+
+    def stats(self) -> dict[str, object]:
+        n = min(self.counters["ticks"], self._tick_ms.size)
+        ms = self._tick_ms[1 : n + 1] if n < self._tick_ms.size else self._tick_ms
+        pubs = [self.pub_targets] + ([self.pub_hidden] if self.pub_hidden else [])
+        return {
+            "node": self.get_name(),
+            "policy": str(self.p.policy_path or default_policy_path()),
+            "published": published_counts(*pubs),
+            "counters": dict(self.counters),
+            "tick_ms_p50": float(np.percentile(ms, 50)) if n else None,
+            "tick_ms_p99": float(np.percentile(ms, 99)) if n else None,
+            "tick_ms_max": float(np.max(ms)) if n else None,
+            "inputs": self.trouble.stats(),
+            "cmd_vel": self.cmd_trouble.stats(),
+        }
+
+
+def main(args: list[str] | None = None) -> None:
+    """Run the controller until Ctrl-C; exit code 2 if the policy cannot be used."""
+    raise SystemExit(spin_node(Rl2ControllerNode, args))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,112 @@
+"""terrain_manager node: publishes the ground friction on a schedule, latched.
+
+`condition` is an FI name (0.0/0.1/0.5/1.0), RR (one draw per run), RI (redrawn every
+U(5, 10) s, resolved with the training sampler) or the path of a friction schedule YAML.
+Each change goes out on /friction as std_msgs/Float64MultiArray
+[static, dynamic, mujoco_mu, effective_time_s] `lead_s` of sim time BEFORE it takes effect;
+the simulator applies it at the first policy boundary >= effective_time_s, so a lockstep run
+changes friction at the same step however the processes are scheduled. The topic is reliable +
+transient-local with depth `history_depth`: a late joiner (the recorder, a restarted sim) gets
+the value in force plus the pending one.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from rclpy.node import Node
+from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+
+from anymal_sim import constants as C
+from anymal_sim.ros_common import (
+    CountedPublisher,
+    StartupError,
+    declare_params,
+    latched_qos,
+    published_counts,
+    spin_node,
+)
+from terrain_manager.timeline import FrictionChange, resolve_changes
+
+FRICTION_FIELDS = ("static", "dynamic", "mujoco_mu", "effective_time_s")
+
+
+class TerrainManagerNode(Node):
+    """Friction schedule player on sim time (use_sim_time: true)."""
+
+    def __init__(self) -> None:
+        super().__init__("terrain_manager")
+        p = declare_params(
+            self,
+            {
+                "condition": ("RI", "0.0 | 0.1 | 0.5 | 1.0 | RR | RI | path/to/schedule.yaml"),
+                "seed": (0, "RR/RI draws"),
+                "horizon_s": (600.0, "how far ahead RI is resolved (sim s)"),
+                "random_range": ([0.0, 1.0], "RR/RI static and dynamic coefficient range"),
+                "ri_interval_s": ([5.0, 10.0], "RI redraw interval range (s)"),
+                "lead_s": (0.5, "publish each change this long (sim s) before it applies"),
+                "check_period_s": (0.02, "sim-time period of the schedule check"),
+                "friction_topic": ("/friction", "std_msgs/Float64MultiArray out (latched)"),
+                "history_depth": (10, "transient-local depth (current + pending values)"),
+                "stats_file": ("", "write counters as JSON here at exit"),
+                "executor": ("events", "events | single"),
+            },
+        )
+        self.stats_file = p.stats_file
+        self.executor_kind = p.executor
+        self.p = p
+        try:
+            self.changes = resolve_changes(
+                p.condition,
+                p.horizon_s,
+                C.POLICY_DT_S,
+                p.seed,
+                tuple(p.random_range),
+                tuple(p.ri_interval_s),
+            )
+        except ValueError as exc:
+            raise StartupError(f"friction condition {p.condition!r}: {exc}") from exc
+        if p.lead_s < 0 or p.check_period_s <= 0:
+            raise StartupError("lead_s must be >= 0 and check_period_s > 0")
+        self.pub = CountedPublisher(
+            self, Float64MultiArray, p.friction_topic, latched_qos(p.history_depth)
+        )
+        self.msg = Float64MultiArray()
+        self.msg.layout.dim = [
+            MultiArrayDimension(label=",".join(FRICTION_FIELDS), size=4, stride=4)
+        ]
+        self._next = 0
+        self._publish_due(0.0)
+        self.create_timer(p.check_period_s, self._on_timer)  # ROS clock: sim time
+        summary = ", ".join(f"{c.time_s:g} s: {c.mujoco_mu:.2f}" for c in self.changes[:6])
+        more = f" (+{len(self.changes) - 6} more)" if len(self.changes) > 6 else ""
+        self.get_logger().info(f"condition {p.condition}: mu {summary}{more}")
+
+    def _on_timer(self) -> None:
+        self._publish_due(self.get_clock().now().nanoseconds * 1e-9)
+
+    def _publish_due(self, now_s: float) -> None:
+        """Publish every change whose effective time is within lead_s of `now_s`."""
+        while self._next < len(self.changes):
+            change: FrictionChange = self.changes[self._next]
+            if change.time_s - self.p.lead_s > now_s + 1e-9:
+                return
+            values = [change.static, change.dynamic, change.mujoco_mu, change.time_s]
+            self.msg.data = np.asarray(values, dtype=np.float64)
+            self.pub.publish(self.msg)
+            self._next += 1
+
+    def stats(self) -> dict[str, object]:
+        return {
+            "node": self.get_name(),
+            "published": published_counts(self.pub),
+            "changes": [[c.time_s, c.static, c.dynamic, c.mujoco_mu] for c in self.changes],
+        }
+
+
+def main(args: list[str] | None = None) -> None:
+    """Run the terrain manager until Ctrl-C; exit code 2 on a bad condition or schedule."""
+    raise SystemExit(spin_node(TerrainManagerNode, args))
+
+
+if __name__ == "__main__":
+    main()
