@@ -114,8 +114,12 @@ def test_bad_inputs_raise(bad):
     "rig_cls, family", [(FixedBaseRig, air_chirp), (GroundRig, ground_stance)]
 )
 def test_shipped_net_tracks_ground_truth_on_fixed_trajectory(rig_cls, family):
-    """Fixed seed, 2 s, 2 robots. Measured test RMSE is < 0.5 N m on these families
-    (docs/ACTUATOR.md); the tolerance leaves ~2x margin and must also beat the ideal PD."""
+    """Fixed seed, 2 s, 2 robots, the shipped weights closed-loop-free (teacher forced).
+
+    Measured held-out test RMSE on these families: 0.19 N m (air_chirp) and 0.18 N m
+    (ground_stance), docs/ACTUATOR.md. The tolerance is about twice that; the ideal PD on the
+    same trajectories is 1.1-1.7 N m.
+    """
     steps = 400
     targets = family(np.random.default_rng(123), 2, steps)
     log = rollout(rig_cls(2), SeaActuator(2), targets)
@@ -131,5 +135,5 @@ def test_shipped_net_tracks_ground_truth_on_fixed_trajectory(rig_cls, family):
     )
     net_rmse = torque_metrics(pred, ep.tau_nm)["rmse_nm"]
     pd_rmse = torque_metrics(ideal_pd_torque(ep), ep.tau_nm)["rmse_nm"]
-    assert net_rmse < 1.0
-    assert net_rmse < 0.6 * pd_rmse
+    assert net_rmse < 0.45
+    assert net_rmse < 0.4 * pd_rmse

@@ -49,7 +49,7 @@ class TrainConfig:
     batch_size: int = 4096
     lr: float = 3e-3
     samples_per_epoch: int = 1_000_000
-    threads: int = 2
+    threads: int = 1
 
 
 @dataclass(frozen=True)

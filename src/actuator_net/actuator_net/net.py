@@ -198,14 +198,16 @@ class LearnedActuator:
         check_actuator_inputs(
             joint_targets_rad, joint_pos_rad, joint_vel_rad_s, num_envs=self.num_envs
         )
-        self._push(joint_targets_rad - joint_pos_rad, joint_vel_rad_s)
+        self._push(joint_targets_rad, joint_pos_rad, joint_vel_rad_s)
         tau = self._forward().numpy().reshape(self.num_envs, C.NUM_JOINTS)
-        return np.clip(tau, -self.torque_limit_nm, self.torque_limit_nm).astype(np.float64)
+        lim = self.torque_limit_nm
+        return np.clip(tau, -lim, lim, dtype=np.float64)
 
-    def _push(self, err: np.ndarray, vel: np.ndarray) -> None:
+    def _push(self, target: np.ndarray, q: np.ndarray, qd: np.ndarray) -> None:
         """Write the new sample over the oldest ring slot (fresh envs: over every slot)."""
         new = self._new
-        new[0], new[1] = err.reshape(-1), vel.reshape(-1)
+        np.subtract(target, q, out=new[0].reshape(q.shape))
+        new[1] = qd.reshape(-1)
         np.clip(new, -self._limits, self._limits, out=new)
         self._head = (self._head + 1) % self._ring.shape[1]
         self._ring[:, self._head] = new

@@ -12,6 +12,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import sys
 import time
 from pathlib import Path
 
@@ -65,6 +66,7 @@ def fit(
         net.eval()
         val_rmse = torque_metrics(predict(net, x_val).clamp(-80, 80).numpy(), y_val.numpy())
         history.append(round(val_rmse["rmse_nm"], 4))
+        print(f"epoch {len(history)}/{cfg.epochs}: val RMSE {history[-1]} N m", file=sys.stderr)
         if val_rmse["rmse_nm"] < best_rmse:
             best_rmse = val_rmse["rmse_nm"]
             best_state = {k: v.clone() for k, v in net.state_dict().items()}

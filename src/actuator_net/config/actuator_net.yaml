@@ -10,11 +10,12 @@ generate:
   nthread: 2
 train:
   seed: 0
-  taps: [0, 1, 2]             # position error and velocity at t, t-5 ms, t-10 ms
-  hidden: [32, 32]
-  activation: softsign        # Hwangbo et al. 2019
-  epochs: 30
+  taps: [0, 1, 2, 3, 4, 5]    # position error and velocity at t, t-5 ms, ..., t-25 ms
+  hidden: [16, 16]            # chosen by measured accuracy vs cost (docs/ACTUATOR.md)
+  activation: tanh            # one kernel per layer (softsign, Hwangbo et al. 2019, needs three)
+  linear_skip: false
+  epochs: 80
   batch_size: 4096
   lr: 0.003
   samples_per_epoch: 1000000
-  threads: 2
+  threads: 1                  # one thread: no OpenMP spin-waiting on a shared 2-core box
