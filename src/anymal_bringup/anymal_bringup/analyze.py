@@ -5,8 +5,8 @@ friction actually applied by the sim (or the terrain manager's schedule) and res
 Per policy step (20 ms) it rebuilds what the training env would have scored, with the training
 reward kernels (`rl2_controller.rewards.reward_terms`), so "return" is on the thesis's scale.
 Per friction segment it reports the mean velocity-tracking error, falls, foot-slip distance,
-return, and the adaptation time after the change: the time from the change to the start of the
-first `window_s` window whose mean tracking error is below `threshold_m_s`.
+return, and the adaptation time after the change: the time from the change until the centred
+`window_s` moving average of the tracking error is below `threshold_m_s`.
 """
 
 from __future__ import annotations
@@ -226,17 +226,23 @@ def adaptation_time_s(
     threshold: float,
     window_s: float,
 ) -> float | None:
-    """Time from `start_s` to the first full `window_s` window with mean error < `threshold`.
+    """Time from `start_s` until the centred `window_s` moving average of `err` is < threshold.
 
-    Only samples inside [start_s, end_s) count; None if the segment has no such window.
+    The window is clipped at the change (only post-change samples count), so a policy that
+    never loses tracking scores 0; a step recovery at time T scores about T - start_s. None if
+    the average does not get below `threshold` before `end_s` ("not recovered").
     """
     sel = (t_s >= start_s - 1e-9) & (t_s < end_s - 1e-9)
     ts, es = t_s[sel], err[sel]
-    n = max(1, round(window_s / C.POLICY_DT_S))
-    if es.size < n:
+    if es.size == 0:
         return None
-    means = np.convolve(es, np.ones(n) / n, mode="valid")
-    good = np.nonzero(means < threshold)[0]
+    half = window_s / 2
+    csum = np.concatenate([[0.0], np.cumsum(es)])
+    lo = np.searchsorted(ts, np.maximum(ts - half, start_s) - 1e-9)
+    hi = np.searchsorted(ts, ts + half - 1e-9)
+    complete = ts + half <= end_s + 1e-9
+    means = (csum[hi] - csum[lo]) / np.maximum(hi - lo, 1)
+    good = np.nonzero(complete & (means < threshold))[0]
     return None if good.size == 0 else float(ts[good[0]] - start_s)
 
 

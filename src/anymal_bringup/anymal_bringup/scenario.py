@@ -45,6 +45,7 @@ class Scenario:
     )
 
     def __post_init__(self) -> None:
+        object.__setattr__(self, "duration_s", float(self.duration_s))
         if not self.duration_s > 0:
             raise ValueError(f"duration_s must be > 0, got {self.duration_s}")
         rows = [tuple(float(v) for v in row) for row in self.cmd_vel]
@@ -56,8 +57,11 @@ class Scenario:
         if not np.all(np.isfinite(rows)):
             raise ValueError("cmd_vel contains NaN or Inf")
         object.__setattr__(self, "cmd_vel", tuple(rows))
-        if not Path(self.friction).suffix:
-            object.__setattr__(self, "friction", normalize_condition(self.friction))
+        friction = str(self.friction)
+        is_file = friction.endswith((".yaml", ".yml")) or Path(friction).is_file()
+        object.__setattr__(
+            self, "friction", friction if is_file else normalize_condition(friction)
+        )
 
     @staticmethod
     def from_yaml(path: str | Path) -> Scenario:

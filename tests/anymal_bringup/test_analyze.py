@@ -1,0 +1,183 @@
+"""`anymal_analyze`: the summary recomputed from a bag scores like the training env."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from rosbags.rosbag2 import StoragePlugin, Writer
+from rosbags.typesys import Stores, get_typestore
+
+from anymal_bringup.analyze import (
+    BagData,
+    adaptation_time_s,
+    format_summary,
+    main,
+    policy_steps,
+    read_bag,
+    summarize,
+)
+from anymal_sim import constants as C
+from anymal_sim import lockstep as L
+from rl2_controller import rewards as rew
+
+TS = get_typestore(Stores.ROS2_JAZZY)
+T = TS.types
+
+
+def _time(ns: int):
+    return T["builtin_interfaces/msg/Time"](sec=ns // 10**9, nanosec=ns % 10**9)
+
+
+def _header(ns: int, frame: str = ""):
+    return T["std_msgs/msg/Header"](stamp=_time(ns), frame_id=frame)
+
+
+def _vec(x, y, z):
+    return T["geometry_msgs/msg/Vector3"](x=float(x), y=float(y), z=float(z))
+
+
+def write_synthetic_bag(path, steps=2000, fall_at_s=None, pad_joint_states=False):
+    """A 200 Hz run: forward speed 0.5 m/s under a 0.6 m/s command, friction change at 5 s."""
+    rng = np.random.default_rng(0)
+    js_t, od_t = T["sensor_msgs/msg/JointState"], T["nav_msgs/msg/Odometry"]
+    arr_t, dim_t = T["std_msgs/msg/Float64MultiArray"], T["std_msgs/msg/MultiArrayDimension"]
+    lay_t = T["std_msgs/msg/MultiArrayLayout"]
+    with Writer(path, version=9, storage_plugin=StoragePlugin.MCAP) as w:
+        conns = {
+            name: w.add_connection(name, t, typestore=TS)
+            for name, t in [
+                ("/joint_states", "sensor_msgs/msg/JointState"),
+                ("/odom", "nav_msgs/msg/Odometry"),
+                ("/contacts", "std_msgs/msg/Float64MultiArray"),
+                ("/joint_targets", "sensor_msgs/msg/JointState"),
+                ("/cmd_vel", "geometry_msgs/msg/TwistStamped"),
+                ("/anymal_sim/applied_friction", "std_msgs/msg/Float64MultiArray"),
+                ("/anymal_sim/reset_event", "std_msgs/msg/Header"),
+            ]
+        }
+
+        def put(topic, ns, msg):
+            raw = bytes(TS.serialize_cdr(msg, msg.__msgtype__))
+            if pad_joint_states and topic == "/joint_states":
+                raw += b"\x00\x00\x00\x00"  # the Fast-CDR trailing padding of some writers
+            w.write(conns[topic], ns, raw)
+
+        layout = lay_t(dim=[dim_t(label="x", size=4, stride=4)], data_offset=0)
+        for t_s, static, dynamic in ((0.0, 1.0, 1.0), (5.0, 0.3, 0.2)):
+            fr = arr_t(layout=layout, data=np.array([static, dynamic, min(static, dynamic), t_s]))
+            put("/anymal_sim/applied_friction", L.seconds_to_ns(t_s), fr)
+        twist_t, ts_t = T["geometry_msgs/msg/Twist"], T["geometry_msgs/msg/TwistStamped"]
+        cmd = ts_t(header=_header(0), twist=twist_t(linear=_vec(0.6, 0, 0), angular=_vec(0, 0, 0)))
+        put("/cmd_vel", 0, cmd)
+        names = list(C.JOINT_NAMES)
+        for k in range(steps + 1):
+            ns = L.step_stamp_ns(k)
+            q = C.DEFAULT_JOINT_POS_RAD + 0.01 * rng.standard_normal(12)
+            qd, tau = rng.standard_normal(12), 10 * rng.standard_normal(12)
+            put("/joint_states", ns, js_t(header=_header(ns), name=names, position=q,
+                                         velocity=qd, effort=tau))  # fmt: skip
+            speed = 0.5 if k * 0.005 < 5.0 else (0.0 if k * 0.005 < 6.0 else 0.55)
+            pose_t, posec_t = (
+                T["geometry_msgs/msg/Pose"],
+                T["geometry_msgs/msg/PoseWithCovariance"],
+            )
+            twc_t = T["geometry_msgs/msg/TwistWithCovariance"]
+            pose = pose_t(
+                position=T["geometry_msgs/msg/Point"](x=0.0, y=0.0, z=0.5),
+                orientation=T["geometry_msgs/msg/Quaternion"](x=0.0, y=0.0, z=0.0, w=1.0),
+            )
+            tw = twist_t(linear=_vec(speed, 0, 0), angular=_vec(0, 0, 0))
+            put("/odom", ns, od_t(header=_header(ns, "odom"), child_frame_id="base",
+                                  pose=posec_t(pose=pose, covariance=np.zeros(36)),
+                                  twist=twc_t(twist=tw, covariance=np.zeros(36))))  # fmt: skip
+            forces = (50.0 if (k // 40) % 2 == 0 else 0.0) * np.ones(4)
+            slip = np.full(4, 0.1)
+            contacts = np.r_[forces, slip, np.zeros(4)]
+            put("/contacts", ns, arr_t(layout=layout, data=contacts))
+            if k % 4 == 0:
+                tg = C.DEFAULT_JOINT_POS_RAD + 0.5 * 0.1
+                zero = np.zeros(12)
+                target = js_t(
+                    header=_header(ns), name=names, position=tg, velocity=zero, effort=zero
+                )
+                put("/joint_targets", ns, target)
+            if fall_at_s is not None and k == round(fall_at_s / 0.005):
+                put("/anymal_sim/reset_event", ns, _header(ns, "fall"))
+
+
+@pytest.fixture(scope="module")
+def bag(tmp_path_factory):
+    path = tmp_path_factory.mktemp("bags") / "bag"
+    write_synthetic_bag(path, fall_at_s=8.0)
+    return path
+
+
+def test_read_bag_aligns_topics_on_the_physics_grid(bag):
+    data = read_bag(bag)
+    assert data.counts["/joint_states"] == 2001 and data.counts["/joint_targets"] == 501
+    assert data.state_ns.size == data.odom_ns.size == data.contacts.shape[0] == 2001
+    assert [f[0] for f in data.friction] == [0, L.seconds_to_ns(5.0)]
+    assert data.resets == [(L.seconds_to_ns(8.0), "fall")]
+
+
+def test_policy_step_rewards_equal_the_training_kernels(bag):
+    data = read_bag(bag)
+    steps = policy_steps(data)
+    assert steps.t_s.size == 500
+    i = 7  # step from tick k = 28 to k1 = 32, recomputed by hand
+    k, k1 = 4 * i, 4 * i + 4
+    feet = rew.FeetAirTime(1)
+    last = np.zeros((1, 12))
+    for j in range(i + 1):
+        row = data.contacts[4 * j + 4]
+        first, air = feet.update((row[0:4] > C.CONTACT_FORCE_THRESHOLD_N)[None], C.POLICY_DT_S)
+    action = np.full((1, 12), 0.1)
+    last = action if i > 0 else last
+    terms = rew.reward_terms(
+        rew.RewardWeights(), np.array([[0.6, 0.0, 0.0]]), data.lin_vel_b[k1][None],
+        data.ang_vel_b[k1][None], data.tau[k1][None],
+        ((data.qd[k1] - data.qd[k]) / C.POLICY_DT_S)[None], action, last, first, air,
+        np.zeros((1, 4), dtype=bool), C.POLICY_DT_S,
+    )  # fmt: skip
+    assert steps.reward[i] == pytest.approx(sum(v[0] for v in terms.values()), rel=1e-12)
+    assert steps.lin_err[i] == pytest.approx(0.1)
+
+
+def test_adaptation_time_is_the_start_of_the_first_good_window():
+    t = np.arange(0, 10, C.POLICY_DT_S)
+    err = np.where((t >= 5.0) & (t < 6.0), 0.6, 0.05)
+    # change at 5 s: the error is high for 1 s; the centred average crosses 0.25 just after 6 s.
+    assert adaptation_time_s(t, err, 5.0, 10.0, 0.25, 0.5) == pytest.approx(1.07, abs=0.03)
+    assert adaptation_time_s(t, err, 0.0, 5.0, 0.25, 0.5) == pytest.approx(0.0)
+    assert adaptation_time_s(t, np.full_like(t, 0.6), 5.0, 10.0, 0.25, 0.5) is None
+
+
+def test_summary_segments_falls_slip_and_return(bag):
+    s = summarize(read_bag(bag))
+    first, second = s["segments"]
+    assert (first["start_s"], first["end_s"], second["start_s"]) == (0.0, 5.0, 5.0)
+    assert second["mujoco_mu"] == 0.2 and first["adaptation_time_s"] is None
+    assert second["adaptation_time_s"] == pytest.approx(1.05, abs=0.05)  # (speed lags a step)
+    assert first["falls"] == 0 and second["falls"] == 1 and s["falls"] == 1
+    assert first["foot_slip_m"] == pytest.approx(1000 * 0.4 * C.PHYSICS_DT_S)
+    assert s["return"] == pytest.approx(first["return"] + second["return"])
+    assert first["return_per_20s"] == pytest.approx(first["return"] * 4)
+    text = format_summary(s)
+    assert "0.20" in text and "1.0" in text and "falls" in text
+
+
+def test_padded_cdr_from_other_writers_is_read(tmp_path):
+    path = tmp_path / "padded"
+    write_synthetic_bag(path, steps=80, pad_joint_states=True)
+    assert read_bag(path).state_ns.size == 81
+
+
+def test_cli_prints_the_summary_and_fails_cleanly_on_a_missing_bag(bag, tmp_path, capsys):
+    assert main([str(bag), "--json", str(tmp_path / "s.json")]) == 0
+    assert "segment" in capsys.readouterr().out and (tmp_path / "s.json").exists()
+    assert main([str(tmp_path / "nope")]) == 1
+
+
+def test_empty_data_is_an_error_not_a_crash():
+    with pytest.raises(ValueError):
+        policy_steps(BagData())

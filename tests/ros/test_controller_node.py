@@ -1,0 +1,221 @@
+"""rl2_controller alone: 50 Hz of sim time, the training observation, safe states, bad files."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from geometry_msgs.msg import TwistStamped
+from nav_msgs.msg import Odometry
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float32MultiArray, Header
+
+from anymal_sim import constants as C
+from anymal_sim import lockstep as L
+from anymal_sim.batch_world import _quat_to_rotmat
+from anymal_sim.ros_common import latched_qos, reliable_qos, set_stamp, stamp_ns
+from rl2_controller.observation import build_observation
+from rl2_controller.policy import DeployedPolicy
+
+pytestmark = pytest.mark.ros
+
+NAMES = list(C.JOINT_NAMES)
+DEFAULT = C.DEFAULT_JOINT_POS_RAD
+
+
+class FakeSim:
+    """Publishes joint states and odometry every 5 ms of sim time; collects targets."""
+
+    def __init__(self, graph) -> None:
+        n = graph.node
+        self.graph = graph
+        self.targets: list[JointState] = []
+        self.hidden: list[Float32MultiArray] = []
+        self.js_pub = n.create_publisher(JointState, "/c/joint_states", reliable_qos(100))
+        self.odom_pub = n.create_publisher(Odometry, "/c/odom", reliable_qos(100))
+        self.cmd_pub = n.create_publisher(TwistStamped, "/c/cmd_vel", latched_qos(64))
+        self.reset_pub = n.create_publisher(Header, "/c/reset_event", latched_qos(10))
+        n.create_subscription(JointState, "/c/targets", self.targets.append, reliable_qos(1000))
+        n.create_subscription(
+            Float32MultiArray, "/c/hidden", self.hidden.append, reliable_qos(1000)
+        )
+        self.step = 0
+        self.inputs: dict[int, tuple] = {}  # tick stamp -> what the policy should have seen
+
+    def state(self, rng: np.random.Generator):
+        q = DEFAULT + 0.05 * rng.standard_normal(12)
+        qd = rng.standard_normal(12)
+        v, w = 0.3 * rng.standard_normal(3), 0.3 * rng.standard_normal(3)
+        quat = np.array([1.0, 0.02, -0.03, 0.1])
+        return q, qd, v, w, quat / np.linalg.norm(quat)
+
+    def publish(self, q, qd, v, w, quat, odom=True, names=NAMES, ns=None) -> int:
+        ns = L.step_stamp_ns(self.step) if ns is None else ns
+        js = JointState(name=list(names), position=q, velocity=qd, effort=np.zeros(len(q)))
+        set_stamp(js.header.stamp, ns)
+        self.js_pub.publish(js)
+        if odom:
+            o = Odometry()
+            set_stamp(o.header.stamp, ns)
+            t = o.twist.twist
+            t.linear.x, t.linear.y, t.linear.z = (float(x) for x in v)
+            t.angular.x, t.angular.y, t.angular.z = (float(x) for x in w)
+            ori = o.pose.pose.orientation
+            ori.w, ori.x, ori.y, ori.z = (float(x) for x in quat)
+            self.odom_pub.publish(o)
+        self.step += 1
+        return ns
+
+    def command(self, t_s: float, vx: float, vy: float, wz: float) -> None:
+        msg = TwistStamped()
+        set_stamp(msg.header.stamp, L.seconds_to_ns(t_s))
+        msg.twist.linear.x, msg.twist.linear.y, msg.twist.angular.z = vx, vy, wz
+        self.cmd_pub.publish(msg)
+
+    def wait(self, count: int, timeout_s: float = 30.0) -> None:
+        ok = self.graph.spin_until(lambda: len(self.targets) >= count, timeout_s)
+        assert ok, f"{len(self.targets)}/{count} targets\n{self.graph.logs()}"
+
+
+@pytest.fixture(scope="module")
+def controller(graph, untrained_policy, tmp_path_factory):
+    stats = tmp_path_factory.mktemp("c") / "stats.json"
+    proc = graph.start(
+        "rl2_controller", "rl2_controller", policy_path=str(untrained_policy),
+        joint_states_topic="/c/joint_states", odom_topic="/c/odom", cmd_vel_topic="/c/cmd_vel",
+        joint_targets_topic="/c/targets", hidden_topic="/c/hidden", publish_hidden=True,
+        reset_event_topic="/c/reset_event", input_timeout_s=0.05, stats_file=str(stats),
+    )  # fmt: skip
+    sim = FakeSim(graph)
+    graph.wait_for_subscriber("/c/joint_states", timeout_s=90.0)
+    graph.wait_for_subscriber("/c/odom")
+    graph.wait_for_topic("/c/targets")
+    graph.spin_for(0.5)
+    yield sim, proc, stats
+
+
+def test_targets_at_50_hz_of_sim_time_equal_the_offline_policy(controller, untrained_policy):
+    sim, _, _ = controller
+    sim.command(0.0, 0.5, 0.0, 0.2)
+    sim.command(0.1, -0.3, 0.4, 0.0)  # valid from t = 0.1 s
+    sim.graph.spin_for(0.3)
+    rng = np.random.default_rng(0)
+    offline = DeployedPolicy.load(untrained_policy)
+    last_action = np.zeros(12)
+    expected = []
+    for k in range(40):  # 0.2 s of sim time
+        q, qd, v, w, quat = sim.state(rng)
+        ns = sim.publish(q, qd, v, w, quat)
+        if k % 4 == 0:
+            cmd = [0.5, 0.0, 0.2] if ns < L.seconds_to_ns(0.1) else [-0.3, 0.4, 0.0]
+            g = -_quat_to_rotmat(quat[None])[:, 2, :]
+            obs = build_observation(
+                v[None], w[None], g, np.array([cmd]), q[None], qd[None], last_action[None]
+            )
+            action = offline.act(obs[0])
+            expected.append(DEFAULT + C.ACTION_SCALE * action)
+            last_action = action
+            sim.wait(len(expected))
+    stamps = [stamp_ns(m.header.stamp) for m in sim.targets[:10]]
+    assert stamps == [i * L.POLICY_DT_NS for i in range(10)]  # 50 Hz on the sim clock
+    got = np.array([m.position for m in sim.targets[:10]])
+    np.testing.assert_allclose(got, np.array(expected), atol=1e-6)
+    assert all(list(m.name) == NAMES for m in sim.targets)
+    assert sim.graph.spin_until(lambda: len(sim.hidden) >= 10, 10.0)
+    assert len(sim.hidden[-1].data) == 16  # the GRU state: 2 layers x 8 units
+
+
+@pytest.mark.parametrize(
+    "bad", ["nan_joint", "short_joint", "unknown_names", "nan_odom", "bad_quaternion", "no_odom"]
+)
+def test_bad_inputs_at_a_tick_publish_the_default_pose_and_recover(controller, bad):
+    sim, _, _ = controller
+    rng = np.random.default_rng(1)
+    sim.step += (-sim.step) % 4
+    count = len(sim.targets)
+    q, qd, v, w, quat = sim.state(rng)
+    names, odom = NAMES, True
+    if bad == "nan_joint":
+        q[1] = np.nan
+    elif bad == "short_joint":
+        q, qd, names = q[:10], qd[:10], NAMES[:10]
+    elif bad == "unknown_names":
+        names = ["X", *NAMES[1:]]
+    elif bad == "nan_odom":
+        v[0] = np.nan
+    elif bad == "bad_quaternion":
+        quat = np.array([0.5, 0.0, 0.0, 0.0])
+    elif bad == "no_odom":
+        odom = False
+    ns = sim.publish(q, qd, v, w, quat, odom=odom, names=names)
+    sim.wait(count + 1)
+    safe = sim.targets[-1]
+    assert stamp_ns(safe.header.stamp) == ns
+    np.testing.assert_array_equal(np.asarray(safe.position), DEFAULT)
+    for _ in range(3):
+        sim.publish(*sim.state(rng))
+    sim.publish(*sim.state(rng))  # the next tick is a valid one
+    sim.wait(count + 2)
+    assert np.all(np.isfinite(sim.targets[-1].position))
+    assert np.any(np.asarray(sim.targets[-1].position) != DEFAULT)  # the policy is back
+
+
+def test_stale_backwards_and_absurd_stamps_are_ignored(controller):
+    sim, _, _ = controller
+    rng = np.random.default_rng(2)
+    sim.step += (-sim.step) % 4
+    count = len(sim.targets)
+    now = L.step_stamp_ns(sim.step)
+    sim.publish(*sim.state(rng), ns=now - 40 * L.POLICY_DT_NS)  # backwards: ignored
+    sim.publish(*sim.state(rng), ns=now + L.seconds_to_ns(50.0))  # a jump: ignored
+    sim.graph.spin_for(0.3)
+    assert len(sim.targets) == count
+    sim.step += (-sim.step) % 4
+    sim.publish(*sim.state(rng))
+    sim.wait(count + 1)
+    assert stamp_ns(sim.targets[-1].header.stamp) >= now
+
+
+def test_absurd_commands_fall_back_to_zero_and_commands_are_clipped(controller, graph):
+    sim, proc, stats = controller
+    sim.command(0.0, 1e6, 0.0, 0.0)
+    graph.spin_for(0.3)
+    rng = np.random.default_rng(3)
+    sim.step += (-sim.step) % 4
+    count = len(sim.targets)
+    sim.publish(*sim.state(rng))
+    sim.wait(count + 1)
+    assert np.all(np.isfinite(sim.targets[-1].position))
+    reset = Header(frame_id="fall")
+    set_stamp(reset.stamp, L.step_stamp_ns(sim.step))
+    sim.reset_pub.publish(reset)
+    graph.spin_for(0.3)
+    assert graph.stop(proc) == 0
+    data = json.loads(stats.read_text())
+    assert data["cmd_vel"]["reasons"].get("magnitude", 0) >= 1
+    assert data["counters"]["resets"] == 1 and data["counters"]["safe_ticks"] >= 6
+    assert data["tick_ms_p99"] is not None and data["published"]["/c/targets"] == len(sim.targets)
+
+
+@pytest.mark.parametrize("case", ["missing", "corrupt", "incompatible"])
+def test_missing_corrupt_or_incompatible_policy_stops_at_start_up(
+    case, untrained_policy, tmp_path, run_to_exit
+):
+    if case == "missing":
+        path = tmp_path / "no_policy"
+    elif case == "corrupt":
+        path = tmp_path / "corrupt"
+        path.mkdir()
+        (path / "policy.pt").write_bytes(b"\x00garbage" * 100)
+        (path / "policy.json").write_text((untrained_policy / "policy.json").read_text())
+    else:
+        path = tmp_path / "incompatible"
+        path.mkdir()
+        (path / "policy.pt").write_bytes((untrained_policy / "policy.pt").read_bytes())
+        meta = json.loads((untrained_policy / "policy.json").read_text())
+        meta["action_scale"] = 0.25
+        (path / "policy.json").write_text(json.dumps(meta))
+    code, out = run_to_exit("rl2_controller", {"policy_path": str(path)})
+    assert code == 2, out
+    assert "cannot start" in out and str(path) in out

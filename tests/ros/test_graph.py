@@ -1,0 +1,103 @@
+"""The whole graph: a 10 s lockstep slip test writes a complete bag; sim-to-sim agreement."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import zlib
+from pathlib import Path
+
+import numpy as np
+import pytest
+from rosbags.highlevel import AnyReader
+from rosbags.typesys import Stores, get_typestore
+
+from anymal_sim import lockstep as L
+
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
+
+DURATION_S = 10.0
+SCHEDULE = """schedule:
+  - {time_s: 0, fi: 1.0}
+  - {time_s: 3.0, fi: 0.5}
+  - {time_s: 6.51, static: 0.6, dynamic: 0.3}
+"""
+
+
+@pytest.fixture(scope="module")
+def run(tmp_path_factory, untrained_policy):
+    out = tmp_path_factory.mktemp("slip") / "run"
+    schedule = out.parent / "friction.yaml"
+    schedule.write_text(SCHEDULE)
+    domain = 10 + (os.getpid() * 31 + zlib.crc32(b"test_graph")) % 90
+    cmd = [
+        sys.executable, "-m", "anymal_bringup.slip_test", "--duration", str(DURATION_S),
+        "--friction", str(schedule), "--policy", str(untrained_policy), "--actuator",
+        "ideal_pd", "--out", str(out), "--domain-id", str(domain), "--sim2sim", "--json",
+    ]  # fmt: skip
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stdout[-4000:] + proc.stderr[-4000:]
+    result = json.loads(proc.stdout.strip().splitlines()[-1])
+    return out, result, proc.stdout
+
+
+def test_bag_reads_back_with_every_topic_and_the_expected_counts(run):
+    out, result, _ = run
+    steps = round(DURATION_S / 0.005)
+    expected = {
+        "/joint_states": steps + 1, "/imu": steps + 1, "/odom": steps + 1,
+        "/contacts": steps + 1, "/joint_torques": steps + 1, "/clock": steps // 4 + 1,
+        "/joint_targets": steps // 4 + 1, "/rl2_controller/hidden_state": steps // 4 + 1,
+        "/friction": 3, "/cmd_vel": 3,  # default schedule: 0, 1 and 10 s (sent 0.5 s ahead)
+    }  # fmt: skip
+    with AnyReader([out / "bag"], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as r:
+        counts = {c.topic: c.msgcount for c in r.connections}
+        types = {c.topic: c.msgtype for c in r.connections}
+        for conn, _, raw in r.messages(connections=[c for c in r.connections]):
+            r.deserialize(raw, conn.msgtype)  # every message decodes
+    for topic, n in expected.items():
+        assert counts.get(topic) == n, (topic, counts)
+    assert types["/joint_states"] == "sensor_msgs/msg/JointState"
+    assert types["/odom"] == "nav_msgs/msg/Odometry" and types["/imu"] == "sensor_msgs/msg/Imu"
+    assert types["/anymal_sim/reset_event"] == "std_msgs/msg/Header"
+    assert (out / "bag" / "metadata.yaml").exists() and list((out / "bag").glob("*.mcap"))
+    assert result["published"] == result["recorded"] and not result["missing"]
+    assert result["status"] == "completed" and (out / "slip_test.png").stat().st_size > 10_000
+
+
+def test_sim_friction_follows_the_terrain_manager_schedule(run):
+    _, result, _ = run
+    segments = result["summary"]["segments"]
+    starts = [s["start_s"] for s in segments]
+    # 6.51 s is off the policy grid: the sim applies it at the next boundary, 6.52 s.
+    assert starts == [0.0, 3.0, 6.52]
+    assert [s["mujoco_mu"] for s in segments] == [1.0, 0.5, 0.3]
+    assert all(s["foot_slip_m"] is not None and s["return"] is not None for s in segments)
+    assert segments[1]["adaptation_time_s"] is None or segments[1]["adaptation_time_s"] >= 0
+
+
+def test_lockstep_run_had_no_timeouts_and_matches_the_training_env(run):
+    _, result, stdout = run
+    sim = result.get("node_stats", {}).get("anymal_sim") or {}
+    s2s = result["sim2sim"]
+    assert s2s["gap_pct"] <= 2.0, s2s
+    assert s2s["ros_falls"] == s2s["env_falls"]
+    if s2s["ros_falls"] == 0:  # no fall: the trajectory is the same to the bit
+        np.testing.assert_allclose(s2s["ros_final_base_pos_w"], s2s["env_final_base_pos_w"])
+    assert "sim-to-sim" in stdout and sim == {} or sim["counters"]["timeouts"] == 0
+
+
+def test_analyze_cli_reproduces_the_summary(run):
+    out, result, _ = run
+    proc = subprocess.run(
+        [sys.executable, "-m", "anymal_bringup.analyze", str(out / "bag"), "--json",
+         str(out / "again.json")],
+        capture_output=True, text=True, timeout=120,
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    again = json.loads(Path(out / "again.json").read_text())
+    assert again["return"] == pytest.approx(result["summary"]["return"], rel=1e-12)
+    assert again["segments"] == result["summary"]["segments"]
+    assert L.seconds_to_ns(again["sim_s"]) == L.seconds_to_ns(DURATION_S)
