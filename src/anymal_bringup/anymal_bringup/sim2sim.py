@@ -31,7 +31,13 @@ from terrain_manager.timeline import to_schedule
 
 
 def make_env_actuator(name: str) -> Actuator:
-    """The model the ROS actuator node runs, as the env's actuator (explicit torques)."""
+    """The model the ROS actuator node runs, as the env's actuator (explicit torques).
+
+    "ideal_pd_mujoco" is the ideal PD the way training runs it: inside MuJoCo's step, where
+    implicitfast integrates the damping term implicitly.
+    """
+    if name == "ideal_pd_mujoco":
+        return IdealPD()
     if name == "ideal_pd":
         pd = IdealPD()
         pd.mujoco_pd_gains = None  # explicit per-step torques, exactly like the node
@@ -99,7 +105,18 @@ def compare_with_env(
     env = run_training_env(scenario, policy_path, actuator)
     ros = float(ros_summary["return"])
     gap = abs(ros - env["return"]) / max(abs(env["return"]), 1e-9) * 100.0
+    extra = {}
+    if actuator == "ideal_pd":  # also against the PD exactly as training ran it
+        implicit = run_training_env(scenario, policy_path, "ideal_pd_mujoco")
+        extra = {
+            "env_return_mujoco_pd": implicit["return"],
+            "gap_pct_vs_mujoco_pd": abs(ros - implicit["return"])
+            / max(abs(implicit["return"]), 1e-9)
+            * 100.0,
+            "env_falls_mujoco_pd": implicit["falls"],
+        }
     return {
+        **extra,
         "ros_return": ros,
         "env_return": env["return"],
         "gap_pct": gap,

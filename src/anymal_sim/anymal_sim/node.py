@@ -170,6 +170,10 @@ class AnymalSimNode(Node):
         self._publish_friction()
         self.wall_start = 0.0
         self.wall_end = 0.0
+        # Per-step wall times (ring buffers): waiting for the torques, and our own step work.
+        self._wait_ms = np.zeros((1 << 15, 2))  # column 0: plain steps, 1: policy ticks
+        self._work_ms = np.zeros(1 << 15)
+        self._published_at = 0.0
         log.info(f"ready: {p.mode}, duration {p.duration_s:g} s, safe torque {p.safe_torque}")
 
     # ------------------------------------------------------------------ messages
@@ -279,6 +283,7 @@ class AnymalSimNode(Node):
         self.wall_start = time.perf_counter()
         self.get_logger().info(f"stepping ({self.p.mode})")
         self._publish_state()
+        self._published_at = time.perf_counter()
         if self.lockstep:
             self._arm_watchdog(self.p.first_step_timeout_s)
         else:
@@ -378,6 +383,9 @@ class AnymalSimNode(Node):
 
     def _advance(self, tau: np.ndarray | None, report: bool = True) -> None:
         """Apply `tau` (None: the safe torque) for one physics step and publish the new state."""
+        t0 = time.perf_counter()
+        slot = self.step % self._work_ms.size
+        self._wait_ms[slot, int(L.is_policy_step(self.step))] = (t0 - self._published_at) * 1e3
         self._watchdog.cancel()
         if tau is None:
             tau = self._safe_torques()
@@ -394,6 +402,8 @@ class AnymalSimNode(Node):
         if self.step == self.end_step:
             self._finish()
         self._publish_state()
+        self._published_at = time.perf_counter()
+        self._work_ms[slot] = (self._published_at - t0) * 1e3
         if self.lockstep and not self.done:
             self._arm_watchdog(self.p.lockstep_timeout_s)
 
@@ -455,8 +465,26 @@ class AnymalSimNode(Node):
             "done": self.done,
             "counters": dict(self.counters),
             "torque_input": self.trouble.stats(),
+            "step_wall_ms": self._timing_stats(),
             "friction_input": self.friction_trouble.stats(),
         }
+
+    def _timing_stats(self) -> dict[str, float]:
+        """p50/p99 of the lockstep wait (state published -> torques back) and of our work."""
+        n = min(self.counters["steps"], self._work_ms.size)
+        if n < 8:
+            return {}
+        k = np.arange(n)
+        tick = (k % C.DECIMATION) == 0
+        out = {}
+        for name, values in (
+            ("wait_plain", self._wait_ms[:n, 0][~tick]),
+            ("wait_tick", self._wait_ms[:n, 1][tick]),
+            ("sim_work", self._work_ms[:n]),
+        ):
+            out[f"{name}_p50"] = float(np.percentile(values, 50))
+            out[f"{name}_p99"] = float(np.percentile(values, 99))
+        return out
 
 
 def main(args: list[str] | None = None) -> None:
