@@ -111,3 +111,11 @@ def test_trouble_tracker_logs_once_per_episode_and_counts_every_message():
     s = t.stats()
     assert s["episodes"] == 2 and s["bad_messages"] == 101
     assert s["reasons"] == {"non_finite": 100, "stale": 1} and s["active"]
+    flappy = TroubleTracker("torques", warnings.append, infos.append, "hold", clear_after=3)
+    for _ in range(5):  # bad, good, bad, good ...: one episode, not five
+        flappy.report("late", "stale")
+        flappy.clear()
+    assert flappy.episodes == 1 and flappy.active
+    for _ in range(3):
+        flappy.clear()
+    assert not flappy.active

@@ -101,3 +101,18 @@ def test_analyze_cli_reproduces_the_summary(run):
     assert again["return"] == pytest.approx(result["summary"]["return"], rel=1e-12)
     assert again["segments"] == result["summary"]["segments"]
     assert L.seconds_to_ns(again["sim_s"]) == L.seconds_to_ns(DURATION_S)
+
+
+def test_realtime_mode_paces_on_the_wall_clock_and_records_everything(tmp_path, untrained_policy):
+    domain = 10 + (os.getpid() * 31 + zlib.crc32(b"test_graph_rt")) % 90
+    cmd = [
+        sys.executable, "-m", "anymal_bringup.slip_test", "--duration", "2", "--mode", "realtime",
+        "--rtf", "0.5", "--policy", str(untrained_policy), "--actuator", "ideal_pd", "--out",
+        str(tmp_path / "rt"), "--domain-id", str(domain), "--json", "--no-plot",
+    ]  # fmt: skip
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
+    result = json.loads(proc.stdout.strip().splitlines()[-1])
+    assert result["published"] == result["recorded"]
+    assert 0.1 < result["real_time_factor"] < 0.55  # never faster than asked
+    assert result["recorded"]["/joint_states"] == 401

@@ -131,7 +131,9 @@ class AnymalSimNode(Node):
         self.counters.update({"late_torques": 0, "friction_changes": 0, "diverged": 0})
         log = self.get_logger()
         safe = "hold default pose (PD)" if p.safe_torque == "hold" else "zero torque"
-        self.trouble = TroubleTracker("torques", log.warning, log.info, safe)
+        self.trouble = TroubleTracker(
+            "torques", log.warning, log.info, safe, clear_after=1 if self.lockstep else 50
+        )
         self.friction_trouble = TroubleTracker("friction", log.warning, log.info, "keep current")
 
         hot, latched = reliable_qos(p.qos_depth), latched_qos(p.latched_depth)
@@ -372,14 +374,18 @@ class AnymalSimNode(Node):
             self._advance(None)
 
     def _on_rt_tick(self) -> None:
-        if self.done:
-            return
-        age_ns = L.step_stamp_ns(self.step) - self._latest_tau_ns
-        if self._latest_tau is None or age_ns > L.seconds_to_ns(self.p.max_torque_age_s):
-            self.trouble.report("torques missing or stale", "stale")
-            self._advance(None, report=False)
-        else:
-            self._advance(self._latest_tau)
+        """Real-time mode: step until sim time catches up with wall time x real_time_factor."""
+        elapsed = time.perf_counter() - self.wall_start
+        due = int(elapsed * self.p.real_time_factor / C.PHYSICS_DT_S)
+        for _ in range(min(due - self.step, 4)):  # at most 4 catch-up steps per timer tick
+            if self.done:
+                return
+            age_ns = L.step_stamp_ns(self.step) - self._latest_tau_ns
+            if self._latest_tau is None or age_ns > L.seconds_to_ns(self.p.max_torque_age_s):
+                self.trouble.report("torques missing or stale", "stale")
+                self._advance(None, report=False)
+            else:
+                self._advance(self._latest_tau)
 
     def _advance(self, tau: np.ndarray | None, report: bool = True) -> None:
         """Apply `tau` (None: the safe torque) for one physics step and publish the new state."""

@@ -141,6 +141,8 @@ class TroubleTracker:
         warn: logger for the start of an episode of trouble.
         info: logger for the recovery.
         safe_state: words for the safe state entered, for the log line.
+        clear_after: consecutive valid inputs that end an episode of trouble (hysteresis for
+            inputs that flap, e.g. torques that are sometimes late in real-time mode).
 
     """
 
@@ -150,8 +152,11 @@ class TroubleTracker:
         warn: Callable[[str], object],
         info: Callable[[str], object],
         safe_state: str,
+        clear_after: int = 1,
     ) -> None:
         self.what, self.safe_state = what, safe_state
+        self.clear_after = max(1, clear_after)
+        self._good = 0
         self._warn, self._info = warn, info
         self.active = False
         self.episodes = 0
@@ -169,6 +174,7 @@ class TroubleTracker:
         """
         self.bad_messages += 1
         self._episode_count += 1
+        self._good = 0
         self.reasons[kind or reason] += 1
         if self.active:
             return False
@@ -180,6 +186,9 @@ class TroubleTracker:
     def clear(self) -> bool:
         """Record a valid input; return True if this ended an episode of trouble."""
         if not self.active:
+            return False
+        self._good += 1
+        if self._good < self.clear_after:
             return False
         self.active = False
         self._info(f"{self.what}: valid again after {self._episode_count} bad input(s)")
