@@ -55,14 +55,15 @@ def main() -> None:
             t0 = time.perf_counter()
             obs = runner._rollout(torch.from_numpy(env._obs))
             t1 = time.perf_counter()
-            runner.alg.update()
+            runner.update()
             t2 = time.perf_counter()
             train_rates.append(a.steps_per_env * a.num_envs / (t2 - t0))
             update_share.append((t2 - t1) / (t2 - t0))
     env_sps, train_sps = float(np.median(env_rates)), float(np.median(train_rates))
     print(json.dumps({
         "algo": a.algo, "num_envs": a.num_envs, "steps_per_env": a.steps_per_env,
-        "torch_threads": torch.get_num_threads(), "cpu_count": os.cpu_count(),
+        "torch_threads": torch.get_num_threads(),
+        "update_threads": cfg.runner.update_threads, "cpu_count": os.cpu_count(),
         "load_avg_1min": os.getloadavg()[0],
         "env_steps_per_s": round(env_sps), "train_steps_per_s": round(train_sps),
         "ratio": round(train_sps / env_sps, 3),

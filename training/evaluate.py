@@ -151,8 +151,10 @@ def _condition_key(c: str) -> tuple[int, str]:
     return (FRICTIONS.index(c) if c in FRICTIONS else len(FRICTIONS), c)
 
 
-def plot_learning_curves(run_dirs: list[Path], path: Path, metric: str = "episode_return") -> None:
-    """Mean ± 95 % CI across seeds of `metric` vs env steps, one curve per (algo, train)."""
+def plot_learning_curves(
+    run_dirs: list[Path], path: Path, metric: str = "episode_return", x_key: str = "env_steps"
+) -> None:
+    """Mean ± 95 % CI across seeds of `metric` vs env steps (or wall_s), per (algo, train)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -162,7 +164,7 @@ def plot_learning_curves(run_dirs: list[Path], path: Path, metric: str = "episod
     for d in run_dirs:
         meta = load_checkpoint(_checkpoint_of(d))["metadata"]
         rows = list(csv.DictReader((d / "progress.csv").open()))
-        x = np.array([float(r["env_steps"]) for r in rows])
+        x = np.array([float(r[x_key]) for r in rows])
         y = np.array([float(r[metric]) if r.get(metric) else np.nan for r in rows])
         groups[(meta["algo"], meta["train_friction"])].append((x, y))
     fig, ax = plt.subplots(figsize=(7, 4))
@@ -171,11 +173,12 @@ def plot_learning_curves(run_dirs: list[Path], path: Path, metric: str = "episod
         ys = np.stack([np.interp(grid, x[~np.isnan(y)], y[~np.isnan(y)]) for x, y in curves])
         mean = ys.mean(0)
         label = f"{ALGO_LABEL[algo]} (train {train}, {len(curves)} seed{'s' * (len(curves) > 1)})"
-        ax.plot(grid / 1e6, mean, label=label)
+        scale = 1e6 if x_key == "env_steps" else 60.0
+        ax.plot(grid / scale, mean, label=label)
         if len(curves) > 1:
             half = stats.t.ppf(0.975, len(curves) - 1) * ys.std(0, ddof=1) / np.sqrt(len(curves))
-            ax.fill_between(grid / 1e6, mean - half, mean + half, alpha=0.25)
-    ax.set_xlabel("env steps (millions)")
+            ax.fill_between(grid / scale, mean - half, mean + half, alpha=0.25)
+    ax.set_xlabel("env steps (millions)" if x_key == "env_steps" else "training wall-clock (min)")
     ax.set_ylabel(
         metric.replace("_", " ") + (" (thesis scale)" if metric == "episode_return" else "")
     )
@@ -232,6 +235,8 @@ def main(argv: list[str] | None = None) -> list[dict[str, Any]]:
         dirs = [r for r in a.runs if r.is_dir() and (r / "progress.csv").exists()]
         if dirs:
             plot_learning_curves(dirs, a.out / "learning_curves.png")
+            plot_learning_curves(dirs, a.out / "learning_curves_wall.png", x_key="wall_s")
+            plot_learning_curves(dirs, a.out / "tracking_error.png", "lin_vel_error_m_s")
     return results
 
 

@@ -11,6 +11,7 @@ start new episodes (for RL² that is just the next episode of the same trial).
 from __future__ import annotations
 
 import csv
+import os
 import signal
 import time
 from dataclasses import dataclass, field
@@ -37,7 +38,10 @@ class RunnerConfig:
     max_minutes: float = 80.0  # wall-clock budget; the run checkpoints and stops after it
     save_interval_minutes: float = 5.0
     seed: int = 0
-    torch_threads: int = 1  # measured: 2 threads thrash when another process runs
+    torch_threads: int = 1  # rollout: small matmuls between MuJoCo steps
+    # The update runs while MuJoCo's threads sleep, so it may use more cores, but only while the
+    # machine is not oversubscribed (1-min load < cores): 2 threads thrash next to other jobs.
+    update_threads: int = 2
     # Command-range curriculum: scale grows linearly from `start` to 1 over `ramp_env_steps`.
     command_scale_start: float = 1.0
     command_scale_ramp_env_steps: int = 0
@@ -181,7 +185,7 @@ class Runner:
                 t0 = time.perf_counter()
                 obs = self._rollout(obs)
                 t1 = time.perf_counter()
-                self.last_losses = self.alg.update()
+                self.last_losses = self.update()
                 t2 = time.perf_counter()
                 self.iteration += 1
                 self.env_steps += per_iter
@@ -204,6 +208,17 @@ class Runner:
             self.export()
             if self._writer is not None:
                 self._writer.close()
+
+    def update(self) -> dict[str, float]:
+        """PPO update with `update_threads` torch threads if the machine has idle cores."""
+        r = self.cfg.runner
+        idle = os.getloadavg()[0] < (os.cpu_count() or 1)
+        threads = r.update_threads if idle else r.torch_threads
+        torch.set_num_threads(threads)
+        try:
+            return {**self.alg.update(), "update_threads": threads}
+        finally:
+            torch.set_num_threads(r.torch_threads)
 
     def _rollout(self, obs: torch.Tensor) -> torch.Tensor:
         r, env, model = self.cfg.runner, self.env, self.model

@@ -1,0 +1,77 @@
+"""Copy a run's export into policies/<name>/ with its card, learning curve and evaluation.
+
+The shipped directory is what the controller node and the slip test load: policy.pt
+(TorchScript, normalizer baked in), policy.json (metadata), card.json (how it was made and how
+well it does), training_curve.csv (a few columns of progress.csv) and training_curve.png.
+
+    python training/ship_policy.py runs/ppo_rnn_concat_rr_s0 policies/ppo_rnn_concat_rr \
+        --eval results/concat_rr --command "python training/train.py ..."
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import shutil
+from pathlib import Path
+
+from rl2_controller.checkpoint import load_checkpoint
+from rl2_controller.export import METADATA_FILE, POLICY_FILE
+from rl2_controller.policy import DeployedPolicy
+
+CURVE_COLUMNS = (
+    "iteration", "env_steps", "wall_s", "steps_per_s", "episode_return", "lin_vel_error_m_s",
+    "fall_rate", "action_std", "penalty_scale",
+)  # fmt: skip
+
+
+def ship(run: Path, dest: Path, eval_dir: Path | None, command: str) -> Path:
+    data = load_checkpoint(run / "checkpoints" / "last.pt")
+    meta = data["metadata"]
+    dest.mkdir(parents=True, exist_ok=True)
+    for name in (POLICY_FILE, METADATA_FILE):
+        shutil.copy2(run / "policy" / name, dest / name)
+    DeployedPolicy.load(dest)  # the shipped copy must load
+    rows = list(csv.DictReader((run / "progress.csv").open()))
+    with (dest / "training_curve.csv").open("w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=CURVE_COLUMNS, extrasaction="ignore")
+        w.writeheader()
+        w.writerows(rows)
+    if eval_dir is not None and (eval_dir / "learning_curves.png").exists():
+        shutil.copy2(eval_dir / "learning_curves.png", dest / "training_curve.png")
+    card = {
+        "name": dest.name,
+        "algo": meta["algo"],
+        "train_friction": meta["train_friction"],
+        "actuator": meta["actuator"],
+        "gru": meta["gru"],
+        "rl2_carry_hidden": meta["rl2_carry_hidden"],
+        "command": command,
+        "seed": meta.get("seed"),
+        "iterations": meta.get("iteration"),
+        "env_steps": meta.get("env_steps"),
+        "wall_clock_s": meta.get("wall_clock_s"),
+        "code_version": meta["code_version"],
+        "machine": "2 shared CPU cores, no GPU",
+        "final_training_stats": {k: rows[-1].get(k) for k in CURVE_COLUMNS},
+    }
+    if eval_dir is not None:
+        card["evaluation"] = json.loads((eval_dir / "per_run.json").read_text())
+        card["evaluation_table_md"] = (eval_dir / "table.md").read_text()
+    (dest / "card.json").write_text(json.dumps(card, indent=2) + "\n")
+    return dest
+
+
+def main(argv: list[str] | None = None) -> None:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+    p.add_argument("run", type=Path)
+    p.add_argument("dest", type=Path)
+    p.add_argument("--eval", type=Path, default=None, help="output dir of training/evaluate.py")
+    p.add_argument("--command", default="", help="the training command, for the card")
+    a = p.parse_args(argv)
+    print(ship(a.run, a.dest, a.eval, a.command))
+
+
+if __name__ == "__main__":
+    main()
