@@ -50,6 +50,8 @@ def one_run(args: argparse.Namespace, policy: str, out: Path, domain: int) -> di
         "controller_tick_ms_p50": ctl.get("tick_ms_p50"),
         "controller_tick_ms_p99": ctl.get("tick_ms_p99"),
         "controller_tick_ms_max": ctl.get("tick_ms_max"),
+        "controller_tick_cpu_ms_p50": ctl.get("tick_cpu_ms_p50"),
+        "controller_tick_cpu_ms_p99": ctl.get("tick_cpu_ms_p99"),
         "actuator_compute_ms_p99": stats["actuator_net"].get("compute_ms_p99"),
         "lockstep_timeouts": sim["counters"]["timeouts"],
         "cpu_ms_per_physics_step": cpu,

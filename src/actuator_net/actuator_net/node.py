@@ -28,6 +28,7 @@ from std_msgs.msg import Header
 from actuator_net.base import Actuator, IdealPD
 from anymal_sim import constants as C
 from anymal_sim import lockstep as L
+from anymal_sim.cdr import JointStateView, name_key
 from anymal_sim.ros_common import (
     CountedPublisher,
     RawTemplate,
@@ -37,17 +38,11 @@ from anymal_sim.ros_common import (
     published_counts,
     reliable_qos,
     spin_node,
-    stamp_ns,
     steady_clock,
 )
 from anymal_sim.safety import InputError, JointNameMap, StampGuard, TroubleTracker, check_vector
 
 MODELS = ("learned", "ideal_pd", "sea")
-
-
-def _array(values: object) -> np.ndarray:
-    """Zero-copy float64 view of a message's array.array field (empty -> size 0)."""
-    return np.frombuffer(values, dtype=np.float64) if len(values) else np.empty(0)
 
 
 def make_actuator(model: str, weights_path: str = "") -> Actuator:
@@ -134,11 +129,11 @@ class ActuatorNetNode(Node):
             JointState(name=list(C.JOINT_NAMES), position=zeros, velocity=zeros, effort=zeros),
             {"position": "position", "velocity": "velocity", "effort": "effort"},
         )
+        self._known_names = (name_key(C.JOINT_NAMES), self._state_names.known)
+        hot = reliable_qos(p.qos_depth)
+        self.create_subscription(JointState, p.joint_states_topic, self._on_state, hot, raw=True)
         self.create_subscription(
-            JointState, p.joint_states_topic, self._on_state, reliable_qos(p.qos_depth)
-        )
-        self.create_subscription(
-            JointState, p.joint_targets_topic, self._on_targets, reliable_qos(p.qos_depth)
+            JointState, p.joint_targets_topic, self._on_targets, hot, raw=True
         )
         self.create_subscription(Header, p.reset_event_topic, self._on_reset, latched_qos(10))
         self._watchdog = self.create_timer(
@@ -155,9 +150,10 @@ class ActuatorNetNode(Node):
         self.model.reset(np.array([0]))
 
     # ------------------------------------------------------------------ inputs
-    def _on_state(self, msg: JointState) -> None:
-        t_ns = stamp_ns(msg.header.stamp)
+    def _on_state(self, data: bytes) -> None:
         try:
+            msg = JointStateView(data, self._known_names)
+            t_ns = msg.stamp_ns
             if self._state_stamps.check(t_ns):  # the sim restarted: forget the old timeline
                 self._targets_ns, self._pending = None, None
                 self._target_stamps = StampGuard(max_forward_ns=L.seconds_to_ns(1.0))
@@ -165,10 +161,10 @@ class ActuatorNetNode(Node):
             self.state_trouble.report(str(exc), exc.kind)
             return
         try:
-            perm = self._state_names.permutation(msg.name)
+            perm = self._state_names.permutation(msg.names)
             n, p = C.NUM_JOINTS, self.p
-            q = check_vector(_array(msg.position), n, p.max_joint_pos_rad, "position")
-            qd = check_vector(_array(msg.velocity), n, p.max_joint_vel_rad_s, "velocity")
+            q = check_vector(msg.position, n, p.max_joint_pos_rad, "position")
+            qd = check_vector(msg.velocity, n, p.max_joint_vel_rad_s, "velocity")
         except InputError as exc:
             self.state_trouble.report(str(exc), exc.kind)
             self.counters["zero_steps"] += 1
@@ -192,13 +188,14 @@ class ActuatorNetNode(Node):
             return
         self._compute(t_ns, q, qd)
 
-    def _parse_targets(self, msg: JointState) -> tuple[int, np.ndarray]:
-        t_ns = stamp_ns(msg.header.stamp)
+    def _parse_targets(self, data: bytes) -> tuple[int, np.ndarray]:
+        msg = JointStateView(data, self._known_names)
+        t_ns = msg.stamp_ns
         latest_state = self._state_stamps.last_ns
         if latest_state is not None and t_ns > latest_state + L.POLICY_DT_NS:
             raise InputError(f"targets stamped {t_ns * 1e-9:.3f} s, ahead of the state", "stamp")
-        perm = self._target_names.permutation(msg.name)
-        x = check_vector(_array(msg.position), C.NUM_JOINTS, 1e6, "targets")
+        perm = self._target_names.permutation(msg.names)
+        x = check_vector(msg.position, C.NUM_JOINTS, 1e6, "targets")
         x = self._target_names.reorder(x, perm)
         offset = np.abs(x - C.DEFAULT_JOINT_POS_RAD)
         if np.any(offset > self.p.max_target_offset_rad):
@@ -210,9 +207,9 @@ class ActuatorNetNode(Node):
         self._target_stamps.check(t_ns)
         return t_ns, x[None]
 
-    def _on_targets(self, msg: JointState) -> None:
+    def _on_targets(self, data: bytes) -> None:
         try:
-            t_ns, targets = self._parse_targets(msg)
+            t_ns, targets = self._parse_targets(data)
         except InputError as exc:
             self.target_trouble.report(str(exc), exc.kind)
             self._targets_ns = None  # hold until valid targets return

@@ -33,7 +33,7 @@ from anymal_bringup.launcher import Launcher, default_domain_id
 from anymal_bringup.recorder import BagRecorder
 from anymal_bringup.scenario import Scenario
 from anymal_sim import lockstep as L
-from anymal_sim.ros_common import latched_qos, make_executor, set_stamp
+from anymal_sim.ros_common import latched_qos, make_executor, set_stamp, spin_for
 
 REPO_ROOT = Path(__file__).resolve().parents[3]
 ACTUATOR_MODELS = ("learned", "ideal_pd", "sea")
@@ -152,12 +152,12 @@ class SlipTest:
             if status == "ready":
                 status = self._play(node, executor, launcher)
         finally:
-            spin = (lambda t: executor.spin_once(timeout_sec=t)) if node else None
+            spin = (lambda t: spin_for(executor, t)) if node else None
             codes = launcher.stop(timeout_s=10.0 if self.stop_requested < 2 else 0.5, spin=spin)
             if node is not None:
                 end = time.monotonic() + 0.5
                 while time.monotonic() < end:
-                    executor.spin_once(timeout_sec=0.05)
+                    spin_for(executor, 0.05)
                 node.recorder.close()
                 cmd_published = node.cmd_published
                 node.destroy_node()
@@ -176,7 +176,7 @@ class SlipTest:
             f"starting 4 nodes (ROS_DOMAIN_ID={launcher.domain_id}), logs in {launcher.log_dir}"
         )
         while time.monotonic() < deadline:
-            executor.spin_once(timeout_sec=0.1)
+            spin_for(executor, 0.1)
             if self.stop_requested:
                 return "interrupted"
             if launcher.failed():
@@ -188,7 +188,7 @@ class SlipTest:
                 if "/clock" in node.recorder.topics and "/joint_torques" in node.recorder.topics:
                     settle = time.monotonic() + 1.0
                     while time.monotonic() < settle:
-                        executor.spin_once(timeout_sec=0.05)
+                        spin_for(executor, 0.05)
                         node.recorder.discover()
                     return "ready"
         return "startup_timeout"
@@ -197,7 +197,7 @@ class SlipTest:
         future = node.start_client.call_async(Trigger.Request())
         t_start = time.monotonic()
         while not future.done() and time.monotonic() - t_start < 10.0:
-            executor.spin_once(timeout_sec=0.05)
+            spin_for(executor, 0.05)
         if not future.done() or not future.result().success:
             return "start_failed"
         self._log(f"running {self.scenario.duration_s:g} s of sim time ({self.a.mode})")
@@ -207,7 +207,7 @@ class SlipTest:
         next_report = 5.0
         max_wall = self.a.max_wall
         while True:
-            executor.spin_once(timeout_sec=0.05)
+            spin_for(executor, 0.05)
             rec = node.recorder
             now = time.monotonic()
             if rec.total() != last_total:

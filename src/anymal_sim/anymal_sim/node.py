@@ -25,6 +25,7 @@ from std_srvs.srv import Trigger
 from anymal_sim import constants as C
 from anymal_sim import lockstep as L
 from anymal_sim.batch_world import BatchWorld
+from anymal_sim.cdr import JointStateView, name_key
 from anymal_sim.randomize import ResetRandomization, sample_reset_state
 from anymal_sim.ros_common import (
     CountedPublisher,
@@ -36,7 +37,6 @@ from anymal_sim.ros_common import (
     reliable_qos,
     set_stamp,
     spin_node,
-    stamp_ns,
     steady_clock,
 )
 from anymal_sim.safety import InputError, JointNameMap, TroubleTracker, check_vector
@@ -156,7 +156,10 @@ class AnymalSimNode(Node):
             self.pub_reset,
         )
         self._init_messages()
-        self.create_subscription(JointState, p.torques_topic, self._on_torques, reliable_qos(100))
+        self._known_names = (name_key(C.JOINT_NAMES), self._names.known)
+        self.create_subscription(
+            JointState, p.torques_topic, self._on_torques, reliable_qos(100), raw=True
+        )
         self.create_subscription(
             Float64MultiArray, p.friction_topic, self._on_friction, latched_qos(p.latched_depth)
         )
@@ -293,33 +296,30 @@ class AnymalSimNode(Node):
             self._rt_timer = self.create_timer(period, self._on_rt_tick, clock=steady_clock())
 
     # ------------------------------------------------------------------ inputs
-    def _parse_torques(self, msg: JointState) -> tuple[int, np.ndarray]:
-        t_ns = stamp_ns(msg.header.stamp)
-        perm = self._names.permutation(msg.name)
-        tau = np.frombuffer(msg.effort, dtype=np.float64) if len(msg.effort) else np.empty(0)
-        tau = self._names.reorder(
-            check_vector(tau, C.NUM_JOINTS, self.p.absurd_torque_nm, "effort"), perm
-        )
-        return t_ns, np.clip(tau, -C.TORQUE_LIMIT_NM, C.TORQUE_LIMIT_NM)
-
-    def _on_torques(self, msg: JointState) -> None:
+    def _on_torques(self, data: bytes) -> None:
         if not self.started or self.done:
             return
-        expected = L.step_stamp_ns(self.step)
         try:
-            t_ns, tau = self._parse_torques(msg)
+            view = JointStateView(data, self._known_names)
+        except InputError as exc:  # unreadable: the step's timeout decides
+            self.trouble.report(str(exc), exc.kind)
+            return
+        t_ns = view.stamp_ns
+        if self.lockstep and t_ns != L.step_stamp_ns(self.step):
+            self.counters["late_torques"] += 1  # an answer to an older step, or bogus
+            return
+        try:
+            perm = self._names.permutation(view.names)
+            tau = check_vector(view.effort, C.NUM_JOINTS, self.p.absurd_torque_nm, "effort")
+            tau = np.clip(self._names.reorder(tau, perm), -C.TORQUE_LIMIT_NM, C.TORQUE_LIMIT_NM)
         except InputError as exc:
             self.trouble.report(str(exc), exc.kind)
             if self.lockstep:  # the answer for this step is garbage: safe step now
                 self._advance(None)
             return
         if self.lockstep:
-            if t_ns != expected:  # an answer to an older step (after a timeout) or bogus
-                self.counters["late_torques"] += 1
-                return
             self._advance(tau)
-            return
-        if t_ns > self._latest_tau_ns:
+        elif t_ns > self._latest_tau_ns:
             self._latest_tau, self._latest_tau_ns = tau, t_ns
 
     def _on_friction(self, msg: Float64MultiArray) -> None:

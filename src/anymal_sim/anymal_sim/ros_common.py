@@ -25,6 +25,7 @@ from rclpy.clock import Clock, ClockType
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.task import Future
 
 # Exit code of a node that refuses to start (missing/corrupt/incompatible file or parameter).
 EXIT_STARTUP_ERROR = 2
@@ -188,6 +189,25 @@ def make_executor(kind: str) -> Any:
     raise StartupError(f"executor must be 'events' or 'single', got {kind!r}")
 
 
+def spin_slices(executor: Any, stop: Callable[[], bool], slice_s: float = 0.1) -> None:
+    """Spin in `slice_s` slices until `stop()`: events are dispatched by the executor itself.
+
+    `spin_until_future_complete` on a future that never completes keeps the EventsExecutor in
+    C++ for the whole slice (no Python between events), yet returns often enough for Ctrl-C
+    and `stop` to be seen; `spin()` of the EventsExecutor would ignore SIGINT.
+    """
+    while not stop():
+        spin_for(executor, slice_s)
+
+
+_NEVER = Future()
+
+
+def spin_for(executor: Any, seconds: float) -> None:
+    """Dispatch events for `seconds` of wall time (in C++ for the EventsExecutor)."""
+    executor.spin_until_future_complete(_NEVER, timeout_sec=seconds)
+
+
 def spin_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
     """Init rclpy, build the node, spin until Ctrl-C/SIGTERM, write stats; return exit code.
 
@@ -204,8 +224,7 @@ def spin_node(factory: Callable[[], Node], args: list[str] | None = None) -> int
         cpu_ready = _cpu_s()
         executor = make_executor(getattr(node, "executor_kind", "events"))
         executor.add_node(node)
-        while rclpy.ok():
-            executor.spin_once(timeout_sec=0.1)
+        spin_slices(executor, lambda: not rclpy.ok())
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except StartupError as exc:

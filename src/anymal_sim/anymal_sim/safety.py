@@ -35,8 +35,10 @@ class JointNameMap:
 
     def __init__(self, expected: Sequence[str] = C.JOINT_NAMES) -> None:
         self.expected = list(expected)
+        self.known = tuple(expected)  # handed to cdr.JointStateView for its fast path
         self._index = {n: i for i, n in enumerate(self.expected)}
         self._last_names: list[str] | None = None
+        self._last_obj: object = None  # the last name sequence object (cdr caches it)
         self._last_perm: np.ndarray | None = None  # None = identity
 
     def permutation(self, names: Sequence[str]) -> np.ndarray | None:
@@ -46,9 +48,12 @@ class JointNameMap:
             InputError: unknown, missing or duplicated names.
 
         """
-        if names == self._last_names:
+        if names is self._last_obj:
             return self._last_perm
-        names = list(names)
+        obj, names = names, list(names)
+        if names == self._last_names:
+            self._last_obj = obj
+            return self._last_perm
         if names == self.expected:
             perm = None
         else:
@@ -63,7 +68,7 @@ class JointNameMap:
                 raise InputError("duplicated joint names", "joint_names")
             pos = {n: i for i, n in enumerate(names)}
             perm = np.array([pos[n] for n in self.expected], dtype=np.int64)
-        self._last_names, self._last_perm = names, perm
+        self._last_names, self._last_perm, self._last_obj = names, perm, obj
         return perm
 
     def reorder(self, values: np.ndarray, perm: np.ndarray | None) -> np.ndarray:
@@ -79,6 +84,8 @@ def check_vector(values: np.ndarray, size: int, bound: float, what: str) -> np.n
     """
     if values.shape != (size,):
         raise InputError(f"{what} has {values.size} values, expected {size}", "size")
+    if np.abs(values).max() <= bound:  # one reduction; NaN compares False and falls through
+        return values
     if not np.all(np.isfinite(values)):
         raise InputError(f"{what} contains NaN or Inf", "non_finite")
     if np.any(np.abs(values) > bound):

@@ -24,13 +24,12 @@ import torch
 from geometry_msgs.msg import Twist, TwistStamped
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
-from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float32MultiArray, Header, MultiArrayDimension
 
 from anymal_sim import constants as C
 from anymal_sim import lockstep as L
-from anymal_sim.batch_world import _quat_to_rotmat
+from anymal_sim.cdr import JointStateView, name_key, odometry_fields
 from anymal_sim.ros_common import (
     CountedPublisher,
     RawTemplate,
@@ -60,16 +59,15 @@ def raw_stamp_ns(data: bytes) -> int:
     return sec * 1_000_000_000 + nanosec
 
 
-def _deserialize(data: bytes, msg_type: type) -> object:
-    try:
-        return deserialize_message(data, msg_type)
-    except Exception as exc:
-        raise InputError(f"cannot deserialize {msg_type.__name__}: {exc}", "malformed") from exc
+def projected_gravity(quat_wxyz: np.ndarray) -> np.ndarray:
+    """(1, 3) gravity direction in the base frame: minus the last row of R(q).
 
-
-def _array(values: object) -> np.ndarray:
-    """Zero-copy float64 view of a message's array.array field (empty -> size 0)."""
-    return np.frombuffer(values, dtype=np.float64) if len(values) else np.empty(0)
+    The same float operations, in the same order, as `BatchWorld.projected_gravity_b`
+    (`-_quat_to_rotmat(q)[:, 2, :]`), so the observation is bit-identical to training; only the
+    row that is used is computed (8x cheaper than the full matrix; tested for equality).
+    """
+    w, x, y, z = (float(v) for v in quat_wxyz)
+    return np.array([[-(2 * (x * z - w * y)), -(2 * (y * z + w * x)), -(1 - 2 * (x * x + y * y))]])
 
 
 def default_policy_path() -> Path:
@@ -167,9 +165,12 @@ class Rl2ControllerNode(Node):
         self._cmd_rx_ns = 0
         self._latest_state_ns = 0
         self._names = JointNameMap()
+        self._known_names = (name_key(C.JOINT_NAMES), self._names.known)
         self._state_stamps = StampGuard(max_forward_ns=L.seconds_to_ns(1.0))
         self._odom_stamps = StampGuard(max_forward_ns=L.seconds_to_ns(1.0))
-        self._tick_ms = np.zeros(1 << 16)
+        self._tick_ms = np.zeros((1 << 16, 2))  # wall, thread CPU (ms) per tick
+        self._tick_t0 = (0.0, 0.0)
+        self._state_parse = (0.0, 0.0)
         self.counters = {"ticks": 0, "safe_ticks": 0, "timeouts": 0, "resets": 0}
         log = self.get_logger()
         self.trouble = TroubleTracker("controller inputs", log.warning, log.info, "default pose")
@@ -213,7 +214,7 @@ class Rl2ControllerNode(Node):
 
     # ------------------------------------------------------------------ inputs
     # Joint states and odometry arrive at 200 Hz but only every 4th pair is used: both are
-    # subscribed raw, the stamp is read from the CDR bytes, and a message is deserialized and
+    # subscribed raw, the stamp is read from the CDR bytes, and a message is parsed (cdr.py) and
     # validated only when it belongs to a new policy tick.
     def _on_state(self, data: bytes) -> None:
         try:
@@ -226,17 +227,19 @@ class Rl2ControllerNode(Node):
         self._latest_state_ns = t_ns
         if not self._is_new_tick(t_ns):
             return
+        t0, c0 = time.perf_counter(), time.thread_time()
         try:
-            msg = _deserialize(data, JointState)
-            perm = self._names.permutation(msg.name)
+            msg = JointStateView(data, self._known_names)
+            perm = self._names.permutation(msg.names)
             n, p = C.NUM_JOINTS, self.p
-            q = check_vector(_array(msg.position), n, p.max_joint_pos_rad, "position")
-            qd = check_vector(_array(msg.velocity), n, p.max_joint_vel_rad_s, "velocity")
+            q = check_vector(msg.position, n, p.max_joint_pos_rad, "position")
+            qd = check_vector(msg.velocity, n, p.max_joint_vel_rad_s, "velocity")
         except InputError as exc:
             self.trouble.report(f"joint state: {exc}", exc.kind)
             self._publish_safe(t_ns)  # answer the tick anyway, with the safe targets
             return
         self._state = (t_ns, self._names.reorder(q, perm), self._names.reorder(qd, perm))
+        self._state_parse = (time.perf_counter() - t0, time.thread_time() - c0)
         self._try_tick()
 
     def _is_new_tick(self, t_ns: int) -> bool:
@@ -255,12 +258,11 @@ class Rl2ControllerNode(Node):
             self._try_tick()
 
     def _parse_odom(self, data: bytes) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        msg = _deserialize(data, Odometry)
-        tw, ori = msg.twist.twist, msg.pose.pose.orientation
+        _stamp, pose, lin, ang = odometry_fields(data)
         bound = self.p.max_base_vel
-        v = check_vector(np.array([tw.linear.x, tw.linear.y, tw.linear.z]), 3, bound, "v")
-        w = check_vector(np.array([tw.angular.x, tw.angular.y, tw.angular.z]), 3, bound, "w")
-        quat = check_vector(np.array([ori.w, ori.x, ori.y, ori.z]), 4, 2.0, "orientation")
+        v = check_vector(lin, 3, bound, "v")
+        w = check_vector(ang, 3, bound, "w")
+        quat = check_vector(pose[[6, 3, 4, 5]], 4, 2.0, "orientation")  # xyzw -> wxyz
         norm = float(np.linalg.norm(quat))
         if abs(norm - 1.0) > 0.01:
             raise InputError(f"orientation quaternion norm {norm:.3f}", "quaternion")
@@ -325,6 +327,12 @@ class Rl2ControllerNode(Node):
         self._tick_with(odom[1])
 
     def _tick_with(self, odom_data: bytes) -> None:
+        """Parse the tick's odometry, run the policy, publish; the tick time is measured here.
+
+        Tick time = parsing both inputs + observation + policy + publishing the targets (wall
+        clock, and CPU time of this thread to tell work from preemption).
+        """
+        self._tick_t0 = (time.perf_counter(), time.thread_time())
         t_ns = self._state[0]
         try:
             v, w, quat = self._parse_odom(odom_data)
@@ -345,8 +353,7 @@ class Rl2ControllerNode(Node):
         return cmd
 
     def _tick(self, t_ns, q, qd, v, w, quat) -> None:
-        t0 = time.perf_counter()
-        gravity_b = -_quat_to_rotmat(quat[None])[:, 2, :]
+        gravity_b = projected_gravity(quat)
         obs = build_observation(
             v[None], w[None], gravity_b, self._command(t_ns)[None], q[None], qd[None],
             self._last_action[None],
@@ -357,24 +364,27 @@ class Rl2ControllerNode(Node):
             self._publish_safe(t_ns)
             return
         action = np.clip(action, -self.p.action_clip, self.p.action_clip)
-        self._publish(t_ns, C.joint_targets_from_action(action))
+        self._publish(t_ns, C.joint_targets_from_action(action), timed=True)
         self._last_action = action
         self.trouble.clear()
-        self.counters["ticks"] += 1
-        n = self.counters["ticks"]
-        self._tick_ms[n % self._tick_ms.size] = (time.perf_counter() - t0) * 1e3
 
     def _publish_safe(self, t_ns: int) -> None:
         self._last_action = np.zeros(C.NUM_JOINTS)
         self.counters["safe_ticks"] += 1
         self._publish(t_ns, C.DEFAULT_JOINT_POS_RAD)
 
-    def _publish(self, t_ns: int, targets: np.ndarray) -> None:
+    def _publish(self, t_ns: int, targets: np.ndarray, timed: bool = False) -> None:
         self._last_tick = L.step_index(t_ns) // C.DECIMATION
         self._state = None
         self.raw_targets.set_stamp(t_ns)
         self.raw_targets.views["position"][:] = targets
         self.pub_targets.publish(self.raw_targets.data())
+        if timed:
+            wall0, cpu0 = self._tick_t0
+            slot = self.counters["ticks"] % self._tick_ms.shape[0]
+            self._tick_ms[slot, 0] = (time.perf_counter() - wall0 + self._state_parse[0]) * 1e3
+            self._tick_ms[slot, 1] = (time.thread_time() - cpu0 + self._state_parse[1]) * 1e3
+            self.counters["ticks"] += 1
         if self.pub_hidden is not None:
             h = self.policy.hidden_state
             if h is not None:
@@ -390,8 +400,8 @@ class Rl2ControllerNode(Node):
                 self.pub_hidden.publish(self.msg_hidden)
 
     def stats(self) -> dict[str, object]:
-        n = min(self.counters["ticks"], self._tick_ms.size)
-        ms = self._tick_ms[1 : n + 1] if n < self._tick_ms.size else self._tick_ms
+        n = min(self.counters["ticks"], self._tick_ms.shape[0])
+        ms, cpu = self._tick_ms[:n, 0], self._tick_ms[:n, 1]
         pubs = [self.pub_targets] + ([self.pub_hidden] if self.pub_hidden else [])
         return {
             "node": self.get_name(),
@@ -401,6 +411,8 @@ class Rl2ControllerNode(Node):
             "tick_ms_p50": float(np.percentile(ms, 50)) if n else None,
             "tick_ms_p99": float(np.percentile(ms, 99)) if n else None,
             "tick_ms_max": float(np.max(ms)) if n else None,
+            "tick_cpu_ms_p50": float(np.percentile(cpu, 50)) if n else None,
+            "tick_cpu_ms_p99": float(np.percentile(cpu, 99)) if n else None,
             "inputs": self.trouble.stats(),
             "cmd_vel": self.cmd_trouble.stats(),
         }
