@@ -52,6 +52,8 @@ def format_param(value: object) -> str:
         return "[" + ", ".join(format_param(v) for v in value) + "]"
     if isinstance(value, float):
         return repr(value)
+    if value == "":
+        return "''"  # rcl cannot parse "name:=" with nothing after it
     return str(value)
 
 

@@ -90,7 +90,12 @@ class BagRecorder:
         self._closed = False
 
     def discover(self) -> list[str]:
-        """Subscribe to topics that appeared since the last call; return the new ones."""
+        """Subscribe to topics that got a publisher since the last call; return the new ones.
+
+        A topic is subscribed once its first publisher is known, with that publisher's
+        durability: a transient-local (latched) topic must be read transient-local, or the
+        value published before the recorder joined is lost.
+        """
         new = []
         for topic, types in self.node.get_topic_names_and_types():
             if topic in self._subs or topic in self.exclude or not types:
@@ -103,6 +108,8 @@ class BagRecorder:
                 self._subs[topic] = None
                 continue
             infos = self.node.get_publishers_info_by_topic(topic)
+            if not infos:  # only readers so far: the publisher's QoS decides, so wait for it
+                continue
             latched = any(
                 i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for i in infos
             )

@@ -119,7 +119,7 @@ class SlipTest:
             },
             "anymal_sim": {
                 "mode": a.mode, "real_time_factor": a.rtf, "duration_s": s.duration_s,
-                "autostart": False, "min_state_subscribers": 3,
+                "autostart": False, "min_state_subscribers": 3, "min_odom_subscribers": 2,
                 "stats_file": stats["anymal_sim"],
             },
         }  # fmt: skip
@@ -329,16 +329,15 @@ def main(argv: list[str] | None = None) -> int:
               f"gap {s['gap_pct']:.3f} %")  # fmt: skip
     ok = result["status"] == "completed" and not result.get("missing") and summary is not None
     rtf = result.get("real_time_factor")
-    print(
-        f"[slip_test] {result['status']}: RTF {rtf:.2f}, "
-        if rtf
-        else f"[slip_test] {result['status']}: ",
-        end="",
-    )
-    print(
-        f"recorded == published: {not result.get('missing')} "
-        f"{result.get('missing') or ''}; bag, summary.json, slip_test.png in {out}"
-    )
+    if result["status"] == "completed" or result["status"] == "interrupted":
+        print(
+            f"[slip_test] {result['status']}: "
+            + (f"RTF {rtf:.2f}, " if rtf else "")
+            + f"recorded == published: {not result.get('missing')} "
+            f"{result.get('missing') or ''}; bag, summary.json, slip_test.png in {out}"
+        )
+    else:
+        print(f"[slip_test] FAILED ({result['status']}); node logs in {out / 'logs'}")
     if a.json:
         print(json.dumps({k: v for k, v in result.items() if k != "node_stats"}, default=str))
     if result["status"] == "interrupted":

@@ -75,7 +75,8 @@ class AnymalSimNode(Node):
                 "real_time_factor": (1.0, "realtime mode: sim seconds per wall second"),
                 "duration_s": (0.0, "stop stepping at this sim time (0 = never)"),
                 "autostart": (True, "start when peers are up (else wait for ~/start)"),
-                "min_state_subscribers": (1, "autostart waits for this many state readers"),
+                "min_state_subscribers": (1, "start waits for this many matched state readers"),
+                "min_odom_subscribers": (0, "start waits for this many matched odom readers"),
                 "start_timeout_s": (30.0, "autostart anyway after this wall time"),
                 "settle_s": (0.3, "wall time between 'peers up' and step 0 (DDS matching)"),
                 "lockstep_timeout_s": (2.0, "wall time to wait for the torques of a step"),
@@ -157,7 +158,7 @@ class AnymalSimNode(Node):
         )
         self._init_messages()
         self._known_names = (name_key(C.JOINT_NAMES), self._names.known)
-        self.create_subscription(
+        self._torque_sub = self.create_subscription(
             JointState, p.torques_topic, self._on_torques, reliable_qos(100), raw=True
         )
         self.create_subscription(
@@ -171,6 +172,7 @@ class AnymalSimNode(Node):
         self._rt_timer = None
         self._startup_wall = time.monotonic()
         self._ready_wall: float | None = None
+        self._start_requested = False
         self._start_timer = self.create_timer(0.05, self._poll_start, clock=steady)
         self._publish_friction()
         self.wall_start = 0.0
@@ -256,14 +258,20 @@ class AnymalSimNode(Node):
 
     # ------------------------------------------------------------------ start-up
     def _peers_ready(self) -> bool:
+        """Our own endpoints are matched (writer/reader side), not just visible in the graph.
+
+        A reliable, volatile sample written before the writer has matched a reader never
+        reaches that reader; step 0 would then wait for its timeout.
+        """
         p = self.p
         return (
-            self.count_publishers(p.torques_topic) >= 1
-            and self.count_subscribers(p.joint_states_topic) >= p.min_state_subscribers
+            self._torque_sub.get_publisher_count() >= 1
+            and self.pub_joints.publisher.get_subscription_count() >= p.min_state_subscribers
+            and self.pub_odom.publisher.get_subscription_count() >= p.min_odom_subscribers
         )
 
     def _poll_start(self) -> None:
-        if self.started or not self.p.autostart:
+        if self.started or not (self.p.autostart or self._start_requested):
             return
         now = time.monotonic()
         if self._ready_wall is None:
@@ -276,10 +284,12 @@ class AnymalSimNode(Node):
             self._start()
 
     def _on_start_service(self, _req: Trigger.Request, res: Trigger.Response) -> Trigger.Response:
-        res.success = not self.started
-        res.message = "started" if not self.started else "already running"
-        if not self.started:
-            self._start()
+        """Start as soon as the peers are matched (or start_timeout_s has passed)."""
+        res.success = not (self.started or self._start_requested)
+        res.message = "starting" if res.success else "already running"
+        if res.success:
+            self._start_requested = True
+            self._startup_wall = time.monotonic()
         return res
 
     def _start(self) -> None:

@@ -215,7 +215,11 @@ def spin_node(factory: Callable[[], Node], args: list[str] | None = None) -> int
     `executor_kind`. A StartupError (or a bad parameter) is logged as FATAL and returns
     EXIT_STARTUP_ERROR; Ctrl-C and SIGTERM are a normal, quiet exit (code 0).
     """
-    rclpy.init(args=args if args is not None else sys.argv)
+    try:
+        rclpy.init(args=args if args is not None else sys.argv)
+    except Exception as exc:  # malformed --ros-args (e.g. a bad -p override)
+        _fatal(None, factory, f"{type(exc).__name__}: {exc}")
+        return EXIT_STARTUP_ERROR
     node: Node | None = None
     code = 0
     cpu_ready = 0.0

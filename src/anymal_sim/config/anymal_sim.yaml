@@ -6,7 +6,8 @@ anymal_sim:
     real_time_factor: 1.0        # realtime mode only
     duration_s: 0.0              # 0 = run until stopped
     autostart: true              # false: wait for ~/start (the slip test starts it)
-    min_state_subscribers: 1
+    min_state_subscribers: 1      # step 0 waits until this many /joint_states readers are matched
+    min_odom_subscribers: 0
     start_timeout_s: 30.0
     settle_s: 0.3
     lockstep_timeout_s: 2.0      # wall s; then the safe torque is applied for that step
