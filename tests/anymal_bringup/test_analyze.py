@@ -15,6 +15,7 @@ from anymal_bringup.analyze import (
     policy_steps,
     read_bag,
     summarize,
+    time_above_s,
 )
 from anymal_sim import constants as C
 from anymal_sim import lockstep as L
@@ -150,6 +151,8 @@ def test_adaptation_time_is_the_start_of_the_first_good_window():
     assert adaptation_time_s(t, err, 5.0, 10.0, 0.25, 0.5) == pytest.approx(1.07, abs=0.03)
     assert adaptation_time_s(t, err, 0.0, 5.0, 0.25, 0.5) == pytest.approx(0.0)
     assert adaptation_time_s(t, np.full_like(t, 0.6), 5.0, 10.0, 0.25, 0.5) is None
+    assert time_above_s(t, err, 5.0, 10.0, 0.25, 0.5) == pytest.approx(1.06, abs=0.05)
+    assert time_above_s(t, err, 0.0, 5.0, 0.25, 0.5) == 0.0
 
 
 def test_summary_segments_falls_slip_and_return(bag):

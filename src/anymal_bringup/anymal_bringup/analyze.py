@@ -218,6 +218,24 @@ def policy_steps(data: BagData, weights: rew.RewardWeights | None = None) -> Ste
     )  # fmt: skip
 
 
+def centred_average(
+    t_s: np.ndarray, err: np.ndarray, start_s: float, end_s: float, window_s: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(times, means, complete) of the centred `window_s` moving average inside a segment.
+
+    The window is clipped at the segment start (only post-change samples count); `complete`
+    marks windows that end inside the segment.
+    """
+    sel = (t_s >= start_s - 1e-9) & (t_s < end_s - 1e-9)
+    ts, es = t_s[sel], err[sel]
+    half = window_s / 2
+    csum = np.concatenate([[0.0], np.cumsum(es)])
+    lo = np.searchsorted(ts, np.maximum(ts - half, start_s) - 1e-9)
+    hi = np.searchsorted(ts, ts + half - 1e-9)
+    means = (csum[hi] - csum[lo]) / np.maximum(hi - lo, 1)
+    return ts, means, ts + half <= end_s + 1e-9
+
+
 def adaptation_time_s(
     t_s: np.ndarray,
     err: np.ndarray,
@@ -228,22 +246,25 @@ def adaptation_time_s(
 ) -> float | None:
     """Time from `start_s` until the centred `window_s` moving average of `err` is < threshold.
 
-    The window is clipped at the change (only post-change samples count), so a policy that
-    never loses tracking scores 0; a step recovery at time T scores about T - start_s. None if
-    the average does not get below `threshold` before `end_s` ("not recovered").
+    A policy that never loses tracking scores 0; a step recovery at time T scores about
+    T - start_s. None if the average does not get below `threshold` before `end_s`.
     """
-    sel = (t_s >= start_s - 1e-9) & (t_s < end_s - 1e-9)
-    ts, es = t_s[sel], err[sel]
-    if es.size == 0:
-        return None
-    half = window_s / 2
-    csum = np.concatenate([[0.0], np.cumsum(es)])
-    lo = np.searchsorted(ts, np.maximum(ts - half, start_s) - 1e-9)
-    hi = np.searchsorted(ts, ts + half - 1e-9)
-    complete = ts + half <= end_s + 1e-9
-    means = (csum[hi] - csum[lo]) / np.maximum(hi - lo, 1)
+    ts, means, complete = centred_average(t_s, err, start_s, end_s, window_s)
     good = np.nonzero(complete & (means < threshold))[0]
     return None if good.size == 0 else float(ts[good[0]] - start_s)
+
+
+def time_above_s(
+    t_s: np.ndarray,
+    err: np.ndarray,
+    start_s: float,
+    end_s: float,
+    threshold: float,
+    window_s: float,
+) -> float:
+    """How long the centred moving average is >= threshold inside the segment (s)."""
+    _ts, means, complete = centred_average(t_s, err, start_s, end_s, window_s)
+    return float(np.count_nonzero(complete & (means >= threshold)) * C.POLICY_DT_S)
 
 
 def summarize(
@@ -285,6 +306,9 @@ def summarize(
                 "return": seg_return,
                 "return_per_20s": seg_return * C.EPISODE_LENGTH_S / duration,
                 "adaptation_time_s": None if j == 0 else adapt,
+                "time_above_threshold_s": time_above_s(
+                    steps.t_s, steps.lin_err, start, stop, threshold_m_s, window_s
+                ),
             }
         )
     total_return = float(steps.reward.sum())
@@ -309,7 +333,7 @@ def format_summary(summary: dict[str, object]) -> str:
     """A fixed-width table, one line per friction segment."""
     head = (
         f"{'segment [s]':>15} {'mu_s':>5} {'mu_d':>5} {'mu':>5} {'err m/s':>8} {'falls':>5} "
-        f"{'slip m':>7} {'return':>7} {'/20s':>6} {'adapt s':>8}"
+        f"{'slip m':>7} {'return':>7} {'/20s':>6} {'adapt s':>8} {'>thr s':>6}"
     )
     lines = [head, "-" * len(head)]
     for s in summary["segments"]:
@@ -325,7 +349,8 @@ def format_summary(summary: dict[str, object]) -> str:
             f"{s['start_s']:6.2f}-{s['end_s']:6.2f}  {s['static']:5.2f} {s['dynamic']:5.2f} "
             f"{s['mujoco_mu']:5.2f} {err if err is not None else float('nan'):8.3f} "
             f"{s['falls']:5d} {slip if slip is not None else float('nan'):7.2f} "
-            f"{s['return']:7.2f} {s['return_per_20s']:6.2f} {adapt_txt:>8}"
+            f"{s['return']:7.2f} {s['return_per_20s']:6.2f} {adapt_txt:>8} "
+            f"{s['time_above_threshold_s']:6.2f}"
         )
     lines.append(
         f"total {summary['sim_s']:.1f} s: return {summary['return']:.2f} "
