@@ -116,3 +116,33 @@ def test_realtime_mode_paces_on_the_wall_clock_and_records_everything(tmp_path, 
     assert result["published"] == result["recorded"]
     assert 0.1 < result["real_time_factor"] < 0.55  # never faster than asked
     assert result["recorded"]["/joint_states"] == 401
+
+
+def test_ctrl_c_stops_the_nodes_and_finalizes_the_bag(tmp_path, untrained_policy):
+    import signal
+    import time
+
+    domain = 10 + (os.getpid() * 31 + zlib.crc32(b"test_graph_sigint")) % 90
+    out = tmp_path / "interrupted"
+    cmd = [
+        sys.executable, "-m", "anymal_bringup.slip_test", "--duration", "60", "--policy",
+        str(untrained_policy), "--actuator", "ideal_pd", "--out", str(out), "--domain-id",
+        str(domain), "--json", "--no-plot",
+    ]  # fmt: skip
+    log = tmp_path / "slip.txt"
+    with open(log, "w") as f:
+        proc = subprocess.Popen(cmd, stdout=f, stderr=subprocess.STDOUT)
+        deadline = time.monotonic() + 240
+        while time.monotonic() < deadline and "t =   5" not in log.read_text():
+            assert proc.poll() is None, log.read_text()[-3000:]
+            time.sleep(0.2)
+        proc.send_signal(signal.SIGINT)
+        assert proc.wait(timeout=120) == 130, log.read_text()[-3000:]
+    result = json.loads(log.read_text().strip().splitlines()[-1])
+    assert result["status"] == "interrupted" and result["published"] == result["recorded"]
+    assert 5.0 <= result["summary"]["sim_s"] < 60.0
+    assert (out / "bag" / "metadata.yaml").exists()
+    for node_log in (out / "logs").glob("*.log"):
+        text = node_log.read_text()
+        assert "Traceback" not in text and "FATAL" not in text, (node_log.name, text[-2000:])
+    assert all(code == 0 for code in result["exit_codes"].values()), result["exit_codes"]

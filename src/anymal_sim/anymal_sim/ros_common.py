@@ -11,6 +11,7 @@ from __future__ import annotations
 import json
 import os
 import resource
+import signal
 import struct
 import sys
 from collections.abc import Callable
@@ -25,6 +26,7 @@ from rclpy.clock import Clock, ClockType
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
 from rclpy.task import Future
 
 # Exit code of a node that refuses to start (missing/corrupt/incompatible file or parameter).
@@ -214,12 +216,28 @@ def spin_node(factory: Callable[[], Node], args: list[str] | None = None) -> int
     The node may define `stats() -> dict` (written to its `stats_file` parameter at exit) and
     `executor_kind`. A StartupError (or a bad parameter) is logged as FATAL and returns
     EXIT_STARTUP_ERROR; Ctrl-C and SIGTERM are a normal, quiet exit (code 0).
+
+    Signals only set a flag that the spin loop checks between slices: rclpy's own handler
+    would raise KeyboardInterrupt inside whatever callback is running, e.g. between the
+    sim's joint-state and odometry publishes of one step. A second signal aborts at once.
     """
+    stop: dict[str, int | None] = {"signal": None}
+
+    def request_stop(signum: int, _frame: object) -> None:
+        if stop["signal"] is not None:
+            raise KeyboardInterrupt
+        stop["signal"] = signum
+
     try:
-        rclpy.init(args=args if args is not None else sys.argv)
+        rclpy.init(
+            args=args if args is not None else sys.argv,
+            signal_handler_options=SignalHandlerOptions.NO,
+        )
     except Exception as exc:  # malformed --ros-args (e.g. a bad -p override)
         _fatal(None, factory, f"{type(exc).__name__}: {exc}")
         return EXIT_STARTUP_ERROR
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, request_stop)
     node: Node | None = None
     code = 0
     cpu_ready = 0.0
@@ -228,7 +246,7 @@ def spin_node(factory: Callable[[], Node], args: list[str] | None = None) -> int
         cpu_ready = _cpu_s()
         executor = make_executor(getattr(node, "executor_kind", "events"))
         executor.add_node(node)
-        spin_slices(executor, lambda: not rclpy.ok())
+        spin_slices(executor, lambda: stop["signal"] is not None or not rclpy.ok())
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except StartupError as exc:
