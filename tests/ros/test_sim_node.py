@@ -229,3 +229,37 @@ def test_sigint_exits_cleanly_and_writes_counters(sim, graph):
     assert data["counters"]["timeouts"] >= 10 and data["counters"]["safe_steps"] >= 30
     assert data["torque_input"]["reasons"].get("non_finite", 0) >= 2
     assert data["published"]["/joint_states"] >= len(r.states)
+
+
+def test_rough_terrain_at_start_up_spawns_the_robot_on_the_tile(graph):
+    states: list[JointState] = []
+    odom: list[Odometry] = []
+    n = graph.node
+    pub = n.create_publisher(JointState, "/rough/torques", reliable_qos(100))
+
+    def answer(msg: JointState) -> None:
+        states.append(msg)
+        out = JointState(name=NAMES)
+        out.header.stamp = msg.header.stamp
+        q, qd = np.asarray(msg.position), np.asarray(msg.velocity)
+        out.position, out.velocity, out.effort = q, qd, hold_torque(q, qd)
+        pub.publish(out)
+
+    n.create_subscription(JointState, "/rough/joint_states", answer, reliable_qos(1000))
+    n.create_subscription(Odometry, "/rough/odom", odom.append, reliable_qos(1000))
+    proc = graph.start(
+        "anymal_sim", "anymal_sim_rough", terrain="pyramid_slope", terrain_difficulty=1.0,
+        joint_states_topic="/rough/joint_states", odom_topic="/rough/odom",
+        torques_topic="/rough/torques", imu_topic="/rough/imu", contacts_topic="/rough/contacts",
+        applied_friction_topic="/rough/applied", reset_event_topic="/rough/reset",
+    )  # fmt: skip
+    assert graph.spin_until(lambda: len(states) >= 200, 90.0), graph.logs()
+    z0 = odom[0].pose.pose.position.z
+    assert z0 > C.SPAWN_HEIGHT_M + 0.05  # the spawn point is the platform on top of the pyramid
+    assert odom[-1].pose.pose.position.z > z0 - 0.4  # standing on it, not fallen through
+    assert graph.stop(proc) == 0
+
+
+def test_unknown_terrain_stops_the_sim_at_start_up(run_to_exit):
+    code, out = run_to_exit("anymal_sim", {"terrain": "lava"})
+    assert code == 2 and "terrain" in out, out

@@ -26,6 +26,7 @@ from anymal_sim import constants as C
 from anymal_sim import lockstep as L
 from anymal_sim.batch_world import BatchWorld
 from anymal_sim.cdr import JointStateView, name_key
+from anymal_sim.model import HeightField
 from anymal_sim.randomize import ResetRandomization, sample_reset_state
 from anymal_sim.ros_common import (
     CountedPublisher,
@@ -86,6 +87,11 @@ class AnymalSimNode(Node):
                 "absurd_torque_nm": (1000.0, "torques beyond this are invalid; up to it: clip"),
                 "auto_reset_on_fall": (True, "reset the robot on base contact (a fall)"),
                 "initial_friction": (1.0, "ground coefficient until /friction says otherwise"),
+                "terrain": (
+                    "flat",
+                    "flat | boxes | random_rough | pyramid_slope | ... (start-up)",
+                ),
+                "terrain_difficulty": (0.5, "difficulty in [0, 1] of a non-flat terrain tile"),
                 "clock_every_n_steps": (4, "publish /clock every n physics steps (4: 50 Hz)"),
                 "seed": (0, "reset randomization seed (reset_randomization only)"),
                 "reset_randomization": (False, "randomize resets like training (else default)"),
@@ -114,7 +120,8 @@ class AnymalSimNode(Node):
         self.executor_kind = p.executor
         self.lockstep = p.mode == "lockstep"
         self.rng = np.random.default_rng(p.seed)
-        self.world = BatchWorld(1, nthread=0)
+        self.spawn_origin_w = np.zeros(3)
+        self.world = BatchWorld(1, nthread=0, terrain=self._height_field())
         self.world.set_torque_mode()
         self._reset_world()
         self.world.set_ground_friction([0], p.initial_friction)
@@ -454,9 +461,29 @@ class AnymalSimNode(Node):
         self.pub_reset.publish(event)
         self.get_logger().info(f"reset ({reason}) at t={self.step * C.PHYSICS_DT_S:.2f} s")
 
+    def _height_field(self) -> HeightField | None:
+        """The start-up terrain: a terrain_manager tile (one level) as a MuJoCo height field."""
+        if self.p.terrain == "flat":
+            return None
+        try:
+            from terrain_manager.terrain import TerrainConfig, build_terrain
+
+            terrain = build_terrain(
+                TerrainConfig(
+                    kind=self.p.terrain, num_levels=1, max_difficulty=self.p.terrain_difficulty,
+                    seed=self.p.seed, curriculum=False,
+                )
+            )  # fmt: skip
+        except (ImportError, ValueError) as exc:
+            raise StartupError(f"terrain {self.p.terrain!r}: {exc}") from exc
+        self.spawn_origin_w = terrain.origins_w[0, 0].copy()
+        return HeightField(terrain.heights_m, terrain.horizontal_scale_m)
+
     def _reset_world(self) -> None:
         cfg = ResetRandomization() if self.p.reset_randomization else None
-        self.world.reset(np.array([0]), **sample_reset_state(self.rng, 1, cfg))
+        state = sample_reset_state(self.rng, 1, cfg)
+        state["base_pos"] = state["base_pos"] + self.spawn_origin_w
+        self.world.reset(np.array([0]), **state)
 
     def _finish(self) -> None:
         self.done = True
