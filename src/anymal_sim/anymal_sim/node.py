@@ -19,7 +19,7 @@ from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
-from std_msgs.msg import Float64MultiArray, Header, MultiArrayDimension
+from std_msgs.msg import Float64MultiArray, Header
 from std_srvs.srv import Trigger
 
 from anymal_sim import constants as C
@@ -30,7 +30,6 @@ from anymal_sim.model import HeightField
 from anymal_sim.randomize import ResetRandomization, sample_reset_state
 from anymal_sim.ros_common import (
     CountedPublisher,
-    RawTemplate,
     StartupError,
     declare_params,
     latched_qos,
@@ -41,27 +40,7 @@ from anymal_sim.ros_common import (
     steady_clock,
 )
 from anymal_sim.safety import InputError, JointNameMap, TroubleTracker, check_vector
-
-XYZW = [1, 2, 3, 0]  # wxyz (MuJoCo) -> xyzw (geometry_msgs/Quaternion) index order
-CONTACT_ROWS = ("foot_normal_force_n", "foot_slip_speed_m_s", "thigh_contact")
-FRICTION_FIELDS = ("static", "dynamic", "mujoco_mu", "effective_time_s")
-
-
-def _xyz(prefix: str, axes: str = "xyz") -> list[str]:
-    return [f"{prefix}.{a}" for a in axes]
-
-
-def contacts_layout() -> list[MultiArrayDimension]:
-    """(3 x 4) row-major: rows CONTACT_ROWS, columns the legs LF, RF, LH, RH."""
-    n = len(C.LEG_NAMES)
-    return [
-        MultiArrayDimension(label=",".join(CONTACT_ROWS), size=len(CONTACT_ROWS), stride=3 * n),
-        MultiArrayDimension(label=",".join(C.FOOT_NAMES), size=n, stride=n),
-    ]
-
-
-def friction_layout() -> list[MultiArrayDimension]:
-    return [MultiArrayDimension(label=",".join(FRICTION_FIELDS), size=4, stride=4)]
+from anymal_sim.state_messages import StateMessages, friction_layout
 
 
 class AnymalSimNode(Node):
@@ -163,7 +142,9 @@ class AnymalSimNode(Node):
             self.pub_friction,
             self.pub_reset,
         )
-        self._init_messages()
+        self.messages = StateMessages()
+        self.msg_friction = Float64MultiArray()
+        self.msg_friction.layout.dim = friction_layout()
         self._known_names = (name_key(C.JOINT_NAMES), self._names.known)
         self._torque_sub = self.create_subscription(
             JointState, p.torques_topic, self._on_torques, reliable_qos(100), raw=True
@@ -191,73 +172,18 @@ class AnymalSimNode(Node):
         log.info(f"ready: {p.mode}, duration {p.duration_s:g} s, safe torque {p.safe_torque}")
 
     # ------------------------------------------------------------------ messages
-    def _init_messages(self) -> None:
-        """Serialize each 200 Hz message once; every step only patches stamps and values."""
-        zeros = np.zeros(C.NUM_JOINTS)
-        self.raw_clock = RawTemplate(Clock(), {})
-        js = JointState(name=list(C.JOINT_NAMES), position=zeros, velocity=zeros, effort=zeros)
-        self.raw_joints = RawTemplate(
-            js, {"position": "position", "velocity": "velocity", "effort": "effort"}
-        )
-        imu = Imu()
-        imu.header.frame_id = "imu_link"
-        self.raw_imu = RawTemplate(
-            imu,
-            {
-                "orientation_xyzw": _xyz("orientation", "xyzw"),
-                "angular_velocity": _xyz("angular_velocity"),
-                "linear_acceleration": _xyz("linear_acceleration"),
-            },
-        )
-        odom = Odometry()
-        odom.header.frame_id = "odom"
-        odom.child_frame_id = C.BASE_BODY
-        self.raw_odom = RawTemplate(
-            odom,
-            {
-                "position": _xyz("pose.pose.position"),
-                "orientation_xyzw": _xyz("pose.pose.orientation", "xyzw"),
-                "linear": _xyz("twist.twist.linear"),
-                "angular": _xyz("twist.twist.angular"),
-            },
-        )
-        contacts = Float64MultiArray(data=np.zeros(3 * len(C.LEG_NAMES)))
-        contacts.layout.dim = contacts_layout()
-        self.raw_contacts = RawTemplate(contacts, {"data": "data"}, stamp=False)
-        self.msg_friction = Float64MultiArray()
-        self.msg_friction.layout.dim = friction_layout()
-
     def _publish_state(self) -> None:
         """Publish /clock (every n steps), joint states, IMU, odometry and contacts of step k."""
-        w = self.world
-        ns = L.step_stamp_ns(self.step)
-        if self.step % self.p.clock_every_n_steps == 0:
-            self.raw_clock.set_stamp(ns)
-            self.pub_clock.publish(self.raw_clock.data())
-        raw = self.raw_joints
-        raw.set_stamp(ns)
-        raw.views["position"][:] = w.joint_pos_rad[0]
-        raw.views["velocity"][:] = w.joint_vel_rad_s[0]
-        raw.views["effort"][:] = w.joint_torque_nm[0]
-        self.pub_joints.publish(raw.data())
-        raw = self.raw_imu
-        raw.set_stamp(ns)
-        raw.views["orientation_xyzw"][:] = w.imu_quat_wxyz[0, XYZW]
-        raw.views["angular_velocity"][:] = w.imu_ang_vel_b[0]
-        raw.views["linear_acceleration"][:] = w.imu_lin_acc_b[0]
-        self.pub_imu.publish(raw.data())
-        raw = self.raw_odom
-        raw.set_stamp(ns)
-        raw.views["position"][:] = w.base_pos_w[0]
-        raw.views["orientation_xyzw"][:] = w.base_quat_wxyz[0, XYZW]
-        raw.views["linear"][:] = w.base_lin_vel_b[0]
-        raw.views["angular"][:] = w.base_ang_vel_b[0]
-        self.pub_odom.publish(raw.data())
-        data = self.raw_contacts.views["data"]
-        data[0:4] = w.foot_contact_force_n[0]
-        data[4:8] = w.foot_slip_vel_m_s[0]
-        data[8:12] = w.thigh_contacts[0]
-        self.pub_contacts.publish(self.raw_contacts.data())
+        with_clock = self.step % self.p.clock_every_n_steps == 0
+        clock, joints, imu, odom, contacts = self.messages.fill(
+            self.world, L.step_stamp_ns(self.step), with_clock
+        )
+        if clock is not None:
+            self.pub_clock.publish(clock)
+        self.pub_joints.publish(joints)
+        self.pub_imu.publish(imu)
+        self.pub_odom.publish(odom)
+        self.pub_contacts.publish(contacts)
 
     def _publish_friction(self) -> None:
         self.msg_friction.data = [*self.friction, L.step_stamp_ns(self.step) * 1e-9]

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 from rclpy.node import Node
-from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+from std_msgs.msg import Float64MultiArray
 
 from anymal_sim import constants as C
 from anymal_sim.ros_common import (
@@ -25,9 +25,8 @@ from anymal_sim.ros_common import (
     published_counts,
     spin_node,
 )
+from anymal_sim.state_messages import friction_layout
 from terrain_manager.timeline import FrictionChange, resolve_changes
-
-FRICTION_FIELDS = ("static", "dynamic", "mujoco_mu", "effective_time_s")
 
 
 class TerrainManagerNode(Node):
@@ -71,9 +70,7 @@ class TerrainManagerNode(Node):
             self, Float64MultiArray, p.friction_topic, latched_qos(p.history_depth)
         )
         self.msg = Float64MultiArray()
-        self.msg.layout.dim = [
-            MultiArrayDimension(label=",".join(FRICTION_FIELDS), size=4, stride=4)
-        ]
+        self.msg.layout.dim = friction_layout()
         self._next = 0
         self._publish_due(0.0)
         self.create_timer(p.check_period_s, self._on_timer)  # ROS clock: sim time

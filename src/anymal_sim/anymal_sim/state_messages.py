@@ -1,0 +1,109 @@
+"""The simulator's per-step output messages, serialized once and patched in place.
+
+Layouts of the two Float64MultiArray topics live here too (the terrain manager and the bag
+analysis read them by these definitions): /contacts is 3 x 4 row-major, rows CONTACT_ROWS,
+columns the feet LF, RF, LH, RH; /friction is FRICTION_FIELDS.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from nav_msgs.msg import Odometry
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import Imu, JointState
+from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+
+from anymal_sim import constants as C
+from anymal_sim.batch_world import BatchWorld
+from anymal_sim.ros_common import RawTemplate
+
+XYZW = [1, 2, 3, 0]  # wxyz (MuJoCo) -> xyzw (geometry_msgs/Quaternion) index order
+CONTACT_ROWS = ("foot_normal_force_n", "foot_slip_speed_m_s", "thigh_contact")
+FRICTION_FIELDS = ("static", "dynamic", "mujoco_mu", "effective_time_s")
+
+
+def _xyz(prefix: str, axes: str = "xyz") -> list[str]:
+    return [f"{prefix}.{a}" for a in axes]
+
+
+def contacts_layout() -> list[MultiArrayDimension]:
+    """(3 x 4) row-major: rows CONTACT_ROWS, columns the feet LF, RF, LH, RH."""
+    n = len(C.LEG_NAMES)
+    return [
+        MultiArrayDimension(label=",".join(CONTACT_ROWS), size=len(CONTACT_ROWS), stride=3 * n),
+        MultiArrayDimension(label=",".join(C.FOOT_NAMES), size=n, stride=n),
+    ]
+
+
+def friction_layout() -> list[MultiArrayDimension]:
+    return [MultiArrayDimension(label=",".join(FRICTION_FIELDS), size=4, stride=4)]
+
+
+class StateMessages:
+    """Clock, JointState, Imu, Odometry and contacts of one robot as CDR bytes per step."""
+
+    def __init__(self) -> None:
+        zeros = np.zeros(C.NUM_JOINTS)
+        self.clock = RawTemplate(Clock(), {})
+        js = JointState(name=list(C.JOINT_NAMES), position=zeros, velocity=zeros, effort=zeros)
+        self.joints = RawTemplate(
+            js, {"position": "position", "velocity": "velocity", "effort": "effort"}
+        )
+        imu = Imu()
+        imu.header.frame_id = "imu_link"
+        self.imu = RawTemplate(
+            imu,
+            {
+                "orientation_xyzw": _xyz("orientation", "xyzw"),
+                "angular_velocity": _xyz("angular_velocity"),
+                "linear_acceleration": _xyz("linear_acceleration"),
+            },
+        )
+        odom = Odometry()
+        odom.header.frame_id = "odom"
+        odom.child_frame_id = C.BASE_BODY
+        self.odom = RawTemplate(
+            odom,
+            {
+                "position": _xyz("pose.pose.position"),
+                "orientation_xyzw": _xyz("pose.pose.orientation", "xyzw"),
+                "linear": _xyz("twist.twist.linear"),
+                "angular": _xyz("twist.twist.angular"),
+            },
+        )
+        contacts = Float64MultiArray(data=np.zeros(len(CONTACT_ROWS) * len(C.LEG_NAMES)))
+        contacts.layout.dim = contacts_layout()
+        self.contacts = RawTemplate(contacts, {"data": "data"}, stamp=False)
+
+    def fill(
+        self, w: BatchWorld, stamp_ns: int, with_clock: bool
+    ) -> tuple[bytes | None, bytes, bytes, bytes, bytes]:
+        """(clock or None, joint states, IMU, odometry, contacts) of world 0 at `stamp_ns`."""
+        clock = None
+        if with_clock:
+            self.clock.set_stamp(stamp_ns)
+            clock = self.clock.data()
+        raw = self.joints
+        raw.set_stamp(stamp_ns)
+        raw.views["position"][:] = w.joint_pos_rad[0]
+        raw.views["velocity"][:] = w.joint_vel_rad_s[0]
+        raw.views["effort"][:] = w.joint_torque_nm[0]
+        joints = raw.data()
+        raw = self.imu
+        raw.set_stamp(stamp_ns)
+        raw.views["orientation_xyzw"][:] = w.imu_quat_wxyz[0, XYZW]
+        raw.views["angular_velocity"][:] = w.imu_ang_vel_b[0]
+        raw.views["linear_acceleration"][:] = w.imu_lin_acc_b[0]
+        imu = raw.data()
+        raw = self.odom
+        raw.set_stamp(stamp_ns)
+        raw.views["position"][:] = w.base_pos_w[0]
+        raw.views["orientation_xyzw"][:] = w.base_quat_wxyz[0, XYZW]
+        raw.views["linear"][:] = w.base_lin_vel_b[0]
+        raw.views["angular"][:] = w.base_ang_vel_b[0]
+        odom = raw.data()
+        data = self.contacts.views["data"]
+        data[0:4] = w.foot_contact_force_n[0]
+        data[4:8] = w.foot_slip_vel_m_s[0]
+        data[8:12] = w.thigh_contacts[0]
+        return clock, joints, imu, odom, self.contacts.data()
