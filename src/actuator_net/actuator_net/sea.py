@@ -18,7 +18,7 @@ from the closed-loop torque bandwidth and damping ratio (see `SeaParams.torque_l
 The joint q, q_dot come from the world once per physics step; inside the step q is extrapolated
 with q_dot (first-order hold). The returned torque is the spring torque averaged over the step,
 clipped to +-80 N m like MuJoCo's actuator forcerange. Sources of every number:
-docs/decisions/actuator.md.
+docs/DECISIONS.md (Actuators).
 """
 
 from __future__ import annotations
