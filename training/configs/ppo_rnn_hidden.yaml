@@ -1,7 +1,7 @@
 # Defaults for --algo ppo-rnn-hidden. The thesis GRU config (Table 3.5) comes from code
 # (rl2_controller.networks.default_model) and the PPO hyper-parameters are the rsl_rl ANYmal C
 # ones (training.ppo.PPOConfig). Set here: the CPU-budget remedies, identical for all three
-# algorithms so comparisons stay fair (docs/decisions/training.md says why each is kept).
+# algorithms so comparisons stay fair (docs/DECISIONS.md, Learning, says why each is kept).
 env:
   friction: RR
   only_positive_rewards: false  # the clip is done by the runner, after the penalty scaling
