@@ -26,6 +26,7 @@ from training.runner import Runner, TrainConfig
 CONFIG_DIR = Path(__file__).resolve().parent / "configs"
 FRICTIONS = ("0.0", "0.1", "0.5", "1.0", "RR", "RI")
 ACTUATORS = ("ideal_pd", "learned")
+TERRAINS = ("flat", "mixed", "boxes", "random_rough", "pyramid_slope", "pyramid_slope_inv")
 
 
 def deep_merge(base: dict[str, Any], override: dict[str, Any]) -> dict[str, Any]:
@@ -69,6 +70,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     p.add_argument("--algo", choices=ALGOS, default="ppo-rnn-concat")
     p.add_argument("--friction", choices=FRICTIONS, default=None, help="training condition")
+    p.add_argument("--terrain", choices=TERRAINS, default=None, help="ground (default flat)")
     p.add_argument("--seed", type=int, default=None)
     p.add_argument("--num-envs", type=int, default=None)
     p.add_argument("--steps", type=int, default=None, help="total env steps (samples)")
@@ -91,8 +93,13 @@ def _cli_overrides(a: argparse.Namespace) -> dict[str, Any]:
         if value is not None:
             runner[key] = value
     out: dict[str, Any] = {"runner": runner} if runner else {}
+    env: dict[str, Any] = {}
     if a.friction is not None:
-        out["env"] = {"friction": a.friction}
+        env["friction"] = a.friction
+    if a.terrain is not None and a.terrain != "flat":
+        env["terrain"] = {"kind": a.terrain}
+    if env:
+        out["env"] = env
     return out
 
 
