@@ -121,6 +121,7 @@ class SlipTest:
                 "mode": a.mode, "real_time_factor": a.rtf, "duration_s": s.duration_s,
                 "autostart": False, "min_state_subscribers": 3, "min_odom_subscribers": 2,
                 "stats_file": stats["anymal_sim"],
+                **({"terrain": a.terrain} if a.terrain else {}),
             },
         }  # fmt: skip
 
@@ -287,6 +288,11 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     ap.add_argument("--duration", type=float, help="sim seconds (overrides the scenario)")
     ap.add_argument("--friction", help="0.0|0.1|0.5|1.0|RR|RI|schedule.yaml (overrides)")
     ap.add_argument("--seed", type=int, help="RR/RI seed (overrides the scenario)")
+    ap.add_argument(
+        "--terrain",
+        choices=("flat", "mixed", "boxes", "random_rough", "pyramid_slope", "pyramid_slope_inv"),
+        help="ground loaded by the sim node at start-up (default: its config, flat)",
+    )
     ap.add_argument("--policy", default="", help="policy dir or .pt (default: shipped RR policy)")
     ap.add_argument("--actuator", default="auto", choices=("auto", *ACTUATOR_MODELS))
     ap.add_argument("--mode", default="lockstep", choices=("lockstep", "realtime"))
