@@ -31,8 +31,23 @@ from training.config import from_dict
 from training.locomotion_env import EnvConfig, LocomotionEnv
 from training.train import FRICTIONS, make_actuator
 
-ALGO_ORDER = ("ppo", "ppo-rnn-concat", "ppo-rnn-hidden")
-ALGO_LABEL = {"ppo": "PPO", "ppo-rnn-concat": "PPO-Concat", "ppo-rnn-hidden": "PPO-Hidden"}
+ALGO_ORDER = ("ppo", "ppo-rnn-concat", "ppo-rnn-hidden", "ppo-sensor")
+ALGO_LABEL = {
+    "ppo": "PPO",
+    "ppo-rnn-concat": "PPO-Concat",
+    "ppo-rnn-hidden": "PPO-Hidden",
+    "ppo-sensor": "PPO-Sensor",
+}
+
+
+def algo_name(data: dict) -> str:
+    """The thesis's name of a run: PPO with the height scan is PPO-Sensor."""
+    sensor = bool(data["train_config"]["env"].get("height_scan", False))
+    return (
+        "ppo-sensor" if sensor and data["metadata"]["algo"] == "ppo" else data["metadata"]["algo"]
+    )
+
+
 EVAL_SEED = 10_000
 
 
@@ -162,11 +177,12 @@ def plot_learning_curves(
 
     groups = defaultdict(list)
     for d in run_dirs:
-        meta = load_checkpoint(_checkpoint_of(d))["metadata"]
+        data = load_checkpoint(_checkpoint_of(d))
+        meta = data["metadata"]
         rows = list(csv.DictReader((d / "progress.csv").open()))
         x = np.array([float(r[x_key]) for r in rows])
         y = np.array([float(r[metric]) if r.get(metric) else np.nan for r in rows])
-        groups[(meta["algo"], meta["train_friction"])].append((x, y))
+        groups[(algo_name(data), meta["train_friction"])].append((x, y))
     fig, ax = plt.subplots(figsize=(7, 4))
     for (algo, train), curves in sorted(groups.items()):
         grid = np.linspace(0, min(c[0].max() for c in curves), 200)
@@ -207,10 +223,11 @@ def main(argv: list[str] | None = None) -> list[dict[str, Any]]:
     a.out.mkdir(parents=True, exist_ok=True)
     results = []
     for run in a.runs:
-        meta = load_checkpoint(_checkpoint_of(run))["metadata"]
+        data = load_checkpoint(_checkpoint_of(run))
+        meta, algo = data["metadata"], algo_name(data)
         for i, cond in enumerate(a.conditions):
             r = evaluate_run(_checkpoint_of(run), cond, a.envs, a.episodes_per_env, a.seed + i)
-            results.append({"run": str(run), "algo": meta["algo"], "train": meta["train_friction"],
+            results.append({"run": str(run), "algo": algo, "train": meta["train_friction"],
                             "test": cond, **r})  # fmt: skip
             print(
                 f"{run} {cond:>4}: return {r['return'].mean():6.2f}  "

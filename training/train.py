@@ -52,6 +52,11 @@ def build_config(
     return from_dict(TrainConfig, data)
 
 
+def model_algo(algo: str) -> str:
+    """PPO-Sensor is the PPO network on the 235-D observation (thesis §3.5)."""
+    return "ppo" if algo == "ppo-sensor" else algo
+
+
 def make_actuator(name: str, num_envs: int) -> Any:
     """None (ideal PD inside MuJoCo) or the learned actuator net with its shipped weights."""
     if name == "ideal_pd":
@@ -68,7 +73,12 @@ def make_actuator(name: str, num_envs: int) -> Any:
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
-    p.add_argument("--algo", choices=ALGOS, default="ppo-rnn-concat")
+    p.add_argument(
+        "--algo",
+        choices=(*ALGOS, "ppo-sensor"),
+        default="ppo-rnn-concat",
+        help="ppo-sensor = PPO whose observation adds the 187-point height scan (235-D)",
+    )
     p.add_argument("--friction", choices=FRICTIONS, default=None, help="training condition")
     p.add_argument("--terrain", choices=TERRAINS, default=None, help="ground (default flat)")
     p.add_argument("--seed", type=int, default=None)
@@ -98,6 +108,8 @@ def _cli_overrides(a: argparse.Namespace) -> dict[str, Any]:
         env["friction"] = a.friction
     if a.terrain is not None and a.terrain != "flat":
         env["terrain"] = {"kind": a.terrain}
+    if a.algo == "ppo-sensor":
+        env["height_scan"] = True
     if env:
         out["env"] = env
     return out
@@ -120,7 +132,7 @@ def main(argv: list[str] | None = None) -> Runner:
         actuator_name = data["metadata"]["actuator"]
         out = Path(a.out) if a.out else resume_path.parent.parent
     else:
-        cfg = build_config(a.algo, a.config, _cli_overrides(a))
+        cfg = build_config(model_algo(a.algo), a.config, _cli_overrides(a))
         actuator_name = a.actuator
         out = Path(a.out or f"runs/{a.algo}_{cfg.env.friction}_s{cfg.runner.seed}")
     out.mkdir(parents=True, exist_ok=True)

@@ -1,6 +1,7 @@
 import pytest
 
-from training.train import _cli_overrides, build_config, parse_args
+from training.evaluate import algo_name
+from training.train import _cli_overrides, build_config, model_algo, parse_args
 
 
 def test_terrain_flag_selects_rough_ground_in_the_env_config():
@@ -18,3 +19,17 @@ def test_flat_terrain_flag_keeps_the_plane():
 def test_unknown_terrain_is_refused_by_the_cli():
     with pytest.raises(SystemExit):
         parse_args(["--terrain", "lava"])
+
+
+def test_ppo_sensor_is_the_ppo_network_on_the_height_scan_observation():
+    a = parse_args(["--algo", "ppo-sensor", "--terrain", "mixed"])
+    cfg = build_config(model_algo(a.algo), None, _cli_overrides(a))
+    assert cfg.model.algo == "ppo" and cfg.env.height_scan
+    assert cfg.env.terrain.kind == "mixed"
+
+
+def test_evaluation_names_a_height_scan_ppo_run_ppo_sensor():
+    data = {"metadata": {"algo": "ppo"}, "train_config": {"env": {"height_scan": True}}}
+    assert algo_name(data) == "ppo-sensor"
+    data["train_config"]["env"]["height_scan"] = False
+    assert algo_name(data) == "ppo"
