@@ -1,16 +1,22 @@
 """Evaluate trained runs on the six test conditions and write the thesis-style tables.
 
 For every run directory (one seed of one algorithm) and every test condition (FI 0.0, 0.1, 0.5,
-1.0, RR, RI) this runs K robots for a fixed number of episodes with fixed evaluation seeds,
-deterministic (mean) actions, and the GRU state zeroed once at the start of the trial and then
-carried across episodes (RL², if the run was trained that way). Returns are on the thesis scale.
+1.0, RR, RI; or, with --conditions, the rough terrains of Table 4.8) this runs K robots for a
+fixed number of episodes with fixed evaluation seeds, deterministic (mean) actions, and the GRU
+state zeroed once at the start of the trial and then carried across episodes (RL², if the run
+was trained that way). Returns are on the thesis scale.
 
 Tables (Markdown + CSV), one block per training condition, rows = test conditions:
 mean ± 95 % CI over seeds (t-distribution, n-1 dof); with a single seed the CI is over episodes
 and marked †. Bold = best mean of the row; '*' = not significantly different from the best
-(Welch's two-sided t-test, α = 0.05, on the per-seed means). "vs. PPO" = (algo − PPO) / |PPO|.
+(Welch's two-sided t-test, α = 0.05, on the per-seed means). "vs. PPO" = (algo − PPO) / |PPO|;
+on rough terrain those columns are the thesis's Table 4.9 (relative improvement over PPO).
+Every per-episode value is written to per_episode.json, so `--from-json` rebuilds the tables
+without simulating again.
 
-    python training/evaluate.py runs/ppo_RR_s* runs/ppo-rnn-concat_RR_s* --out results/ --plot
+    python training/evaluate.py runs/ppo_rr_s* runs/ppo_rnn_concat_rr_s* --out results/ --plot
+    python training/evaluate.py runs/*_mixed_s* --conditions mixed boxes pyramid_slope \
+        pyramid_slope_inv random_rough --out results/rough
 """
 
 from __future__ import annotations
@@ -29,23 +35,59 @@ from scipy import stats
 from rl2_controller.checkpoint import load_checkpoint, model_from_checkpoint
 from training.config import from_dict
 from training.locomotion_env import EnvConfig, LocomotionEnv
-from training.train import FRICTIONS, make_actuator
+from training.train import FRICTIONS, TERRAINS, make_actuator
 
-ALGO_ORDER = ("ppo", "ppo-rnn-concat", "ppo-rnn-hidden", "ppo-sensor")
+# Table 4.8's rows: the rough test terrains.
+TEST_TERRAINS = ("mixed", "boxes", "pyramid_slope", "pyramid_slope_inv", "random_rough")
+CONDITIONS = (*FRICTIONS, *TEST_TERRAINS)
+METRICS = ("return", "lin_vel_error_m_s", "fell")
+
+ALGO_ORDER = ("ppo", "ppo-rnn-concat", "ppo-rnn-hidden", "ppo-sensor", "ppo-rnn-concat-reset")
 ALGO_LABEL = {
     "ppo": "PPO",
     "ppo-rnn-concat": "PPO-Concat",
     "ppo-rnn-hidden": "PPO-Hidden",
     "ppo-sensor": "PPO-Sensor",
+    "ppo-rnn-concat-reset": "PPO-Concat, GRU reset per episode",
 }
 
 
 def algo_name(data: dict) -> str:
-    """The thesis's name of a run: PPO with the height scan is PPO-Sensor."""
-    sensor = bool(data["train_config"]["env"].get("height_scan", False))
-    return (
-        "ppo-sensor" if sensor and data["metadata"]["algo"] == "ppo" else data["metadata"]["algo"]
-    )
+    """The thesis's name of a run: PPO with the height scan is PPO-Sensor; a recurrent run
+    whose GRU state is reset at every episode (no RL² carry-over) gets a '-reset' suffix.
+    """
+    meta = data["metadata"]
+    if meta["algo"] == "ppo":
+        sensor = bool(data["train_config"]["env"].get("height_scan", False))
+        return "ppo-sensor" if sensor else "ppo"
+    return meta["algo"] if meta["rl2_carry_hidden"] else f"{meta['algo']}-reset"
+
+
+def train_label(data: dict) -> str:
+    """What a run was trained on: its rough terrain if it had one, else its friction condition."""
+    terrain = data["train_config"]["env"].get("terrain") or {}
+    kind = terrain.get("kind", "flat")
+    return kind if kind != "flat" else data["metadata"]["train_friction"]
+
+
+def condition_env_config(train_env: dict[str, Any], condition: str) -> EnvConfig:
+    """The run's env config with one test condition applied.
+
+    A friction condition keeps the run's ground; a terrain condition keeps the run's friction and
+    spreads the robots evenly over all difficulty levels of that terrain, without curriculum.
+    """
+    env = dict(train_env)
+    env["only_positive_rewards"] = False
+    if condition in FRICTIONS:
+        env["friction"] = condition
+    elif condition in TERRAINS and condition != "flat":
+        terrain = dict(env.get("terrain") or {})
+        levels = int(terrain.get("num_levels", 5))
+        terrain.update(kind=condition, curriculum=False, max_init_level=levels - 1)
+        env["terrain"] = terrain
+    else:
+        raise ValueError(f"unknown test condition {condition!r}; expected one of {CONDITIONS}")
+    return from_dict(EnvConfig, env)
 
 
 EVAL_SEED = 10_000
@@ -61,9 +103,7 @@ def evaluate_run(
     """Per-episode returns, tracking errors and falls of one checkpoint on one condition."""
     data = load_checkpoint(checkpoint)
     meta = data["metadata"]
-    env_data = dict(data["train_config"]["env"])
-    env_data.update(friction=condition, only_positive_rewards=False)
-    env_cfg = from_dict(EnvConfig, env_data)
+    env_cfg = condition_env_config(data["train_config"]["env"], condition)
     env = LocomotionEnv(env_cfg, num_envs, make_actuator(meta["actuator"], num_envs), seed=seed)
     model = model_from_checkpoint(data, num_envs).eval()
     carry = meta["rl2_carry_hidden"]
@@ -110,14 +150,17 @@ def build_tables(results: list[dict[str, Any]], metric: str) -> tuple[str, list[
     for r in results:
         by[(r["train"], r["test"])][r["algo"]].append(float(r[metric].mean()))
         episodes[(r["train"], r["test"])][r["algo"]].append(r[metric])
-    trains = sorted({k[0] for k in by}, key=_condition_key)
+    blocks = sorted({(k[0], k[1] in FRICTIONS) for k in by},
+                    key=lambda b: (not b[1], _condition_key(b[0])))  # fmt: skip
     lines, rows = [], []
-    for train in trains:
-        tests = sorted({k[1] for k in by if k[0] == train}, key=_condition_key)
-        algos = [a for a in ALGO_ORDER if any(a in by[(train, t)] for t in tests)]
-        header = ["FI"]
+    for train, friction_tests in blocks:
+        in_block = {k[1] for k in by if k[0] == train and (k[1] in FRICTIONS) == friction_tests}
+        tests = sorted(in_block, key=_condition_key)
+        present = {a for t in tests for a in by[(train, t)]}
+        algos = [a for a in ALGO_ORDER if a in present] + sorted(present - set(ALGO_ORDER))
+        header = ["FI" if friction_tests else "terrain"]
         for a in algos:
-            header.append(ALGO_LABEL[a])
+            header.append(ALGO_LABEL.get(a, a))
             if a != "ppo" and "ppo" in algos:
                 header.append("vs. PPO")
         lines.append(f"\n**train {train}** — {_metric_title(metric)}\n")
@@ -163,36 +206,39 @@ def _metric_title(metric: str) -> str:
 
 
 def _condition_key(c: str) -> tuple[int, str]:
-    return (FRICTIONS.index(c) if c in FRICTIONS else len(FRICTIONS), c)
+    return (CONDITIONS.index(c) if c in CONDITIONS else len(CONDITIONS), c)
 
 
-def plot_learning_curves(
-    run_dirs: list[Path], path: Path, metric: str = "episode_return", x_key: str = "env_steps"
+def learning_curve(progress_csv: Path, metric: str, x_key: str) -> tuple[np.ndarray, np.ndarray]:
+    """(x, y) of one run's progress.csv column; empty cells (no episode ended yet) are NaN."""
+    rows = list(csv.DictReader(progress_csv.open()))
+    x = np.array([float(r[x_key]) for r in rows])
+    y = np.array([float(r[metric]) if r.get(metric) else np.nan for r in rows])
+    return x, y
+
+
+def plot_curves(
+    groups: dict[str, list[tuple[np.ndarray, np.ndarray]]],
+    path: Path,
+    metric: str = "episode_return",
+    x_key: str = "env_steps",
 ) -> None:
-    """Mean ± 95 % CI across seeds of `metric` vs env steps (or wall_s), per (algo, train)."""
+    """One line per group: mean across its seeds, shaded 95 % t-interval when it has several."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    groups = defaultdict(list)
-    for d in run_dirs:
-        data = load_checkpoint(_checkpoint_of(d))
-        meta = data["metadata"]
-        rows = list(csv.DictReader((d / "progress.csv").open()))
-        x = np.array([float(r[x_key]) for r in rows])
-        y = np.array([float(r[metric]) if r.get(metric) else np.nan for r in rows])
-        groups[(algo_name(data), meta["train_friction"])].append((x, y))
     fig, ax = plt.subplots(figsize=(7, 4))
-    for (algo, train), curves in sorted(groups.items()):
+    scale = 1e6 if x_key == "env_steps" else 60.0
+    for label, curves in sorted(groups.items()):
         grid = np.linspace(0, min(c[0].max() for c in curves), 200)
         ys = np.stack([np.interp(grid, x[~np.isnan(y)], y[~np.isnan(y)]) for x, y in curves])
         mean = ys.mean(0)
-        label = f"{ALGO_LABEL[algo]} (train {train}, {len(curves)} seed{'s' * (len(curves) > 1)})"
-        scale = 1e6 if x_key == "env_steps" else 60.0
-        ax.plot(grid / scale, mean, label=label)
-        if len(curves) > 1:
-            half = stats.t.ppf(0.975, len(curves) - 1) * ys.std(0, ddof=1) / np.sqrt(len(curves))
+        n = len(curves)
+        ax.plot(grid / scale, mean, label=f"{label} ({n} seed{'s' * (n > 1)})")
+        if n > 1:
+            half = stats.t.ppf(0.975, n - 1) * ys.std(0, ddof=1) / np.sqrt(n)
             ax.fill_between(grid / scale, mean - half, mean + half, alpha=0.25)
     ax.set_xlabel("env steps (millions)" if x_key == "env_steps" else "training wall-clock (min)")
     ax.set_ylabel(
@@ -205,49 +251,105 @@ def plot_learning_curves(
     plt.close(fig)
 
 
+def plot_learning_curves(
+    run_dirs: list[Path], path: Path, metric: str = "episode_return", x_key: str = "env_steps"
+) -> None:
+    """Mean ± 95 % CI across seeds of `metric` vs env steps (or wall_s), per (algo, train)."""
+    groups = defaultdict(list)
+    for d in run_dirs:
+        data = load_checkpoint(_checkpoint_of(d))
+        name = algo_name(data)
+        label = f"{ALGO_LABEL.get(name, name)} (train {train_label(data)})"
+        groups[label].append(learning_curve(d / "progress.csv", metric, x_key))
+    plot_curves(groups, path, metric, x_key)
+
+
 def _checkpoint_of(run: Path) -> Path:
     return run if run.is_file() else run / "checkpoints" / "last.pt"
 
 
+def evaluate_runs(
+    runs: list[Path],
+    conditions: list[str],
+    num_envs: int,
+    episodes_per_env: int = 1,
+    seed: int = EVAL_SEED,
+    log: bool = True,
+) -> list[dict[str, Any]]:
+    """Per-episode results of every run on every condition (condition i uses seed + i)."""
+    results = []
+    for run in runs:
+        data = load_checkpoint(_checkpoint_of(run))
+        algo, train = algo_name(data), train_label(data)
+        for i, cond in enumerate(conditions):
+            r = evaluate_run(_checkpoint_of(run), cond, num_envs, episodes_per_env, seed + i)
+            results.append({"run": str(run), "algo": algo, "train": train, "test": cond, **r})
+            if log:
+                print(
+                    f"{run} {cond:>4}: return {r['return'].mean():6.2f}  "
+                    f"err {r['lin_vel_error_m_s'].mean():.3f} m/s  falls {r['fell'].mean():.2f}"
+                )
+    return results
+
+
+def results_to_json(results: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Per-episode values as plain lists (4 decimals): the file the tables can be rebuilt from."""
+    return [{k: ([round(float(x), 4) for x in v] if isinstance(v, np.ndarray) else v)
+             for k, v in r.items()} for r in results]  # fmt: skip
+
+
+def results_from_json(items: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    return [{k: (np.asarray(v, dtype=float) if k in METRICS else v) for k, v in r.items()}
+            for r in items]  # fmt: skip
+
+
+def write_tables(results: list[dict[str, Any]], out: Path, legend: str) -> str:
+    """table.md, table_<metric>.csv, per_run.{csv,json} and per_episode.json under `out`."""
+    out.mkdir(parents=True, exist_ok=True)
+    md = []
+    for metric in METRICS:
+        text, rows = build_tables(results, metric)
+        md.append(text)
+        _write_csv(out / f"table_{metric}.csv", rows)
+    text = "\n".join(md) + "\n" + legend
+    (out / "table.md").write_text(text)
+    per_run = [{k: (float(v.mean()) if isinstance(v, np.ndarray) else v) for k, v in r.items()}
+               for r in results]  # fmt: skip
+    _write_csv(out / "per_run.csv", per_run)
+    (out / "per_run.json").write_text(json.dumps(per_run, indent=1))
+    (out / "per_episode.json").write_text(json.dumps(results_to_json(results)))
+    return text
+
+
+def table_legend(num_envs: int | str, episodes_per_env: int | str, seed: int | str) -> str:
+    return ("\nmean ± 95 % CI over seeds (t-distribution); † = one seed, CI over episodes. "
+            "**bold** = best of the row; * = not significantly different from the best "
+            f"(Welch's t-test, α = 0.05). K = {num_envs} robots × {episodes_per_env} "
+            f"episode(s), evaluation seed {seed}.\n")  # fmt: skip
+
+
 def main(argv: list[str] | None = None) -> list[dict[str, Any]]:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
-    p.add_argument("runs", nargs="+", type=Path, help="run directories or checkpoint files")
-    p.add_argument("--conditions", nargs="+", default=list(FRICTIONS), choices=FRICTIONS)
+    p.add_argument("runs", nargs="*", type=Path, help="run directories or checkpoint files")
+    p.add_argument("--conditions", nargs="+", default=list(FRICTIONS), choices=CONDITIONS,
+                   help="friction conditions and/or rough test terrains")  # fmt: skip
     p.add_argument("--envs", type=int, default=32, help="robots per condition (K)")
     p.add_argument("--episodes-per-env", type=int, default=1)
     p.add_argument("--seed", type=int, default=EVAL_SEED, help="evaluation seed (fixed)")
     p.add_argument("--out", type=Path, default=Path("results"))
     p.add_argument("--plot", action="store_true", help="learning curves (PNG) from progress.csv")
+    p.add_argument("--from-json", nargs="+", type=Path, default=[],
+                   help="rebuild tables from per_episode.json, no simulation")  # fmt: skip
     a = p.parse_args(argv)
+    if not a.runs and not a.from_json:
+        p.error("give run directories or --from-json files")
     torch.set_num_threads(1)
-    a.out.mkdir(parents=True, exist_ok=True)
     results = []
-    for run in a.runs:
-        data = load_checkpoint(_checkpoint_of(run))
-        meta, algo = data["metadata"], algo_name(data)
-        for i, cond in enumerate(a.conditions):
-            r = evaluate_run(_checkpoint_of(run), cond, a.envs, a.episodes_per_env, a.seed + i)
-            results.append({"run": str(run), "algo": algo, "train": meta["train_friction"],
-                            "test": cond, **r})  # fmt: skip
-            print(
-                f"{run} {cond:>4}: return {r['return'].mean():6.2f}  "
-                f"err {r['lin_vel_error_m_s'].mean():.3f} m/s  falls {r['fell'].mean():.2f}"
-            )
-    md = []
-    for metric in ("return", "lin_vel_error_m_s", "fell"):
-        text, rows = build_tables(results, metric)
-        md.append(text)
-        _write_csv(a.out / f"table_{metric}.csv", rows)
-    legend = ("\nmean ± 95 % CI over seeds (t-distribution); † = one seed, CI over episodes. "
-              "**bold** = best of the row; * = not significantly different from the best "
-              f"(Welch's t-test, α = 0.05). K = {a.envs} robots × {a.episodes_per_env} "
-              f"episode(s), evaluation seed {a.seed}.\n")  # fmt: skip
-    (a.out / "table.md").write_text("\n".join(md) + "\n" + legend)
-    per_run = [{k: (float(v.mean()) if isinstance(v, np.ndarray) else v) for k, v in r.items()}
-               for r in results]  # fmt: skip
-    _write_csv(a.out / "per_run.csv", per_run)
-    (a.out / "per_run.json").write_text(json.dumps(per_run, indent=1))
-    print("\n".join(md) + legend)
+    for f in a.from_json:
+        results += results_from_json(json.loads(f.read_text()))
+    results += evaluate_runs(a.runs, a.conditions, a.envs, a.episodes_per_env, a.seed)
+    text = write_tables(results, a.out, table_legend(a.envs, a.episodes_per_env, a.seed))
+    print(text)
     if a.plot:
         dirs = [r for r in a.runs if r.is_dir() and (r / "progress.csv").exists()]
         if dirs:

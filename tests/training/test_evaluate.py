@@ -2,7 +2,13 @@
 
 import numpy as np
 
-from training.evaluate import build_tables, ci95
+from training.evaluate import (
+    build_tables,
+    ci95,
+    condition_env_config,
+    results_from_json,
+    results_to_json,
+)
 
 
 def _res(algo, test, values):
@@ -40,3 +46,31 @@ def test_lower_is_better_for_tracking_error():
         r["lin_vel_error_m_s"] = np.array([0.5 if r["algo"] == "ppo" else 0.2])
     md, _ = build_tables(results, "lin_vel_error_m_s")
     assert "**0.20" in md
+
+
+def test_terrain_tests_get_their_own_block_headed_terrain():
+    results = _res("ppo", "RR", [1.0, 2.0]) + _res("ppo", "boxes", [3.0, 4.0])
+    md, _ = build_tables(results, "return")
+    assert "| FI | PPO |" in md and "| terrain | PPO |" in md
+    assert md.index("| RR") < md.index("| boxes")
+
+
+def test_terrain_condition_keeps_friction_and_spreads_robots_over_all_levels():
+    cfg = condition_env_config({"friction": "1.0"}, "pyramid_slope")
+    assert cfg.friction == "1.0" and cfg.terrain.kind == "pyramid_slope"
+    assert not cfg.terrain.curriculum and cfg.terrain.max_init_level == cfg.terrain.num_levels - 1
+    flat = condition_env_config({"friction": "RR"}, "0.1")
+    assert flat.friction == "0.1" and flat.terrain is None
+
+
+def test_unknown_test_condition_is_refused():
+    import pytest
+
+    with pytest.raises(ValueError, match="unknown test condition"):
+        condition_env_config({}, "ice")
+
+
+def test_per_episode_json_round_trip_rebuilds_the_same_table():
+    results = _res("ppo", "RR", [1.0, 2.0, 4.0])
+    again = results_from_json(results_to_json(results))
+    assert build_tables(again, "return")[0] == build_tables(results, "return")[0]

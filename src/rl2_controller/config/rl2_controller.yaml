@@ -21,5 +21,6 @@ rl2_controller:
     max_base_vel: 20.0
     action_clip: 100.0
     torch_threads: 1
+    policy_backend: auto  # numpy once it reproduces the TorchScript; or torchscript
     qos_depth: 1000
     executor: events

@@ -86,7 +86,7 @@ def default_policy_path() -> Path:
     return candidates[0]
 
 
-def load_policy(path: str) -> object:
+def load_policy(path: str, backend: str = "auto") -> object:
     """Load and check a policy export; raise StartupError with the reason if it is unusable."""
     try:
         from rl2_controller.policy import DeployedPolicy, PolicyLoadError
@@ -94,7 +94,7 @@ def load_policy(path: str) -> object:
         raise StartupError(f"rl2_controller.policy unavailable: {exc}") from exc
     target = Path(path) if path else default_policy_path()
     try:
-        policy = DeployedPolicy.load(target)
+        policy = DeployedPolicy.load(target, backend)
     except PolicyLoadError as exc:
         raise StartupError(f"policy {target}: {exc}") from exc
     except (OSError, ValueError, RuntimeError) as exc:
@@ -143,6 +143,7 @@ class Rl2ControllerNode(Node):
                 "max_base_vel": (20.0, "|v| (m/s) or |w| (rad/s) beyond this: invalid"),
                 "action_clip": (100.0, "clip raw actions like the training env"),
                 "torch_threads": (1, "torch intra-op threads (1: lowest latency here)"),
+                "policy_backend": ("auto", "auto | numpy | torchscript (see policy.py)"),
                 "qos_depth": (1000, "history depth of the 200 Hz topics"),
                 "stats_file": ("", "write counters as JSON here at exit"),
                 "executor": ("events", "events | single"),
@@ -154,7 +155,7 @@ class Rl2ControllerNode(Node):
         if len(p.cmd_limits) != 3 or min(p.cmd_limits) < 0:
             raise StartupError(f"cmd_limits must be 3 values >= 0, got {p.cmd_limits}")
         torch.set_num_threads(max(1, p.torch_threads))
-        self.policy = load_policy(p.policy_path)
+        self.policy = load_policy(p.policy_path, p.policy_backend)
         self.carry_hidden = bool(self.policy.metadata.get("rl2_carry_hidden", True))
         self._warm_up()
         self._last_action = np.zeros(C.NUM_JOINTS)
@@ -200,8 +201,11 @@ class Rl2ControllerNode(Node):
         meta = self.policy.metadata
         log.info(
             f"ready: {meta.get('algo')} trained on {meta.get('train_friction')} with "
-            f"{meta.get('actuator')} actuator, RL² carry {self.carry_hidden}"
+            f"{meta.get('actuator')} actuator, RL² carry {self.carry_hidden}, "
+            f"evaluated with {self.policy.backend}"
         )
+        if self.policy.backend_note:
+            log.warning(f"policy: TorchScript path used because the {self.policy.backend_note}")
 
     def _warm_up(self) -> None:
         """A few forward passes so the first real tick is not slowed by torch's lazy init."""

@@ -3,6 +3,11 @@
 This is the contract the controller node uses. A policy directory holds policy.pt (TorchScript,
 normalizer baked in) and policy.json (metadata). The GRU state is kept across `act` calls and
 is only zeroed by `reset()`: RL² carry-over, the adaptation memory survives episode boundaries.
+
+Backend: "auto" (default) evaluates the actor with numpy (rl2_controller.numpy_actor, about 3x
+faster for one robot) once it has reproduced the TorchScript outputs on a test sequence, and
+falls back to TorchScript otherwise; "numpy" makes a mismatch a load error; "torchscript"
+always calls the TorchScript module.
 """
 
 from __future__ import annotations
@@ -18,7 +23,11 @@ from anymal_sim import constants as C
 from rl2_controller.checkpoint import FORMAT_VERSION, policy_metadata
 from rl2_controller.export import METADATA_FILE, POLICY_FILE, export_policy
 from rl2_controller.networks import ActorCritic, default_model
+from rl2_controller.numpy_actor import NumpyActor
 from rl2_controller.observation import PROPRIO_OBS_DIM
+
+BACKENDS = ("auto", "numpy", "torchscript")
+NUMPY_TOLERANCE = 1e-4  # max |numpy - TorchScript| over actions and GRU states (float32 noise)
 
 REQUIRED_KEYS: tuple[str, ...] = (
     "format_version", "algo", "obs_dim", "action_dim", "joint_names", "default_joint_pos_rad",
@@ -62,16 +71,25 @@ def _check_metadata(meta: Any, where: Path) -> dict[str, Any]:
 class DeployedPolicy:
     """A loaded TorchScript policy with its GRU state (single robot, batch size 1)."""
 
-    def __init__(self, module: torch.jit.ScriptModule, metadata: dict[str, Any]) -> None:
+    def __init__(
+        self, module: torch.jit.ScriptModule, metadata: dict[str, Any], backend: str = "auto"
+    ) -> None:
+        if backend not in BACKENDS:
+            raise ValueError(f"backend must be one of {BACKENDS}, got {backend!r}")
         self.module = module
         self.metadata = metadata
         gru = metadata["gru"]
         self._h_shape = (gru["layers"], 1, gru["hidden_size"]) if gru else (1, 1, 1)
         self._is_recurrent = gru is not None
         self._h = torch.zeros(self._h_shape)
+        self._requested_backend = backend
+        self._numpy: NumpyActor | None = None
+        self._h_np = np.zeros((self._h_shape[0], self._h_shape[2]))
+        self.backend = "torchscript"
+        self.backend_note = ""  # why numpy was not used, if it was asked for
 
     @classmethod
-    def load(cls, path: str | Path) -> DeployedPolicy:
+    def load(cls, path: str | Path, backend: str = "auto") -> DeployedPolicy:
         """Load a policy directory (policy.pt + policy.json) or a policy.pt file."""
         pt, meta_path = _resolve(path)
         if not pt.is_file():
@@ -94,8 +112,10 @@ class DeployedPolicy:
                 raise PolicyLoadError(f"{pt}: no {METADATA_FILE} beside it and none embedded")
         except json.JSONDecodeError as exc:
             raise PolicyLoadError(f"metadata of {pt} is not valid JSON: {exc}") from exc
-        policy = cls(module.eval(), _check_metadata(meta, where))
+        policy = cls(module.eval(), _check_metadata(meta, where), backend)
         policy._self_test()
+        if backend != "torchscript":
+            policy._select_numpy()
         return policy
 
     def _self_test(self) -> None:
@@ -109,24 +129,58 @@ class DeployedPolicy:
         if tuple(a.shape) != (1, self.metadata["action_dim"]) or tuple(h.shape) != self._h_shape:
             raise PolicyLoadError(f"policy returned shapes {tuple(a.shape)}, {tuple(h.shape)}")
 
+    def _select_numpy(self) -> None:
+        """Use the numpy actor if it matches TorchScript on a 32-step sequence from zero state."""
+        try:
+            actor = NumpyActor(self.module, self.metadata)
+        except (ValueError, KeyError, AttributeError) as exc:
+            problem = f"no numpy version of this network: {exc}"
+        else:
+            rng = np.random.default_rng(0)
+            h_np, worst = np.zeros_like(self._h_np), 0.0
+            h_ts = torch.zeros(self._h_shape)
+            with torch.inference_mode():
+                for _ in range(32):
+                    obs = rng.normal(0.0, 2.0, self.metadata["obs_dim"])
+                    a_ts, h_ts = self.module(torch.from_numpy(obs).float().unsqueeze(0), h_ts)
+                    a_np, h_np = actor(obs, h_np)
+                    worst = max(worst, float(np.abs(a_np - a_ts.numpy()[0]).max()))
+                    if self._is_recurrent:
+                        worst = max(worst, float(np.abs(h_np - h_ts.numpy()[:, 0]).max()))
+            if worst <= NUMPY_TOLERANCE:
+                self._numpy, self.backend = actor, "numpy"
+                return
+            problem = f"numpy actor differs from TorchScript by {worst:.2e}"
+        if self._requested_backend == "numpy":
+            raise PolicyLoadError(f"backend numpy: {problem}")
+        self.backend_note = problem
+
     def reset(self) -> None:
         """Zero the GRU state (no-op for the MLP)."""
         self._h.zero_()
+        self._h_np[:] = 0.0
 
     def act(self, obs: np.ndarray) -> np.ndarray:
         """Raw action (12,) float64 for one observation (obs_dim,), deterministic mean."""
-        x = np.asarray(obs, dtype=np.float32).reshape(-1)
+        x = np.asarray(obs, dtype=np.float64).reshape(-1)
         if x.shape[0] != self.metadata["obs_dim"]:
             raise ValueError(f"obs must have {self.metadata['obs_dim']} values, got {x.shape[0]}")
+        if self._numpy is not None:
+            action, self._h_np = self._numpy(x, self._h_np)
+            return action
         with torch.inference_mode():
-            action, h = self.module(torch.from_numpy(x).unsqueeze(0), self._h)
+            action, h = self.module(torch.from_numpy(x.astype(np.float32)).unsqueeze(0), self._h)
         self._h = h.clone()
         return action.squeeze(0).numpy().astype(np.float64)
 
     @property
     def hidden_state(self) -> np.ndarray | None:
         """Flat copy of the GRU state (layers * hidden,), or None for the MLP."""
-        return self._h.reshape(-1).numpy().copy() if self._is_recurrent else None
+        if not self._is_recurrent:
+            return None
+        if self._numpy is not None:
+            return self._h_np.reshape(-1).copy()
+        return self._h.reshape(-1).numpy().copy()
 
 
 def export_untrained_policy(

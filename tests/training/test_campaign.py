@@ -1,0 +1,114 @@
+"""The campaign driver: skips finished runs, resumes partial ones, tables from summaries only."""
+
+import json
+
+import pytest
+import yaml
+
+from training import train
+from training.campaign import DEFAULT_CONFIG, Campaign, load_campaign
+
+TINY_TRAIN = {
+    "runner": {"num_envs": 4, "num_steps_per_env": 16, "save_interval_minutes": 0.0},
+    "model": {"seq_len": 8},
+    "env": {"nthread": 1, "episode_length_s": 1.0},
+}
+PER_ITERATION = 4 * 16
+
+
+def _campaign(tmp_path, algos=("ppo", "ppo-rnn-concat-reset"), steps=2 * PER_ITERATION):
+    cfg = {
+        "defaults": {"seeds": [0], "steps": steps, "max_minutes": 10.0, "eval_envs": 2,
+                     "test": ["1.0", "0.1"], "config": TINY_TRAIN},
+        "experiments": [{"name": "tiny", "thesis_table": "4.6", "train": "RR",
+                         "algos": list(algos)}],
+    }  # fmt: skip
+    path = tmp_path / "campaign.yaml"
+    path.write_text(yaml.safe_dump(cfg))
+    dirs = (tmp_path / "runs", tmp_path / "results", tmp_path / "docs")
+    return Campaign(load_campaign(path), *dirs)
+
+
+def test_campaign_trains_evaluates_tabulates_and_then_skips_finished_runs(tmp_path):
+    c = _campaign(tmp_path)
+    assert [state for _, _, state in c.plan()] == ["start", "start"]
+    finished = c.run()
+    assert finished == ["ppo_rr_s0", "ppo_rnn_concat_reset_rr_s0"]
+    summary = json.loads((tmp_path / "results" / "ppo_rr_s0" / "summary.json").read_text())
+    assert summary["env_steps"] == 2 * PER_ITERATION and summary["iterations"] == 2
+    assert set(summary["evaluation"]) == {"1.0", "0.1"}
+    assert summary["command"].startswith("python ")
+    episodes = json.loads((tmp_path / "results" / "ppo_rr_s0" / "per_episode.json").read_text())
+    assert [len(r["return"]) for r in episodes] == [2, 2]  # eval_envs robots x 1 episode
+    reset = json.loads(
+        (tmp_path / "results" / "ppo_rnn_concat_reset_rr_s0" / "summary.json").read_text()
+    )
+    assert reset["train_config"]["model"]["rl2_carry_hidden"] is False
+    # Second invocation: nothing to do.
+    assert [state for _, _, state in c.plan()] == ["done", "done"]
+    assert c.run() == []
+    # Tables come from the committed summaries alone: delete the scratch runs first.
+    import shutil
+
+    shutil.rmtree(tmp_path / "runs")
+    (table,) = c.tables()
+    text = table.read_text()
+    assert "PPO-Concat, GRU reset per episode" in text and "| 1.0 |" in text
+    assert "2 of 2 runs finished" in text
+    assert (table.parent / "learning_curves.png").stat().st_size > 0
+
+
+def test_campaign_resumes_a_partial_run_to_its_budget(tmp_path):
+    c = _campaign(tmp_path, algos=("ppo-rnn-concat",), steps=3 * PER_ITERATION)
+    (spec,) = c.experiments[0].runs
+    cfg = tmp_path / "tiny.yaml"
+    cfg.write_text(yaml.safe_dump(TINY_TRAIN))
+    train.main(["--algo", "ppo-rnn-concat", "--friction", "RR", "--seed", "0", "--config",
+                str(cfg), "--iterations", "1", "--out", str(tmp_path / "runs" / spec.name),
+                "--no-progress"])  # fmt: skip
+    assert [state for _, _, state in c.plan()] == ["resume"]
+    c.run()
+    summary = json.loads((tmp_path / "results" / spec.name / "summary.json").read_text())
+    assert summary["iterations"] == 3
+
+
+def test_campaign_refuses_a_run_directory_holding_another_run(tmp_path):
+    c = _campaign(tmp_path, algos=("ppo",))
+    cfg = tmp_path / "tiny.yaml"
+    cfg.write_text(yaml.safe_dump(TINY_TRAIN))
+    train.main(["--algo", "ppo-rnn-concat", "--friction", "RR", "--seed", "0", "--config",
+                str(cfg), "--iterations", "1", "--out", str(tmp_path / "runs" / "ppo_rr_s0"),
+                "--no-progress"])  # fmt: skip
+    with pytest.raises(RuntimeError, match="move that run directory away"):
+        c.plan()
+
+
+def test_shipped_campaign_names_match_the_shipped_runs_and_share_the_rl2_runs():
+    experiments = {e.name: e for e in load_campaign(DEFAULT_CONFIG)}
+    rr = experiments["rr"]
+    names = [s.name for s in rr.runs]
+    assert names[:3] == ["ppo_rr_s0", "ppo_rnn_hidden_rr_s0", "ppo_rnn_concat_rr_s0"]
+    assert len(rr.runs) >= 9  # >= 3 seeds x 3 algorithms
+    assert len({s.steps for s in rr.runs}) == 1  # one budget per experiment
+    ablation = {s.name for s in experiments["rl2_ablation"].runs}
+    assert "ppo_rnn_concat_rr_s0" in ablation and "ppo_rnn_concat_reset_rr_s0" in ablation
+    mixed = experiments["mixed"]
+    assert mixed.test[0] == "mixed" and mixed.runs[0].name == "ppo_fi1.0_mixed_s0"
+
+
+@pytest.mark.parametrize(
+    ("change", "message"),
+    [
+        ({"algos": ["sac"]}, "unknown algorithm"),
+        ({"test": ["lava"]}, "unknown test conditions"),
+        ({"train": "0.3"}, "train '0.3'"),
+        ({"budget": 3}, "unknown keys"),
+    ],
+)
+def test_bad_campaign_files_are_refused_with_the_reason(tmp_path, change, message):
+    exp = {"name": "x", "train": "RR", "algos": ["ppo"], "seeds": [0], "steps": 1,
+           "max_minutes": 1, "eval_envs": 1, "test": ["RR"], **change}  # fmt: skip
+    path = tmp_path / "c.yaml"
+    path.write_text(yaml.safe_dump({"experiments": [exp]}))
+    with pytest.raises(ValueError, match=message):
+        load_campaign(path)

@@ -1,0 +1,470 @@
+"""The thesis's comparisons as one re-runnable command (issue 7).
+
+Each experiment of training/configs/campaign.yaml is one training condition, a few algorithms and
+seeds, and one step budget shared by all of them. For every run, in priority order, the driver
+  1. skips it if its summary is already committed under results/campaign/<run>/;
+  2. otherwise resumes runs/<run>/ if a checkpoint is there, or starts it with training/train.py
+     (one training process at a time, its output appended to runs/<run>.log);
+  3. when the budget is spent, evaluates the run on the experiment's test conditions and writes
+     the summary: summary.json (config, steps, wall-clock), curve.csv (learning curve) and
+     per_episode.json (every evaluation episode, from which the tables are rebuilt).
+Then it rebuilds docs/results/<experiment>/ (table.md, CSVs, learning-curve PNGs) from the
+committed summaries alone, so anyone can regenerate the published tables.
+
+    python training/campaign.py                       # run what is missing, then the tables
+    python training/campaign.py --list                # done / partial / missing per run
+    python training/campaign.py --only rr --max-runs 1 --stop-after-minutes 170
+    python training/campaign.py --tables              # tables and plots only, no training
+
+Ctrl-C (or the --stop-after-minutes deadline) stops the training process, which saves a
+checkpoint; the next invocation resumes it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import signal
+import subprocess
+import sys
+import time
+from collections import defaultdict
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+import yaml
+
+from rl2_controller.checkpoint import load_checkpoint
+from training import evaluate
+from training.train import FRICTIONS, TERRAINS
+
+REPO = Path(__file__).resolve().parent.parent
+DEFAULT_CONFIG = REPO / "training" / "configs" / "campaign.yaml"
+CURVE_COLUMNS = (
+    "iteration",
+    "env_steps",
+    "wall_s",
+    "steps_per_s",
+    "episode_return",
+    "lin_vel_error_m_s",
+    "fall_rate",
+)
+RESET_SUFFIX = "-reset"  # algorithm name suffix: GRU state reset at every episode (no RL²)
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """One training run: an algorithm, a training condition and a seed, with its budget."""
+
+    algo: str  # as evaluate.algo_name names it: ppo, ppo-rnn-concat, ppo-sensor, ...-reset
+    train: str  # friction condition
+    terrain: str  # "flat" or a rough terrain
+    seed: int
+    steps: int
+    max_minutes: float
+    config: dict[str, Any] = field(default_factory=dict, compare=False, hash=False)
+
+    @property
+    def name(self) -> str:
+        friction = self.train.lower() if self.train in ("RR", "RI") else f"fi{self.train}"
+        ground = "" if self.terrain == "flat" else f"_{self.terrain}"
+        return f"{self.algo.replace('-', '_')}_{friction}{ground}_s{self.seed}"
+
+    @property
+    def train_label(self) -> str:
+        """evaluate.train_label of the finished run."""
+        return self.terrain if self.terrain != "flat" else self.train
+
+    def train_command(self, run_dir: Path, config_file: Path | None) -> list[str]:
+        algo = self.algo.removesuffix(RESET_SUFFIX)
+        cmd = [
+            sys.executable,
+            str(REPO / "training" / "train.py"),
+            "--algo",
+            algo,
+            "--friction",
+            self.train,
+            "--seed",
+            str(self.seed),
+            "--steps",
+            str(self.steps),
+            "--max-minutes",
+            str(self.max_minutes),
+            "--out",
+            str(run_dir),
+            "--no-progress",
+        ]
+        if self.terrain != "flat":
+            cmd += ["--terrain", self.terrain]
+        if config_file is not None:
+            cmd += ["--config", str(config_file)]
+        return cmd
+
+    def overrides(self) -> dict[str, Any]:
+        """YAML overrides for train.py --config: the experiment's plus the reset variant's."""
+        out = json.loads(json.dumps(self.config))  # deep copy of plain data
+        if self.algo.endswith(RESET_SUFFIX):
+            out.setdefault("model", {})["rl2_carry_hidden"] = False
+        return out
+
+
+@dataclass(frozen=True)
+class Experiment:
+    name: str
+    thesis_table: str
+    runs: tuple[RunSpec, ...]
+    test: tuple[str, ...]
+    eval_envs: int
+
+
+def load_campaign(path: Path = DEFAULT_CONFIG) -> list[Experiment]:
+    """Experiments in priority order; runs seed-major within each (every algo of seed 0 first)."""
+    data = yaml.safe_load(path.read_text()) or {}
+    unknown = set(data) - {"defaults", "experiments"}
+    if unknown:
+        raise ValueError(f"{path}: unknown top-level keys {sorted(unknown)}")
+    defaults = data.get("defaults") or {}
+    known = {
+        "name",
+        "thesis_table",
+        "train",
+        "terrain",
+        "algos",
+        "seeds",
+        "steps",
+        "max_minutes",
+        "eval_envs",
+        "test",
+        "config",
+    }
+    experiments = []
+    for raw in data.get("experiments") or []:
+        e = {**defaults, **raw}
+        if set(e) - known:
+            raise ValueError(f"{path}: experiment {e.get('name')}: unknown keys {set(e) - known}")
+        train, terrain = str(e["train"]), str(e.get("terrain", "flat"))
+        if train not in FRICTIONS:
+            raise ValueError(f"{path}: {e['name']}: train {train!r} not in {FRICTIONS}")
+        if terrain not in TERRAINS:
+            raise ValueError(f"{path}: {e['name']}: terrain {terrain!r} not in {TERRAINS}")
+        test = tuple(str(t) for t in e["test"])
+        bad = [t for t in test if t not in evaluate.CONDITIONS]
+        if bad:
+            raise ValueError(f"{path}: {e['name']}: unknown test conditions {bad}")
+        for algo in e["algos"]:
+            if algo.removesuffix(RESET_SUFFIX) not in evaluate.ALGO_LABEL:
+                raise ValueError(f"{path}: {e['name']}: unknown algorithm {algo!r}")
+        runs = tuple(
+            RunSpec(
+                algo,
+                train,
+                terrain,
+                int(seed),
+                int(e["steps"]),
+                float(e["max_minutes"]),
+                e.get("config") or {},
+            )
+            for seed in e["seeds"]
+            for algo in e["algos"]
+        )
+        experiments.append(
+            Experiment(e["name"], str(e.get("thesis_table", "")), runs, test, int(e["eval_envs"]))
+        )
+    return experiments
+
+
+class Campaign:
+    """Plans, trains, evaluates, tabulates; `runs_dir` is scratch, `results_dir` is committed."""
+
+    def __init__(
+        self,
+        experiments: list[Experiment],
+        runs_dir: Path = REPO / "runs",
+        results_dir: Path = REPO / "results" / "campaign",
+        tables_dir: Path = REPO / "docs" / "results",
+    ) -> None:
+        self.experiments = experiments
+        self.runs_dir, self.results_dir, self.tables_dir = runs_dir, results_dir, tables_dir
+
+    # ------------------------------------------------------------------ state of one run
+    def summary_dir(self, spec: RunSpec) -> Path:
+        return self.results_dir / spec.name
+
+    def evaluated(self, spec: RunSpec) -> set[str]:
+        f = self.summary_dir(spec) / "per_episode.json"
+        return {r["test"] for r in json.loads(f.read_text())} if f.exists() else set()
+
+    def status(self, spec: RunSpec, test: tuple[str, ...]) -> str:
+        """'done', 'evaluate' (budget spent), 'resume' (checkpoint below budget) or 'start'."""
+        if (
+            set(test) <= self.evaluated(spec)
+            and (self.summary_dir(spec) / "summary.json").exists()
+        ):
+            return "done"
+        ckpt = self.runs_dir / spec.name / "checkpoints" / "last.pt"
+        if not ckpt.exists():
+            if self.evaluated(spec):
+                raise RuntimeError(
+                    f"{spec.name}: needs evaluation on {sorted(set(test) - self.evaluated(spec))} "
+                    f"but its checkpoint {ckpt} is gone; retrain it (delete its summary) or "
+                    "restore the checkpoint"
+                )
+            return "start"
+        data = load_checkpoint(ckpt)
+        self._check_matches(spec, data, ckpt)
+        c = data["counters"]
+        spent = c["env_steps"] >= spec.steps or c["wall_s"] / 60.0 >= spec.max_minutes
+        return "evaluate" if spent else "resume"
+
+    @staticmethod
+    def _check_matches(spec: RunSpec, data: dict, ckpt: Path) -> None:
+        """A run directory must hold the run the campaign means, not another one by that name."""
+        found = (
+            evaluate.algo_name(data),
+            evaluate.train_label(data),
+            data["metadata"]["seed"],
+            data["metadata"]["actuator"],
+        )
+        wanted = (spec.algo, spec.train_label, spec.seed, "ideal_pd")
+        if found != wanted:
+            raise RuntimeError(
+                f"{ckpt} holds (algo, train, seed, actuator) = {found}, the campaign expects "
+                f"{wanted}; move that run directory away"
+            )
+
+    # ------------------------------------------------------------------ actions
+    def train(self, spec: RunSpec, resume: bool, deadline: float | None) -> bool:
+        """Run train.py until the budget is spent; False if stopped early (deadline, Ctrl-C)."""
+        run_dir = self.runs_dir / spec.name
+        run_dir.parent.mkdir(parents=True, exist_ok=True)
+        if resume:
+            cmd = [
+                sys.executable,
+                str(REPO / "training" / "train.py"),
+                "--resume",
+                str(run_dir),
+                "--steps",
+                str(spec.steps),
+                "--max-minutes",
+                str(spec.max_minutes),
+                "--no-progress",
+            ]
+        else:
+            config_file = None
+            if spec.overrides():
+                config_file = self.runs_dir / f"{spec.name}.overrides.yaml"
+                config_file.write_text(yaml.safe_dump(spec.overrides(), sort_keys=False))
+            cmd = spec.train_command(run_dir, config_file)
+            run_dir.mkdir(parents=True, exist_ok=True)
+            (run_dir / "commands.txt").write_text(" ".join(["python", *cmd[1:]]) + "\n")
+        print(f"[campaign] {'resume' if resume else 'start'} {spec.name}", flush=True)
+        with (self.runs_dir / f"{spec.name}.log").open("a") as log:
+            log.write(f"\n$ {' '.join(cmd)}\n")
+            log.flush()
+            proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, cwd=REPO)
+            try:
+                while proc.poll() is None:
+                    if deadline is not None and time.monotonic() > deadline:
+                        print(f"[campaign] deadline: stopping {spec.name} (checkpoint saved)")
+                        proc.send_signal(signal.SIGTERM)  # the runner saves on SIGTERM
+                        proc.wait()
+                        return False
+                    time.sleep(1.0)
+            except KeyboardInterrupt:
+                proc.wait()  # it got the SIGINT too and is saving its checkpoint
+                raise
+        if proc.returncode != 0:
+            raise RuntimeError(f"{spec.name}: train.py exited {proc.returncode}; see its log")
+        return True
+
+    def summarize(self, spec: RunSpec, test: tuple[str, ...], eval_envs: int) -> None:
+        """Evaluate the conditions not yet evaluated and (re)write the run's committed summary."""
+        run_dir = self.runs_dir / spec.name
+        data = load_checkpoint(run_dir / "checkpoints" / "last.pt")
+        out = self.summary_dir(spec)
+        out.mkdir(parents=True, exist_ok=True)
+        old = []
+        if (out / "per_episode.json").exists():
+            old = json.loads((out / "per_episode.json").read_text())
+        missing = [t for t in test if t not in {r["test"] for r in old}]
+        print(f"[campaign] evaluate {spec.name} on {missing}", flush=True)
+        torch.set_num_threads(1)
+        new = evaluate.evaluate_runs([run_dir], missing, eval_envs, log=False)
+        for r in new:
+            r["run"] = spec.name
+        episodes = old + evaluate.results_to_json(new)
+        (out / "per_episode.json").write_text(json.dumps(episodes))
+        with (run_dir / "progress.csv").open() as f, (out / "curve.csv").open("w") as g:
+            w = csv.DictWriter(g, fieldnames=CURVE_COLUMNS, extrasaction="ignore")
+            w.writeheader()
+            w.writerows(csv.DictReader(f))
+        meta, c = data["metadata"], data["counters"]
+        commands = run_dir / "commands.txt"
+        summary = {
+            "run": spec.name,
+            "algo": spec.algo,
+            "train": spec.train,
+            "terrain": spec.terrain,
+            "seed": spec.seed,
+            "step_budget": spec.steps,
+            "env_steps": c["env_steps"],
+            "iterations": c["iteration"],
+            "wall_clock_s": round(c["wall_s"], 1),
+            "actuator": meta["actuator"],
+            "code_version": meta["code_version"],
+            "command": commands.read_text().strip() if commands.exists() else None,
+            "machine": "2 shared CPU cores, no GPU",
+            "evaluation": {
+                r["test"]: {m: round(float(np.mean(r[m])), 4) for m in evaluate.METRICS}
+                for r in episodes
+            },
+            "train_config": data["train_config"],
+        }
+        (out / "summary.json").write_text(json.dumps(summary, indent=1) + "\n")
+
+    # ------------------------------------------------------------------ driver
+    def tests_of(self, spec: RunSpec) -> tuple[str, ...]:
+        """Test conditions of every experiment the run belongs to."""
+        return tuple(
+            dict.fromkeys(
+                t for e in self.experiments for s in e.runs if s.name == spec.name for t in e.test
+            )
+        )
+
+    def plan(self, only: list[str] | None = None) -> list[tuple[Experiment, RunSpec, str]]:
+        seen: set[str] = set()
+        out = []
+        for exp in self.experiments:
+            if only and exp.name not in only:
+                continue
+            for spec in exp.runs:
+                if spec.name in seen:  # shared between experiments (e.g. rr and the ablation)
+                    continue
+                seen.add(spec.name)
+                out.append((exp, spec, self.status(spec, self.tests_of(spec))))
+        return out
+
+    def run(
+        self,
+        only: list[str] | None = None,
+        max_runs: int | None = None,
+        stop_after_minutes: float | None = None,
+    ) -> list[str]:
+        """Work through the plan; returns the names of the runs whose summary was written."""
+        deadline = (
+            None if stop_after_minutes is None else time.monotonic() + 60 * stop_after_minutes
+        )
+        trained, finished = 0, []
+        for exp, spec, state in self.plan(only):
+            if state == "done":
+                continue
+            test = self.tests_of(spec)
+            if state in ("start", "resume"):
+                if max_runs is not None and trained >= max_runs:
+                    break
+                if deadline is not None and time.monotonic() > deadline:
+                    break
+                trained += 1
+                if not self.train(spec, resume=state == "resume", deadline=deadline):
+                    break
+                if self.status(spec, test) != "evaluate":
+                    raise RuntimeError(f"{spec.name}: train.py ended before the budget was spent")
+            self.summarize(spec, test, exp.eval_envs)
+            finished.append(spec.name)
+        return finished
+
+    def tables(self) -> list[Path]:
+        """docs/results/<experiment>/: tables and learning curves from committed summaries only."""
+        written = []
+        for exp in self.experiments:
+            results, curves = [], defaultdict(list)
+            runs = 0
+            for spec in exp.runs:
+                d = self.summary_dir(spec)
+                if not (d / "summary.json").exists():
+                    continue
+                runs += 1
+                items = json.loads((d / "per_episode.json").read_text())
+                results += evaluate.results_from_json([r for r in items if r["test"] in exp.test])
+                label = evaluate.ALGO_LABEL.get(spec.algo, spec.algo)
+                curves[label].append(d / "curve.csv")
+            if not results:
+                continue
+            out = self.tables_dir / exp.name
+            legend = evaluate.table_legend(exp.eval_envs, 1, evaluate.EVAL_SEED)
+            text = evaluate.write_tables(results, out, legend)
+            (out / "table.md").write_text(self._header(exp, runs) + text)
+            for metric, x_key, png in (
+                ("episode_return", "env_steps", "learning_curves.png"),
+                ("episode_return", "wall_s", "learning_curves_wall.png"),
+                ("lin_vel_error_m_s", "env_steps", "tracking_error.png"),
+            ):
+                groups = {
+                    k: [evaluate.learning_curve(p, metric, x_key) for p in v]
+                    for k, v in curves.items()
+                }
+                evaluate.plot_curves(groups, out / png, metric, x_key)
+            written.append(out / "table.md")
+        return written
+
+    def _header(self, exp: Experiment, runs: int) -> str:
+        rows = []
+        for spec in exp.runs:
+            f = self.summary_dir(spec) / "summary.json"
+            if f.exists():
+                s = json.loads(f.read_text())
+                rows.append(
+                    f"| {spec.name} | {s['env_steps'] / 1e6:.1f} M | "
+                    f"{s['wall_clock_s'] / 60:.0f} min | {s['code_version']} |"
+                )
+        ground = "" if exp.runs[0].terrain == "flat" else f" on {exp.runs[0].terrain} terrain"
+        return (
+            f"# Experiment {exp.name} (thesis Table {exp.thesis_table}): train "
+            f"{exp.runs[0].train}{ground}\n\n{runs} of {len(exp.runs)} runs finished. Regenerate "
+            "with `python training/campaign.py --tables`.\n\n"
+            "| run | samples | wall-clock | code |\n|---|---|---|---|\n" + "\n".join(rows) + "\n"
+        )
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+    p.add_argument("--config", type=Path, default=DEFAULT_CONFIG)
+    p.add_argument("--only", nargs="+", default=None, help="experiment names")
+    p.add_argument("--max-runs", type=int, default=None, help="train at most N runs, then stop")
+    p.add_argument(
+        "--stop-after-minutes",
+        type=float,
+        default=None,
+        help="stop (checkpointing) the training run in progress after this long",
+    )
+    p.add_argument("--list", action="store_true", help="print the plan and exit")
+    p.add_argument("--tables", action="store_true", help="only rebuild tables and plots")
+    p.add_argument("--runs-dir", type=Path, default=REPO / "runs")
+    p.add_argument("--results-dir", type=Path, default=REPO / "results" / "campaign")
+    p.add_argument("--tables-dir", type=Path, default=REPO / "docs" / "results")
+    a = p.parse_args(argv)
+    try:
+        campaign = Campaign(load_campaign(a.config), a.runs_dir, a.results_dir, a.tables_dir)
+        if a.list:
+            for exp, spec, state in campaign.plan(a.only):
+                print(f"{exp.name:>14}  {spec.name:<40} {state}")
+            return 0
+        if not a.tables:
+            campaign.run(a.only, a.max_runs, a.stop_after_minutes)
+        for path in campaign.tables():
+            print(f"[campaign] wrote {path}")
+    except KeyboardInterrupt:
+        print("[campaign] interrupted; the run in progress saved a checkpoint", file=sys.stderr)
+        return 130
+    except (RuntimeError, ValueError, OSError) as exc:
+        print(f"[campaign] error: {exc}", file=sys.stderr)
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

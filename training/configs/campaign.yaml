@@ -1,0 +1,39 @@
+# The thesis's comparisons on our stack (issue 7), in priority order. `python training/campaign.py`
+# runs whatever is missing, one training job at a time, and can be stopped and continued.
+#
+# Every algorithm of an experiment gets the same step budget. 28 246 016 samples = 862 iterations
+# x 256 envs x 128 steps: what the shipped PPO-RNN-Concat RR policy reached in 80 min here.
+defaults:
+  seeds: [0, 1, 2]
+  steps: 28246016
+  max_minutes: 120.0  # safety stop per run; the step budget is what normally ends a run
+  eval_envs: 32  # K robots per test condition, one 20 s episode each
+  test: ["0.0", "0.1", "0.5", "1.0", RR, RI]
+
+experiments:
+  - name: rr
+    thesis_table: "4.6"
+    train: RR
+    algos: [ppo, ppo-rnn-hidden, ppo-rnn-concat]
+  - name: fi0.1
+    thesis_table: "4.3"
+    train: "0.1"
+    algos: [ppo, ppo-rnn-concat]
+  - name: ri
+    thesis_table: "4.7"
+    train: RI
+    algos: [ppo, ppo-rnn-concat]
+  - name: mixed
+    thesis_table: "4.8"
+    train: "1.0"
+    terrain: mixed
+    # Rough ground halves the env's throughput: a smaller budget keeps a run near 80 min.
+    steps: 14123008
+    algos: [ppo, ppo-rnn-concat, ppo-sensor]
+    test: [mixed, boxes, pyramid_slope, pyramid_slope_inv, random_rough]
+  - name: rl2_ablation
+    thesis_table: "RL² ablation"
+    train: RR
+    # ppo-rnn-concat-reset = PPO-RNN-Concat with the GRU state reset at every episode; the
+    # carried-over runs are the same run directories as in the rr experiment.
+    algos: [ppo-rnn-concat, ppo-rnn-concat-reset]
