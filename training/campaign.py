@@ -365,7 +365,7 @@ class Campaign:
             test = self.tests_of(spec)
             if state in ("start", "resume"):
                 if max_runs is not None and trained >= max_runs:
-                    break
+                    continue  # finished runs further down still get evaluated
                 if deadline is not None and time.monotonic() > deadline:
                     break
                 trained += 1
@@ -396,7 +396,7 @@ class Campaign:
                 continue
             out = self.tables_dir / exp.name
             legend = evaluate.table_legend(exp.eval_envs, 1, evaluate.EVAL_SEED)
-            text = evaluate.write_tables(results, out, legend)
+            text = evaluate.write_tables(results, out, legend, episodes=False)
             (out / "table.md").write_text(self._header(exp, runs) + text)
             for metric, x_key, png in (
                 ("episode_return", "env_steps", "learning_curves.png"),
@@ -434,7 +434,12 @@ def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     p.add_argument("--config", type=Path, default=DEFAULT_CONFIG)
     p.add_argument("--only", nargs="+", default=None, help="experiment names")
-    p.add_argument("--max-runs", type=int, default=None, help="train at most N runs, then stop")
+    p.add_argument(
+        "--max-runs",
+        type=int,
+        default=None,
+        help="train at most N runs (0: only evaluate finished ones)",
+    )
     p.add_argument(
         "--stop-after-minutes",
         type=float,

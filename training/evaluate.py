@@ -99,12 +99,17 @@ def evaluate_run(
     num_envs: int,
     episodes_per_env: int = 1,
     seed: int = EVAL_SEED,
+    actuator: str | None = None,
 ) -> dict[str, np.ndarray]:
-    """Per-episode returns, tracking errors and falls of one checkpoint on one condition."""
+    """Per-episode returns, tracking errors and falls of one checkpoint on one condition.
+
+    `actuator` overrides the one the run was trained with (e.g. "sea" for hardware mode).
+    """
     data = load_checkpoint(checkpoint)
     meta = data["metadata"]
     env_cfg = condition_env_config(data["train_config"]["env"], condition)
-    env = LocomotionEnv(env_cfg, num_envs, make_actuator(meta["actuator"], num_envs), seed=seed)
+    drive = make_actuator(actuator or meta["actuator"], num_envs)
+    env = LocomotionEnv(env_cfg, num_envs, drive, seed=seed)
     model = model_from_checkpoint(data, num_envs).eval()
     carry = meta["rl2_carry_hidden"]
     done_count = np.zeros(num_envs, dtype=int)
@@ -303,8 +308,10 @@ def results_from_json(items: list[dict[str, Any]]) -> list[dict[str, Any]]:
             for r in items]  # fmt: skip
 
 
-def write_tables(results: list[dict[str, Any]], out: Path, legend: str) -> str:
-    """table.md, table_<metric>.csv, per_run.{csv,json} and per_episode.json under `out`."""
+def write_tables(
+    results: list[dict[str, Any]], out: Path, legend: str, episodes: bool = True
+) -> str:
+    """table.md, table_<metric>.csv, per_run.{csv,json} and (if `episodes`) per_episode.json."""
     out.mkdir(parents=True, exist_ok=True)
     md = []
     for metric in METRICS:
@@ -317,7 +324,8 @@ def write_tables(results: list[dict[str, Any]], out: Path, legend: str) -> str:
                for r in results]  # fmt: skip
     _write_csv(out / "per_run.csv", per_run)
     (out / "per_run.json").write_text(json.dumps(per_run, indent=1))
-    (out / "per_episode.json").write_text(json.dumps(results_to_json(results)))
+    if episodes:
+        (out / "per_episode.json").write_text(json.dumps(results_to_json(results)))
     return text
 
 

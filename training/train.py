@@ -25,7 +25,8 @@ from training.runner import Runner, TrainConfig
 
 CONFIG_DIR = Path(__file__).resolve().parent / "configs"
 FRICTIONS = ("0.0", "0.1", "0.5", "1.0", "RR", "RI")
-ACTUATORS = ("ideal_pd", "learned")
+ACTUATORS = ("ideal_pd", "learned")  # what a policy can be trained with
+EVAL_ACTUATORS = (*ACTUATORS, "sea")  # sea = the ground-truth drive model ("hardware mode")
 TERRAINS = ("flat", "mixed", "boxes", "random_rough", "pyramid_slope", "pyramid_slope_inv")
 
 
@@ -58,9 +59,15 @@ def model_algo(algo: str) -> str:
 
 
 def make_actuator(name: str, num_envs: int) -> Any:
-    """None (ideal PD inside MuJoCo) or the learned actuator net with its shipped weights."""
+    """None (ideal PD inside MuJoCo), the learned actuator net with its shipped weights, or
+    the ground-truth series-elastic drive model (hardware mode, evaluation only).
+    """
     if name == "ideal_pd":
         return None
+    if name == "sea":
+        from actuator_net.sea import SeaActuator
+
+        return SeaActuator(num_envs)
     from actuator_net.net import LearnedActuator
 
     try:
