@@ -44,6 +44,7 @@ from training.train import FRICTIONS, TERRAINS
 
 REPO = Path(__file__).resolve().parent.parent
 DEFAULT_CONFIG = REPO / "training" / "configs" / "campaign.yaml"
+THESIS_TABLES = REPO / "training" / "configs" / "thesis_tables.yaml"
 CURVE_COLUMNS = (
     "iteration",
     "env_steps",
@@ -175,6 +176,25 @@ def load_campaign(path: Path = DEFAULT_CONFIG) -> list[Experiment]:
             Experiment(e["name"], str(e.get("thesis_table", "")), runs, test, int(e["eval_envs"]))
         )
     return experiments
+
+
+def thesis_table_md(table: str, algos: tuple[str, ...], tests: tuple[str, ...]) -> str:
+    """The thesis's numbers for the same rows and algorithms, as a Markdown table ('' if none)."""
+    data = (yaml.safe_load(THESIS_TABLES.read_text()) or {}).get(table)
+    if not data:
+        return ""
+    cols = [a for a in evaluate.ALGO_ORDER if a in algos and a in data]
+    first = "FI" if all(t in FRICTIONS for t in tests) else "terrain"
+    lines = [
+        f"**Thesis, Table {table}** (10 seeds, ~40 min per seed on an RTX 4090)\n",
+        "| " + " | ".join([first, *(evaluate.ALGO_LABEL[a] for a in cols)]) + " |",
+        "|" + "---|" * (len(cols) + 1),
+    ]
+    for t in tests:
+        cells = [f"{data[a][t][0]:.2f} ± {data[a][t][1]:.2f}" if t in data[a] else "–"
+                 for a in cols]  # fmt: skip
+        lines.append("| " + " | ".join([t, *cells]) + " |")
+    return "\n".join(lines) + "\n\n**Ours**\n"
 
 
 class Campaign:
@@ -397,7 +417,9 @@ class Campaign:
             out = self.tables_dir / exp.name
             legend = evaluate.table_legend(exp.eval_envs, 1, evaluate.EVAL_SEED)
             text = evaluate.write_tables(results, out, legend, episodes=False)
-            (out / "table.md").write_text(self._header(exp, runs) + text)
+            algos = tuple(dict.fromkeys(spec.algo for spec in exp.runs))
+            thesis = thesis_table_md(exp.thesis_table, algos, exp.test)
+            (out / "table.md").write_text(self._header(exp, runs) + "\n" + thesis + text)
             for metric, x_key, png in (
                 ("episode_return", "env_steps", "learning_curves.png"),
                 ("episode_return", "wall_s", "learning_curves_wall.png"),
