@@ -245,6 +245,7 @@ def plot_curves(
         if n > 1:
             half = stats.t.ppf(0.975, n - 1) * ys.std(0, ddof=1) / np.sqrt(n)
             ax.fill_between(grid / scale, mean - half, mean + half, alpha=0.25)
+    _clip_outliers(ax, [y for curves in groups.values() for _, y in curves])
     ax.set_xlabel("env steps (millions)" if x_key == "env_steps" else "training wall-clock (min)")
     ax.set_ylabel(
         metric.replace("_", " ") + (" (thesis scale)" if metric == "episode_return" else "")
@@ -254,6 +255,23 @@ def plot_curves(
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
+
+
+def _clip_outliers(ax: Any, ys: list[np.ndarray]) -> None:
+    """Keep a single absurd logged value (e.g. a diverged world's step) from flattening the plot:
+    limit the y-axis to the 1st-99th percentile range, widened, and say how many points it hides.
+    """
+    y = np.concatenate([v[np.isfinite(v)] for v in ys]) if ys else np.zeros(0)
+    if y.size < 10:
+        return
+    lo, hi = np.percentile(y, [1, 99])
+    span = max(hi - lo, 1e-9)
+    bottom, top = lo - 0.5 * span, hi + 0.5 * span
+    hidden = int(((y < bottom) | (y > top)).sum())
+    if hidden:
+        ax.set_ylim(bottom, top)
+        ax.annotate(f"{hidden} logged point(s) outside the axis", (0.01, 0.01),
+                    xycoords="axes fraction", fontsize=7)  # fmt: skip
 
 
 def plot_learning_curves(

@@ -237,9 +237,12 @@ class LocomotionEnv:
         self.diverged_count += int(diverged.sum())
         terminated = w.base_contact | diverged
         truncated = (self.episode_step >= self.max_episode_steps) & ~terminated
-        if diverged.any():  # never hand NaN to the learner: score 0, reset the world
+        if diverged.any():  # never hand NaN/absurd values to the learner or the logs: score 0
             reward = np.where(diverged, 0.0, reward)
             thesis_reward = np.where(diverged, 0.0, thesis_reward)
+            terms = {k: np.where(diverged, 0.0, v) for k, v in terms.items()}
+            lin_err = np.where(diverged, 0.0, lin_err)
+            ang_err = np.where(diverged, 0.0, ang_err)
 
         self.episode_return += thesis_reward
         self.episode_lin_err_sum += lin_err

@@ -74,3 +74,14 @@ def test_negative_or_nan_friction_is_rejected():
         w.set_ground_friction(np.arange(2), -0.1)
     with pytest.raises(ValueError):
         w.set_ground_friction(np.arange(2), np.nan)
+
+
+def test_a_runaway_world_counts_as_diverged_before_mujoco_resets_it():
+    """Finite but absurd speeds (no MuJoCo warning yet) must not reach the reward as values."""
+    w = BatchWorld(2, nthread=1)
+    w.set_pd_mode(C.PD_KP_NM_PER_RAD, C.PD_KD_NM_S_PER_RAD)
+    w.reset(np.array([0, 1]), base_ang_vel_b=[[0.0, 0.0, 0.0], [0.0, 0.0, 5e3]])
+    w.step(np.tile(C.DEFAULT_JOINT_POS_RAD, (2, 1)))
+    assert w.diverged().tolist() == [False, True]
+    w.reset(np.array([1]))
+    assert not w.diverged().any()

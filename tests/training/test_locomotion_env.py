@@ -129,3 +129,17 @@ def test_observation_layout_is_48_dims_with_command_and_last_action():
     obs, *_ = env.step(action)
     np.testing.assert_allclose(obs[:, 9:12], env.commands.command, atol=1e-6)
     np.testing.assert_allclose(obs[:, 36:48], 0.3, atol=1e-6)
+
+
+def test_a_runaway_env_scores_zero_and_is_reset_instead_of_logging_a_huge_penalty():
+    env = LocomotionEnv(STILL, num_envs=2)
+    env.reset()
+    env.world.reset(np.array([1]), base_ang_vel_b=[[0.0, 0.0, 5e3]])
+    _, reward, term, _, info = env.step(np.zeros((2, 12)))
+    assert term.tolist() == [False, True]
+    assert reward[1] == 0.0 and info["thesis_reward"][1] == 0.0
+    assert np.all(np.abs(info["thesis_reward"]) < 1.0)
+    assert all(np.all(np.abs(v) < 1.0) for v in info["reward_terms"].values())
+    assert info["lin_vel_error_m_s"][1] == 0.0
+    assert env.diverged_count == 1
+    assert not env.world.diverged().any()  # reset for its next episode

@@ -40,6 +40,11 @@ def yaw_from_quat(q_wxyz: np.ndarray) -> np.ndarray:
     return np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
 
 
+# Above this |qvel| (rad/s or m/s, any DoF) a world counts as diverged: 130x the 7.5 rad/s joint
+# speed limit, far beyond what a tumbling robot reaches.
+MAX_PLAUSIBLE_SPEED = 1000.0
+
+
 class BatchWorld:
     """Physics of `num_envs` ANYmal C robots; readings are (num_envs, ...) numpy arrays.
 
@@ -124,6 +129,10 @@ class BatchWorld:
         # MuJoCo resets a world whose accelerations blow up (and warns); its clock restarts.
         self._diverged |= self._time < expected_time - 1e-9
         self._diverged |= ~np.isfinite(self._qpos).all(axis=1)
+        # A world can also run away without tripping MuJoCo's check (|qacc| < 1e10): one PPO run
+        # logged a joint at ~1e6 rad/s one step before MuJoCo reset it, and that step's
+        # acceleration penalty alone was -7e8. No ANYmal DoF moves at 1000 rad/s or m/s.
+        self._diverged |= ~(np.abs(self._qvel) < MAX_PLAUSIBLE_SPEED).all(axis=1)
 
     def diverged(self) -> np.ndarray:
         """(N,) bool: worlds that went unstable since their last reset (the env resets them)."""
