@@ -34,3 +34,21 @@ def test_gap_compares_learned_net_with_the_sea_on_the_same_episodes(tmp_path):
     b = evaluate_run(ckpt, "1.0", 2, actuator="sea")
     assert a["return"].tolist() != b["return"].tolist()
     assert a["return"].tolist() == evaluate_run(ckpt, "1.0", 2)["return"].tolist()
+
+
+def test_walking_actuator_data_logs_every_physics_step_with_segment_starts(tmp_path):
+    import numpy as np
+
+    from actuator_net.dataset import Episodes
+    from rl2_controller.policy import export_untrained_policy
+    from training import walking_actuator_data as wad
+
+    policy = export_untrained_policy(tmp_path / "policy")
+    data = wad.walking_episodes(policy, num_envs=2, seconds=0.2, seed=0)
+    assert data["tau_nm"].shape == (40, 2, 12) and data["segment_start"][0].all()
+    assert np.all(np.abs(data["tau_nm"]) <= 80.0) and np.isfinite(data["q_rad"]).all()
+    np.savez(tmp_path / "test_walking.npz", **data)
+    ep = Episodes.load(tmp_path / "test_walking.npz")
+    assert ep.family.tolist() == ["walking_policy"] * 2
+    # The logged torque is what the SEA produced for the logged target and state.
+    assert not np.allclose(ep.tau_nm[5:], 0.0)

@@ -3,6 +3,10 @@
 The history of a sample never reaches back past the start of its segment: earlier taps repeat the
 segment's first sample, exactly what `LearnedActuator` does after a reset, so training and
 deployment see the same inputs.
+
+A split is `DIR/<split>.npz` from `actuator_net.generate_data` plus any `DIR/<split>_<name>.npz`
+of the same length written by other generators (training/walking_actuator_data.py writes
+`<split>_walking.npz`: motions of a walking policy), joined along the episode axis.
 """
 
 from __future__ import annotations
@@ -31,6 +35,19 @@ class Episodes:
     def load(cls, path: str | Path) -> Episodes:
         with np.load(path, allow_pickle=False) as f:
             return cls(**{k: f[k] for k in f.files if k != "meta_json"})
+
+    @classmethod
+    def load_split(cls, data_dir: str | Path, split: str) -> Episodes:
+        """`split`.npz and every `split`_*.npz in `data_dir`, episodes concatenated."""
+        data_dir = Path(data_dir)
+        paths = [data_dir / f"{split}.npz", *sorted(data_dir.glob(f"{split}_*.npz"))]
+        parts = [cls.load(p) for p in paths]
+        steps = {p.tau_nm.shape[0] for p in parts}
+        if len(steps) != 1:
+            names = [x.name for x in paths]
+            raise ValueError(f"{names}: episodes of different lengths {sorted(steps)}")
+        return cls(*(np.concatenate([getattr(p, f) for p in parts], axis=1 if f != "family"
+                                    else 0) for f in cls.__dataclass_fields__))  # fmt: skip
 
     def select(self, env_mask: np.ndarray) -> Episodes:
         return Episodes(

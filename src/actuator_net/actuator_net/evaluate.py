@@ -1,6 +1,6 @@
 """Score the learned net and the ideal PD against the ground truth on the held-out test split.
 
-    python -m actuator_net.evaluate [--data-dir DIR] [--weights PATH]
+    python -m actuator_net.evaluate [--data-dir DIR | --test-file NPZ] [--weights PATH]
         [--json docs/actuator_eval.json] [--plot docs/actuator_eval.png]
 
 Both models see the logged (target, q, q_dot) of every test episode (teacher forcing, as in
@@ -60,7 +60,7 @@ def evaluate(ep: Episodes, weights: str | Path | None) -> tuple[dict, np.ndarray
     for name in sorted(set(ep.family.tolist())):
         m = ep.family == name
         report["per_family"][name] = {
-            "test_only": not FAMILIES[name].in_training,
+            "test_only": name not in FAMILIES or not FAMILIES[name].in_training,
             "net_rmse_nm": round(torque_metrics(tau_net[:, m], ep.tau_nm[:, m])["rmse_nm"], 4),
             "pd_rmse_nm": round(torque_metrics(tau_pd[:, m], ep.tau_nm[:, m])["rmse_nm"], 4),
             "net_r2": round(torque_metrics(tau_net[:, m], ep.tau_nm[:, m])["r2"], 4),
@@ -74,7 +74,8 @@ def plot(ep: Episodes, tau_net: np.ndarray, tau_pd: np.ndarray, path: Path) -> N
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    env = int(np.nonzero(ep.family == PLOT_FAMILY)[0][0])
+    family = PLOT_FAMILY if PLOT_FAMILY in ep.family else str(ep.family[0])
+    env = int(np.nonzero(ep.family == family)[0][0])
     k0, k1 = (round(s / C.PHYSICS_DT_S) for s in PLOT_WINDOW_S)
     t = np.arange(k0, k1) * C.PHYSICS_DT_S
     fig, axes = plt.subplots(len(PLOT_JOINTS), 1, figsize=(9, 5.5), sharex=True)
@@ -85,7 +86,7 @@ def plot(ep: Episodes, tau_net: np.ndarray, tau_pd: np.ndarray, path: Path) -> N
         ax.plot(t, tau_pd[k0:k1, env, j], "C0:", lw=1.5, label="ideal PD (Kp 80, Kd 2)")
         ax.set_ylabel(f"{name} torque [N m]")
         ax.grid(alpha=0.3)
-    axes[0].set_title(f"Held-out test trajectory: {PLOT_FAMILY} (motion type not in training)")
+    axes[0].set_title(f"Held-out test trajectory: {family} (motion type not in training)")
     axes[0].legend(loc="upper right", fontsize=8)
     axes[-1].set_xlabel("time [s]")
     fig.tight_layout()
@@ -98,12 +99,13 @@ def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--config", default=None, help="YAML (default: package config)")
     parser.add_argument("--data-dir", default=None, help="overrides generate.out_dir")
+    parser.add_argument("--test-file", default=None, help="default: DATA_DIR/test*.npz")
     parser.add_argument("--weights", default=None, help="default: the shipped weights")
     parser.add_argument("--json", default=None, help="also write the JSON report here")
     parser.add_argument("--plot", default=None, help="write the torque plot (PNG) here")
     args = parser.parse_args(argv)
     data_dir = Path(args.data_dir or load_config(args.config).generate.out_dir)
-    ep = Episodes.load(data_dir / "test.npz")
+    ep = Episodes.load(args.test_file) if args.test_file else Episodes.load_split(data_dir, "test")
     report, tau_net, tau_pd = evaluate(ep, args.weights)
     if args.plot:
         plot(ep, tau_net, tau_pd, Path(args.plot))

@@ -3,7 +3,8 @@
     python -m actuator_net.train [--config PATH] [--data-dir DIR] [--out PATH]
                                  [--taps 0 1 2] [--hidden 32 32] [--activation softsign]
 
-Reads DIR/train.npz and DIR/val.npz from `python -m actuator_net.generate_data`, keeps the
+Reads the train and val splits (DIR/train.npz, DIR/val.npz from `python -m
+actuator_net.generate_data`, plus DIR/train_*.npz, DIR/val_*.npz if present), keeps the
 epoch with the lowest validation RMSE, and prints one JSON line. The test split is not read here.
 """
 
@@ -24,8 +25,10 @@ from actuator_net.dataset import Episodes, history_features, torque_metrics
 from actuator_net.net import MlpNet, save_weights
 
 
-def _samples(path: Path, taps: tuple[int, ...]) -> tuple[torch.Tensor, torch.Tensor]:
-    ep = Episodes.load(path)
+def _samples(
+    data_dir: Path, split: str, taps: tuple[int, ...]
+) -> tuple[torch.Tensor, torch.Tensor]:
+    ep = Episodes.load_split(data_dir, split)
     x = history_features(ep, taps)
     return torch.from_numpy(x.reshape(-1, x.shape[-1])), torch.from_numpy(ep.tau_nm.reshape(-1))
 
@@ -99,11 +102,12 @@ def main(argv: list[str] | None = None) -> None:
     torch.set_num_threads(cfg.threads)
     data_dir = Path(args.data_dir or full.generate.out_dir)
     t0 = time.perf_counter()
-    x_train, y_train = _samples(data_dir / "train.npz", cfg.taps)
-    x_val, y_val = _samples(data_dir / "val.npz", cfg.taps)
+    x_train, y_train = _samples(data_dir, "train", cfg.taps)
+    x_val, y_val = _samples(data_dir, "val", cfg.taps)
     net, report = fit(cfg, x_train, y_train, x_val, y_val)
     with np.load(data_dir / "train.npz", allow_pickle=False) as f:
         data_meta = json.loads(str(f["meta_json"])) if "meta_json" in f.files else {}
+    data_meta["extra_files"] = sorted(p.name for p in data_dir.glob("train_*.npz"))
     meta = {
         "model": "mlp",
         "hidden": list(cfg.hidden),
