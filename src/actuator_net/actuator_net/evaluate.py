@@ -57,10 +57,13 @@ def evaluate(ep: Episodes, weights: str | Path | None) -> tuple[dict, np.ndarray
         "per_family": {},
         "weights": {k: meta.get(k) for k in WEIGHT_META_KEYS},
     }
+    trained_on = meta.get("data", {}).get("train_families")
+    if trained_on is None:  # weights from before the families were recorded
+        trained_on = [k for k, f in FAMILIES.items() if f.in_training]
     for name in sorted(set(ep.family.tolist())):
         m = ep.family == name
         report["per_family"][name] = {
-            "test_only": name not in FAMILIES or not FAMILIES[name].in_training,
+            "test_only": name not in trained_on,
             "net_rmse_nm": round(torque_metrics(tau_net[:, m], ep.tau_nm[:, m])["rmse_nm"], 4),
             "pd_rmse_nm": round(torque_metrics(tau_pd[:, m], ep.tau_nm[:, m])["rmse_nm"], 4),
             "net_r2": round(torque_metrics(tau_net[:, m], ep.tau_nm[:, m])["r2"], 4),

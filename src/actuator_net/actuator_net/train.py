@@ -27,10 +27,13 @@ from actuator_net.net import MlpNet, save_weights
 
 def _samples(
     data_dir: Path, split: str, taps: tuple[int, ...]
-) -> tuple[torch.Tensor, torch.Tensor]:
+) -> tuple[torch.Tensor, torch.Tensor, list[str]]:
+    """(features, torques, excitation families) of one split."""
     ep = Episodes.load_split(data_dir, split)
     x = history_features(ep, taps)
-    return torch.from_numpy(x.reshape(-1, x.shape[-1])), torch.from_numpy(ep.tau_nm.reshape(-1))
+    families = sorted(set(ep.family.tolist()))
+    return (torch.from_numpy(x.reshape(-1, x.shape[-1])), torch.from_numpy(ep.tau_nm.reshape(-1)),
+            families)  # fmt: skip
 
 
 def predict(net: MlpNet, x: torch.Tensor, chunk: int = 1 << 18) -> torch.Tensor:
@@ -102,12 +105,13 @@ def main(argv: list[str] | None = None) -> None:
     torch.set_num_threads(cfg.threads)
     data_dir = Path(args.data_dir or full.generate.out_dir)
     t0 = time.perf_counter()
-    x_train, y_train = _samples(data_dir, "train", cfg.taps)
-    x_val, y_val = _samples(data_dir, "val", cfg.taps)
+    x_train, y_train, train_families = _samples(data_dir, "train", cfg.taps)
+    x_val, y_val, _ = _samples(data_dir, "val", cfg.taps)
     net, report = fit(cfg, x_train, y_train, x_val, y_val)
     with np.load(data_dir / "train.npz", allow_pickle=False) as f:
         data_meta = json.loads(str(f["meta_json"])) if "meta_json" in f.files else {}
     data_meta["extra_files"] = sorted(p.name for p in data_dir.glob("train_*.npz"))
+    data_meta["train_families"] = train_families
     meta = {
         "model": "mlp",
         "hidden": list(cfg.hidden),
