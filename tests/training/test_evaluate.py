@@ -74,3 +74,22 @@ def test_per_episode_json_round_trip_rebuilds_the_same_table():
     results = _res("ppo", "RR", [1.0, 2.0, 4.0])
     again = results_from_json(results_to_json(results))
     assert build_tables(again, "return")[0] == build_tables(results, "return")[0]
+
+
+def test_a_single_absurd_logged_value_does_not_flatten_the_learning_curve(tmp_path):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from training.evaluate import _clip_outliers
+
+    y = np.linspace(-5.0, 20.0, 200)
+    y[50] = -7e8  # a diverged world's step in the episode log
+    fig, ax = plt.subplots()
+    ax.plot(np.arange(200), y)
+    _clip_outliers(ax, [y])
+    lo, hi = ax.get_ylim()
+    assert -30 < lo < -5 and 20 < hi < 40
+    assert any("outside the axis" in t.get_text() for t in ax.texts)
+    plt.close(fig)
