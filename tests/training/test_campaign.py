@@ -55,6 +55,7 @@ def test_campaign_trains_evaluates_tabulates_and_then_skips_finished_runs(tmp_pa
     text = table.read_text()
     assert "PPO-Concat, GRU reset per episode" in text and "| 1.0 |" in text
     assert "2 of 2 runs finished" in text
+    assert "Thesis, Table 4.6" in text and "| 0.1 | 6.27 ± 2.12 |" in text  # beside ours
     assert (table.parent / "learning_curves.png").stat().st_size > 0
 
 
