@@ -16,6 +16,7 @@ import torch
 from torch import nn
 
 from rl2_controller.networks import ActorCritic
+from training.fused_gru import fused_gru
 from training.storage import RolloutStorage
 
 
@@ -35,6 +36,9 @@ class PPOConfig:
     desired_kl: float = 0.01
     max_grad_norm: float = 1.0
     use_clipped_value_loss: bool = True
+    # GRU windows of the update through training/fused_gru.py (nn.GRU's math, compiled time
+    # loop); False = nn.GRU. Same gradients to float32 rounding, 1.5-5x faster on CPU.
+    fused_gru: bool = True
 
     def __post_init__(self) -> None:
         if self.schedule not in ("adaptive", "fixed"):
@@ -58,6 +62,7 @@ class PPO:
         self.carry_hidden = model.cfg.rl2_carry_hidden
         self._t: dict[str, torch.Tensor | None] = {}
         self._next_episode_starts = torch.ones(storage.num_envs)  # first step starts an episode
+        self._sequence_gru = fused_gru if cfg.fused_gru and model.is_recurrent else None
 
     # ------------------------------------------------------------------ rollout
     def act(self, obs: torch.Tensor) -> torch.Tensor:
@@ -110,7 +115,7 @@ class PPO:
         n = 0
         for batch in self._mini_batches():
             mean, value = self.model.evaluate(
-                batch["obs"], batch.get("hidden"), batch.get("episode_starts")
+                batch["obs"], batch.get("hidden"), batch.get("episode_starts"), self._sequence_gru
             )
             std = self.model.std.expand_as(mean)
             log_prob = _log_prob(batch["actions"], mean, std)

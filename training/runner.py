@@ -110,6 +110,7 @@ class Runner:
         self.last_losses: dict[str, float] = {}
         self._episode_stats: dict[str, float] = {}
         self._writer = None
+        self._other_load = OtherProcessesLoad()
         self.penalty_scale = 1.0
         weights = cfg.env.reward_weights.as_dict()
         self._penalties = {k for k, w in weights.items() if w < 0}
@@ -210,9 +211,13 @@ class Runner:
                 self._writer.close()
 
     def update(self) -> dict[str, float]:
-        """PPO update with `update_threads` torch threads if the machine has idle cores."""
+        """PPO update with `update_threads` torch threads if no other process wants the cores."""
         r = self.cfg.runner
-        idle = os.getloadavg()[0] < (os.cpu_count() or 1)
+        others = self._other_load.cores()
+        if others is None:  # no /proc: the load average (which also counts our own threads)
+            idle = os.getloadavg()[0] < (os.cpu_count() or 1)
+        else:
+            idle = others < 0.5
         threads = r.update_threads if idle else r.torch_threads
         torch.set_num_threads(threads)
         try:
@@ -346,6 +351,37 @@ class _EpisodeAccumulator:
         for k, v in self.terms.items():
             out[f"term/{k}"] = float(np.concatenate(v).mean())
         return out
+
+
+class OtherProcessesLoad:
+    """CPU cores that other processes used since the previous call (Linux /proc/stat).
+
+    Why not the load average: it counts this run's own MuJoCo threads, which keep it near the
+    core count during every rollout, so the update would never get its second thread.
+    """
+
+    def __init__(self) -> None:
+        self._last = self._sample()
+
+    @staticmethod
+    def _sample() -> tuple[float, float, float] | None:
+        """(wall s, busy CPU s of the whole machine, CPU s of this process) or None."""
+        try:
+            with open("/proc/stat") as f:
+                ticks = [int(x) for x in f.readline().split()[1:9]]
+        except (OSError, ValueError):
+            return None
+        # user nice system idle iowait irq softirq steal: busy = all but idle and iowait
+        busy_s = (sum(ticks) - ticks[3] - ticks[4]) / os.sysconf("SC_CLK_TCK")
+        own = os.times()
+        return time.monotonic(), busy_s, own.user + own.system
+
+    def cores(self) -> float | None:
+        now = self._sample()
+        last, self._last = self._last, now
+        if now is None or last is None or now[0] <= last[0]:
+            return None
+        return max(0.0, ((now[1] - last[1]) - (now[2] - last[2])) / (now[0] - last[0]))
 
 
 def _ramp(start: float, ramp_env_steps: int, env_steps: int) -> float:

@@ -16,6 +16,7 @@ The observation normalizer is part of the module: it is saved and exported with 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import torch
@@ -24,6 +25,9 @@ from torch import nn
 from rl2_controller.normalizer import EmpiricalNormalizer, Identity
 
 ALGOS: tuple[str, ...] = ("ppo", "ppo-rnn-hidden", "ppo-rnn-concat")
+
+# (gru, obs (L, B, D), h0 (layers, B, H), episode_starts (L, B) | None) -> outputs (L, B, H)
+SequenceGRU = Callable[[nn.GRU, torch.Tensor, torch.Tensor, "torch.Tensor | None"], torch.Tensor]
 
 
 @dataclass(frozen=True)
@@ -175,6 +179,7 @@ class ActorCritic(nn.Module):
         obs: torch.Tensor,
         hidden: torch.Tensor | None = None,
         episode_starts: torch.Tensor | None = None,
+        sequence_gru: SequenceGRU | None = None,
     ) -> tuple[torch.Tensor, torch.Tensor]:
         """Update-time forward pass (with gradients).
 
@@ -183,6 +188,9 @@ class ActorCritic(nn.Module):
             hidden: (layers, B, H) state at each sequence's first step (recurrent only).
             episode_starts: (L, B) 1.0 where a new episode begins; if given, the state is
                 zeroed there (per-episode-reset variant). None = RL² carry-over: one GRU call.
+            sequence_gru: optional faster implementation of the same GRU over the window,
+                called as `sequence_gru(self.memory, obs, hidden, episode_starts)` (training
+                passes its compiled one); None = nn.GRU.
 
         Returns:
             mean (..., A) and value (...) with the leading dims of `obs`.
@@ -190,7 +198,9 @@ class ActorCritic(nn.Module):
         """
         if self.memory is None:
             return self._heads(obs)
-        if episode_starts is None:
+        if sequence_gru is not None:
+            out = sequence_gru(self.memory, obs, hidden, episode_starts)
+        elif episode_starts is None:
             out, _ = self.memory(obs, hidden)
         else:
             outs, h = [], hidden
