@@ -38,7 +38,7 @@ import numpy as np
 import torch
 import yaml
 
-from rl2_controller.checkpoint import load_checkpoint
+from rl2_controller.checkpoint import code_version, load_checkpoint
 from training import evaluate
 from training.train import FRICTIONS, TERRAINS
 
@@ -214,22 +214,28 @@ class Campaign:
     def summary_dir(self, spec: RunSpec) -> Path:
         return self.results_dir / spec.name
 
-    def evaluated(self, spec: RunSpec) -> set[str]:
+    def _episodes(self, spec: RunSpec, eval_envs: int) -> list[dict]:
+        """Committed per-condition episodes taken with `eval_envs` robots; others are stale."""
         f = self.summary_dir(spec) / "per_episode.json"
-        return {r["test"] for r in json.loads(f.read_text())} if f.exists() else set()
+        episodes = json.loads(f.read_text()) if f.exists() else []
+        return [r for r in episodes if len(r["return"]) == eval_envs]
 
-    def status(self, spec: RunSpec, test: tuple[str, ...]) -> str:
+    def evaluated(self, spec: RunSpec, eval_envs: int) -> set[str]:
+        return {r["test"] for r in self._episodes(spec, eval_envs)}
+
+    def status(self, spec: RunSpec, test: tuple[str, ...], eval_envs: int) -> str:
         """'done', 'evaluate' (budget spent), 'resume' (checkpoint below budget) or 'start'."""
+        done = self.evaluated(spec, eval_envs)
         if (
-            set(test) <= self.evaluated(spec)
+            set(test) <= done
             and (self.summary_dir(spec) / "summary.json").exists()
         ):
             return "done"
         ckpt = self.runs_dir / spec.name / "checkpoints" / "last.pt"
         if not ckpt.exists():
-            if self.evaluated(spec):
+            if done:
                 raise RuntimeError(
-                    f"{spec.name}: needs evaluation on {sorted(set(test) - self.evaluated(spec))} "
+                    f"{spec.name}: needs evaluation on {sorted(set(test) - done)} "
                     f"but its checkpoint {ckpt} is gone; retrain it (delete its summary) or "
                     "restore the checkpoint"
                 )
@@ -307,9 +313,7 @@ class Campaign:
         data = load_checkpoint(run_dir / "checkpoints" / "last.pt")
         out = self.summary_dir(spec)
         out.mkdir(parents=True, exist_ok=True)
-        old = []
-        if (out / "per_episode.json").exists():
-            old = json.loads((out / "per_episode.json").read_text())
+        old = self._episodes(spec, eval_envs)
         missing = [t for t in test if t not in {r["test"] for r in old}]
         print(f"[campaign] evaluate {spec.name} on {missing}", flush=True)
         torch.set_num_threads(1)
@@ -336,6 +340,8 @@ class Campaign:
             "wall_clock_s": round(c["wall_s"], 1),
             "actuator": meta["actuator"],
             "code_version": meta["code_version"],
+            "eval_code_version": code_version(),
+            "eval_envs": eval_envs,
             "command": commands.read_text().strip() if commands.exists() else None,
             "machine": "2 shared CPU cores, no GPU",
             "evaluation": {
@@ -365,7 +371,7 @@ class Campaign:
                 if spec.name in seen:  # shared between experiments (e.g. rr and the ablation)
                     continue
                 seen.add(spec.name)
-                out.append((exp, spec, self.status(spec, self.tests_of(spec))))
+                out.append((exp, spec, self.status(spec, self.tests_of(spec), exp.eval_envs)))
         return out
 
     def run(
@@ -391,7 +397,7 @@ class Campaign:
                 trained += 1
                 if not self.train(spec, resume=state == "resume", deadline=deadline):
                     break
-                if self.status(spec, test) != "evaluate":
+                if self.status(spec, test, exp.eval_envs) != "evaluate":
                     raise RuntimeError(f"{spec.name}: train.py ended before the budget was spent")
             self.summarize(spec, test, exp.eval_envs)
             finished.append(spec.name)

@@ -1,5 +1,6 @@
 """The campaign driver: skips finished runs, resumes partial ones, tables from summaries only."""
 
+import dataclasses
 import json
 
 import pytest
@@ -57,6 +58,18 @@ def test_campaign_trains_evaluates_tabulates_and_then_skips_finished_runs(tmp_pa
     assert "2 of 2 runs finished" in text
     assert "Thesis, Table 4.6" in text and "| 0.1 | 6.27 ± 2.12 |" in text  # beside ours
     assert (table.parent / "learning_curves.png").stat().st_size > 0
+
+
+def test_a_changed_evaluation_size_re_evaluates_finished_runs(tmp_path):
+    c = _campaign(tmp_path, algos=("ppo",))
+    c.run()
+    c.experiments = [dataclasses.replace(e, eval_envs=3) for e in c.experiments]
+    assert [state for _, _, state in c.plan()] == ["evaluate"]
+    assert c.run(max_runs=0) == ["ppo_rr_s0"]  # no training, only the evaluation
+    episodes = json.loads((tmp_path / "results" / "ppo_rr_s0" / "per_episode.json").read_text())
+    assert [len(r["return"]) for r in episodes] == [3, 3]
+    summary = json.loads((tmp_path / "results" / "ppo_rr_s0" / "summary.json").read_text())
+    assert summary["eval_envs"] == 3 and summary["iterations"] == 2
 
 
 def test_campaign_resumes_a_partial_run_to_its_budget(tmp_path):

@@ -7,7 +7,10 @@ defaults:
   seeds: [0, 1, 2]
   steps: 28246016
   max_minutes: 120.0  # safety stop per run; the step budget is what normally ends a run
-  eval_envs: 32  # K robots per test condition, one 20 s episode each
+  # K robots per test condition, one 20 s episode each, from a zeroed GRU state (a trial's start).
+  # 128: 32 left the FI 1.0 tracking error of one run at 0.20 or 0.30 m/s depending on a few
+  # early falls; a run's evaluation costs ~2 min.
+  eval_envs: 128
   test: ["0.0", "0.1", "0.5", "1.0", RR, RI]
 
 experiments:
