@@ -226,10 +226,7 @@ class Campaign:
     def status(self, spec: RunSpec, test: tuple[str, ...], eval_envs: int) -> str:
         """'done', 'evaluate' (budget spent), 'resume' (checkpoint below budget) or 'start'."""
         done = self.evaluated(spec, eval_envs)
-        if (
-            set(test) <= done
-            and (self.summary_dir(spec) / "summary.json").exists()
-        ):
+        if set(test) <= done and (self.summary_dir(spec) / "summary.json").exists():
             return "done"
         ckpt = self.runs_dir / spec.name / "checkpoints" / "last.pt"
         if not ckpt.exists():
