@@ -43,7 +43,7 @@ def main() -> None:
         rng = np.random.default_rng(0)
         obs = torch.from_numpy(env.reset())
         env.randomize_episode_progress()
-        env_rates, train_rates, update_share = [], [], []
+        env_rates, train_rates, update_share, threads_used = [], [], [], []
         runner._rollout(obs)  # warm-up (allocations, first GRU calls)
         runner.alg.update()
         for _ in range(a.repeats):
@@ -55,7 +55,7 @@ def main() -> None:
             t0 = time.perf_counter()
             obs = runner._rollout(torch.from_numpy(env._obs))
             t1 = time.perf_counter()
-            runner.update()
+            threads_used.append(int(runner.update()["update_threads"]))
             t2 = time.perf_counter()
             train_rates.append(a.steps_per_env * a.num_envs / (t2 - t0))
             update_share.append((t2 - t1) / (t2 - t0))
@@ -63,7 +63,8 @@ def main() -> None:
     print(json.dumps({
         "algo": a.algo, "num_envs": a.num_envs, "steps_per_env": a.steps_per_env,
         "torch_threads": torch.get_num_threads(),
-        "update_threads": cfg.runner.update_threads, "cpu_count": os.cpu_count(),
+        "update_threads": cfg.runner.update_threads, "update_threads_used": threads_used,
+        "fused_gru": cfg.ppo.fused_gru, "cpu_count": os.cpu_count(),
         "load_avg_1min": os.getloadavg()[0],
         "env_steps_per_s": round(env_sps), "train_steps_per_s": round(train_sps),
         "ratio": round(train_sps / env_sps, 3),
