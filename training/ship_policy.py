@@ -57,7 +57,11 @@ def ship(run: Path, dest: Path, eval_dir: Path | None, command: str) -> Path:
         "final_training_stats": {k: rows[-1].get(k) for k in CURVE_COLUMNS},
     }
     if eval_dir is not None:
-        card["evaluation"] = json.loads((eval_dir / "per_run.json").read_text())
+        eval_rows = json.loads((eval_dir / "per_run.json").read_text())
+        # an experiment's table directory holds every run of it: keep this run's rows
+        card["evaluation"] = [r for r in eval_rows if Path(r["run"]).name == run.name]
+        if not card["evaluation"]:
+            raise ValueError(f"{eval_dir / 'per_run.json'} has no rows of run {run.name}")
         card["evaluation_table_md"] = (eval_dir / "table.md").read_text()
     (dest / "card.json").write_text(json.dumps(card, indent=2) + "\n")
     return dest
@@ -67,7 +71,10 @@ def main(argv: list[str] | None = None) -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     p.add_argument("run", type=Path)
     p.add_argument("dest", type=Path)
-    p.add_argument("--eval", type=Path, default=None, help="output dir of training/evaluate.py")
+    p.add_argument(
+        "--eval", type=Path, default=None,
+        help="output dir of training/evaluate.py or a campaign table dir (docs/results/<exp>)",
+    )  # fmt: skip
     p.add_argument("--command", default="", help="the training command, for the card")
     a = p.parse_args(argv)
     print(ship(a.run, a.dest, a.eval, a.command))
