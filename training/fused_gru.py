@@ -128,6 +128,11 @@ def fused_gru(
     """
     if gru.batch_first or gru.bidirectional or not gru.bias or gru.dropout:
         raise ValueError("fused_gru supports unidirectional, biased, time-major GRUs only")
+    if x.dtype != torch.float32 or gru.weight_hh_l0.dtype != torch.float32:
+        raise TypeError(
+            f"fused_gru computes in float32, got inputs {x.dtype} and weights "
+            f"{gru.weight_hh_l0.dtype}; use nn.GRU"
+        )
     steps, batch, _ = x.shape
     keep = torch.ones(steps, batch)
     if episode_starts is not None:

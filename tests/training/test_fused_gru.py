@@ -71,6 +71,9 @@ def test_saturated_gates_give_finite_exact_limits():
 def test_unsupported_gru_is_a_clear_error():
     with pytest.raises(ValueError, match="unidirectional"):
         fused_gru(nn.GRU(4, 3, batch_first=True), torch.randn(2, 5, 4), torch.zeros(1, 2, 3))
+    with pytest.raises(TypeError, match="float32"):
+        gru = nn.GRU(4, 3).double()
+        fused_gru(gru, torch.randn(2, 5, 4, dtype=torch.float64), torch.zeros(1, 5, 3).double())
 
 
 def _ppo(fused: bool, carry: bool) -> PPO:
