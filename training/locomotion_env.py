@@ -7,7 +7,8 @@ Composition, each piece defined once elsewhere:
   observation  rl2_controller.observation.build_observation (48-D)
   rewards      rl2_controller.rewards (Table 3.2 terms x dt)
   commands     training.commands.VelocityCommand
-Envs that terminate (base contact, divergence) or time out (20 s, a truncation) are reset
+Envs that terminate (base contact, divergence) or time out (20 s, or the base within 3 m of the
+height field's edge: truncations) are reset
 inside `step`; the returned observation is then the first one of the new episode.
 """
 
@@ -28,6 +29,8 @@ from terrain_manager.friction import DEFAULT_RANDOM_RANGE, DEFAULT_RI_INTERVAL_S
 from terrain_manager.height_scan import height_scan
 from terrain_manager.terrain import Terrain, TerrainConfig, build_terrain
 from training.commands import CommandConfig, VelocityCommand
+
+OUT_OF_BOUNDS_MARGIN_M = 3.0  # IsaacLab's distance_buffer of terrain_out_of_bounds
 
 
 @dataclass(frozen=True)
@@ -108,6 +111,7 @@ class LocomotionEnv:
         self.episode_terms = {k: np.zeros(n) for k in cfg.reward_weights.as_dict()}
         self.episode_lin_err_sum = np.zeros(n)
         self.diverged_count = 0
+        self.out_of_bounds_count = 0
         self._obs = np.zeros((n, self.obs_dim), dtype=np.float32)
 
     # ------------------------------------------------------------------------------ reset
@@ -135,6 +139,19 @@ class LocomotionEnv:
         top = min(self.cfg.terrain.max_init_level, levels - 1)
         self.terrain_level = self.rng.integers(0, top + 1, n)
         self.env_origin_w = self.terrain.origins_w[self.terrain_level, self.terrain_type].copy()
+
+    def _out_of_bounds(self) -> np.ndarray:
+        """(N,) base within OUT_OF_BOUNDS_MARGIN_M of the height field's edge.
+
+        Past the edge there is no ground: a robot would fall for the rest of the episode. As in
+        IsaacLab's `terrain_out_of_bounds` the episode ends as a time-out (not a fall).
+        """
+        if self.terrain is None:
+            return np.zeros(self.num_envs, dtype=bool)
+        half_x, half_y = self.terrain.half_extent_m
+        pos = self.world.base_pos_w
+        margin = OUT_OF_BOUNDS_MARGIN_M
+        return (np.abs(pos[:, 0]) > half_x - margin) | (np.abs(pos[:, 1]) > half_y - margin)
 
     def _update_terrain_curriculum(self, ids: np.ndarray) -> None:
         """Move up a level after walking out of the tile, down after walking < half the command."""
@@ -236,7 +253,9 @@ class LocomotionEnv:
         diverged = w.diverged()
         self.diverged_count += int(diverged.sum())
         terminated = w.base_contact | diverged
-        truncated = (self.episode_step >= self.max_episode_steps) & ~terminated
+        out_of_bounds = self._out_of_bounds()
+        self.out_of_bounds_count += int(out_of_bounds.sum())
+        truncated = ((self.episode_step >= self.max_episode_steps) | out_of_bounds) & ~terminated
         if diverged.any():  # never hand NaN/absurd values to the learner or the logs: score 0
             reward = np.where(diverged, 0.0, reward)
             thesis_reward = np.where(diverged, 0.0, thesis_reward)

@@ -150,3 +150,32 @@ def test_sensor_env_observation_has_235_dims_and_reads_the_ground():
     obs = env.reset()
     assert obs.shape == (2, 235)
     np.testing.assert_allclose(obs[:, 48:], 0.6 - 0.5, atol=1e-6)
+
+
+def test_default_border_leaves_20_m_of_flat_ground_around_the_tiles():
+    t = build_terrain(TerrainConfig(num_levels=2, tile_size_m=4.0))
+    half_x, half_y = t.half_extent_m
+    assert half_x == pytest.approx(4 * 4.0 / 2 + 20.0) and half_y == pytest.approx(4.0 + 20.0)
+    border_cells = int(20.0 / t.horizontal_scale_m)
+    assert np.all(t.heights_m[:border_cells] == 0.0)
+    assert np.all(t.heights_m[:, -border_cells:] == 0.0)
+
+
+def test_leaving_the_height_field_ends_the_episode_as_a_time_out_not_a_fall():
+    cfg = EnvConfig(
+        terrain=TerrainConfig(kind="random_rough", num_levels=1, tile_size_m=4.0, border_m=4.0),
+        reset_randomization=None,
+        push=PushConfig(enabled=False),
+        nthread=1,
+    )
+    env = LocomotionEnv(cfg, num_envs=2, seed=0)
+    env.reset()
+    half_x, _ = env.terrain.half_extent_m
+    pos = env.world.base_pos_w.copy()
+    pos[1, 0] = half_x - 2.0  # inside the 3 m margin, on the flat border
+    env.world.reset(np.array([1]), base_pos=pos[1:])
+    _, _, terminated, truncated, info = env.step(np.zeros((2, 12)))
+    assert truncated.tolist() == [False, True] and not terminated.any()
+    assert info["episode"]["env_ids"].tolist() == [1]
+    assert not info["episode"]["fell"].any()
+    assert env.out_of_bounds_count == 1

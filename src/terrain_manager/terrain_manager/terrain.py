@@ -25,7 +25,9 @@ class TerrainConfig:
     tile_size_m: float = 8.0
     num_levels: int = 5
     max_difficulty: float = 1.0
-    border_m: float = 4.0
+    # Flat ground around the tile grid, IsaacLab's border_width: a robot on an edge tile can walk
+    # 20 m in a 20 s episode, and beyond the height field there is no ground at all.
+    border_m: float = 20.0
     seed: int = 0
     curriculum: bool = True
     max_init_level: int = 2
@@ -138,6 +140,12 @@ class Terrain:
     origins_w: np.ndarray  # (levels, types, 3): spawn point (platform centre, height) per tile
     types: tuple[str, ...]
     difficulties: np.ndarray  # (levels,)
+
+    @property
+    def half_extent_m(self) -> tuple[float, float]:
+        """Half size (x, y) of the height map in m; the world origin is its centre."""
+        rows, cols = self.heights_m.shape
+        return (cols - 1) / 2 * self.horizontal_scale_m, (rows - 1) / 2 * self.horizontal_scale_m
 
     def height_at(self, x_m: np.ndarray, y_m: np.ndarray) -> np.ndarray:
         """Ground height (m) at world points by bilinear interpolation (clamped at the border)."""
