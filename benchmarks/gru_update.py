@@ -21,6 +21,7 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 import numpy as np  # noqa: E402
 import torch  # noqa: E402
 
+from training.fused_gru import fused_gru  # noqa: E402
 from training.runner import Runner  # noqa: E402
 from training.train import build_config  # noqa: E402
 
@@ -28,7 +29,7 @@ from training.train import build_config  # noqa: E402
 def _update_cpu_s(runner: Runner, storage: object, fused: bool) -> float:
     alg = runner.alg
     alg.storage = copy.deepcopy(storage)
-    alg._sequence_gru = alg._fused if fused else None
+    alg._sequence_gru = fused_gru if fused else None
     saved = copy.deepcopy((runner.model.state_dict(), alg.optimizer.state_dict()))
     t = time.thread_time()
     alg.update()
@@ -50,7 +51,6 @@ def main() -> None:
         cfg = build_config(algo, overrides={"runner": {"num_envs": a.num_envs}})
         with tempfile.TemporaryDirectory() as tmp:
             runner = Runner(cfg, tmp)
-            runner.alg._fused = runner.alg._sequence_gru
             obs = torch.from_numpy(runner.env.reset())
             runner._rollout(obs)
             storage = copy.deepcopy(runner.alg.storage)
