@@ -72,3 +72,18 @@ def test_foreign_checkpoint_gives_clear_error(tmp_path):
 def test_missing_checkpoint(tmp_path):
     with pytest.raises(CheckpointError, match="does not exist"):
         load_checkpoint(tmp_path / "none.pt")
+
+
+def test_sensor_checkpoint_from_before_the_raw_height_scan_keeps_its_normalization(tmp_path):
+    """Older PPO-Sensor checkpoints normalized all 235 dims; loading them must not change that."""
+    cfg = default_model("ppo", normalize_height_scan=True)
+    m = ActorCritic(235, 12, cfg)
+    m.normalizer.update(torch.randn(200, 235) * 2.0 + 0.5)
+    meta = policy_metadata(cfg, 235, 12, "1.0", "ideal_pd")
+    del meta["model_config"]["normalize_height_scan"]
+    path = save_checkpoint(tmp_path / "old.pt", meta, model=m.state_dict())
+    m2 = model_from_checkpoint(load_checkpoint(path))
+    assert m2.cfg.normalize_height_scan and not m2.normalizer.raw.any()
+    assert meta["obs_layout"][-1] == ["height_scan", 48, 235]
+    obs = torch.randn(4, 235)
+    torch.testing.assert_close(m2.normalizer(obs), m.normalizer(obs))

@@ -5,6 +5,7 @@ import torch
 
 from rl2_controller.networks import ActorCritic, ModelConfig, default_model
 from rl2_controller.normalizer import EmpiricalNormalizer
+from rl2_controller.observation import PROPRIO_OBS_DIM, SENSOR_OBS_DIM
 
 OBS, ACT = 48, 12
 
@@ -81,3 +82,22 @@ def test_normalizer_tracks_mean_and_std():
         n.update(chunk)
     torch.testing.assert_close(n.mean, data.mean(0), atol=1e-4, rtol=0)
     torch.testing.assert_close(n.var, data.var(0, unbiased=False), atol=1e-3, rtol=1e-4)
+
+
+def test_sensor_model_passes_the_height_scan_raw_and_normalizes_the_rest():
+    torch.manual_seed(0)
+    obs = torch.randn(500, SENSOR_OBS_DIM) * 3.0 + 1.0
+    raw = ActorCritic(SENSOR_OBS_DIM, 12, default_model("ppo"))
+    raw.normalizer.update(obs)
+    y = raw.normalizer(obs[:10])
+    torch.testing.assert_close(y[:, PROPRIO_OBS_DIM:], obs[:10, PROPRIO_OBS_DIM:])
+    assert y[:, :PROPRIO_OBS_DIM].abs().mean() < 0.9 * obs[:10, :PROPRIO_OBS_DIM].abs().mean()
+    normalized = ActorCritic(SENSOR_OBS_DIM, 12, default_model("ppo", normalize_height_scan=True))
+    normalized.normalizer.update(obs)
+    assert not torch.allclose(normalized.normalizer(obs[:10])[:, PROPRIO_OBS_DIM:],
+                              obs[:10, PROPRIO_OBS_DIM:])  # fmt: skip
+
+
+def test_normalizer_rejects_a_raw_range_outside_its_size():
+    with pytest.raises(ValueError, match="raw_from"):
+        EmpiricalNormalizer(3, raw_from=4)

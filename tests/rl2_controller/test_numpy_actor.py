@@ -19,7 +19,7 @@ def _perturbed(tmp_path, algo):
     gen = torch.Generator().manual_seed(1)
     with torch.no_grad():
         for name, t in module.state_dict().items():
-            if name.endswith("count"):
+            if name.endswith("count") or not t.is_floating_point():
                 continue
             t.add_(0.3 * torch.randn(t.shape, generator=gen))
             if name.endswith("var"):
@@ -58,3 +58,22 @@ def test_a_network_without_numpy_version_falls_back_or_fails_on_request(tmp_path
 def test_unknown_backend_is_refused(tmp_path):
     with pytest.raises(ValueError, match="backend must be one of"):
         DeployedPolicy.load(export_untrained_policy(tmp_path), backend="onnx")
+
+
+def test_numpy_actor_passes_the_sensor_height_scan_raw_like_the_export(tmp_path):
+    from rl2_controller.checkpoint import policy_metadata
+    from rl2_controller.export import export_policy
+    from rl2_controller.networks import ActorCritic, default_model
+    from rl2_controller.numpy_actor import NumpyActor
+
+    torch.manual_seed(0)
+    m = ActorCritic(235, 12, default_model("ppo"))
+    m.normalizer.update(torch.randn(300, 235) * 2.0 + 0.5)
+    d = export_policy(m, policy_metadata(m.cfg, 235, 12, "1.0", "ideal_pd"), tmp_path / "s")
+    module = torch.jit.load(str(d / "policy.pt"))
+    actor = NumpyActor(module, {"algo": "ppo", "model_config": {}})
+    h = np.zeros((1, 1))
+    for obs in np.random.default_rng(0).normal(0.0, 1.0, (20, 235)):
+        ref, _ = module(torch.from_numpy(obs).float().unsqueeze(0), torch.zeros(1, 1, 1))
+        fast, _ = actor(obs, h)
+        assert np.abs(fast - ref.squeeze(0).double().numpy()).max() < NUMPY_TOLERANCE

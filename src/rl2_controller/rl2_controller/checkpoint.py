@@ -21,7 +21,7 @@ import torch
 
 from anymal_sim import constants as C
 from rl2_controller.networks import ActorCritic, ModelConfig
-from rl2_controller.observation import obs_layout
+from rl2_controller.observation import SENSOR_OBS_DIM, obs_layout
 
 FORMAT_VERSION = 1
 CHECKPOINT_KIND = "anymal_rl2.checkpoint"
@@ -71,7 +71,9 @@ def policy_metadata(
         "train_friction": train_friction,
         "actuator": actuator,
         "code_version": code_version(),
-        "obs_layout": [[name, start, stop] for name, start, stop in obs_layout()],
+        "obs_layout": [
+            [name, start, stop] for name, start, stop in obs_layout(obs_dim == SENSOR_OBS_DIM)
+        ],
         "model_config": {
             f.name: (list(v) if isinstance(v := getattr(cfg, f.name), tuple) else v)
             for f in dataclasses.fields(cfg)
@@ -136,6 +138,11 @@ def load_checkpoint(path: str | Path) -> dict[str, Any]:
     for key in ("model", "metadata"):
         if key not in data:
             raise CheckpointError(f"{path} lacks {key!r}")
+    # Checkpoints from before `normalize_height_scan` existed normalized every observation dim.
+    configs = [meta.get("model_config"), (data.get("train_config") or {}).get("model")]
+    for model_cfg in configs:
+        if isinstance(model_cfg, dict):
+            model_cfg.setdefault("normalize_height_scan", True)
     return data
 
 

@@ -23,6 +23,7 @@ import torch
 from torch import nn
 
 from rl2_controller.normalizer import EmpiricalNormalizer, Identity
+from rl2_controller.observation import PROPRIO_OBS_DIM
 
 ALGOS: tuple[str, ...] = ("ppo", "ppo-rnn-hidden", "ppo-rnn-concat")
 
@@ -43,6 +44,8 @@ class ModelConfig:
     rl2_carry_hidden: bool = True  # RL²: keep the GRU state across episode boundaries
     init_noise_std: float = 1.0
     obs_normalization: bool = True
+    # PPO-Sensor: also normalize the 187 height-scan dims (False: pass them raw, as IsaacLab).
+    normalize_height_scan: bool = False
 
     def __post_init__(self) -> None:
         if self.algo not in ALGOS:
@@ -102,8 +105,11 @@ class ActorCritic(nn.Module):
         self.cfg, self.obs_dim, self.action_dim = cfg, obs_dim, action_dim
         self.is_recurrent = cfg.is_recurrent
         self.concat = cfg.algo == "ppo-rnn-concat"
-        norm = EmpiricalNormalizer(obs_dim) if cfg.obs_normalization else Identity()
-        self.normalizer = norm
+        raw_from = None
+        if obs_dim > PROPRIO_OBS_DIM and not cfg.normalize_height_scan:
+            raw_from = PROPRIO_OBS_DIM  # the height scan follows the 48 proprioceptive dims
+        normalizer = EmpiricalNormalizer(obs_dim, raw_from=raw_from)
+        self.normalizer = normalizer if cfg.obs_normalization else Identity()
         if self.is_recurrent:
             self.memory: nn.GRU | None = nn.GRU(obs_dim, cfg.gru_hidden_size, cfg.gru_layers)
             mlp_in = cfg.gru_hidden_size + (obs_dim if self.concat else 0)

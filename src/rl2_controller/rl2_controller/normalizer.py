@@ -17,19 +17,31 @@ class EmpiricalNormalizer(nn.Module):
         dim: feature size.
         eps: added to std so constant features (e.g. a zero command) do not blow up.
         clip: bound of the normalized value (keeps rare outliers out of the network).
+        raw_from: features from this index on pass through unchanged (None: normalize all).
+            The height scan is already on a fixed, bounded scale; normalizing it would scale
+            its sensor noise up to the size of the proprioceptive signals (docs/DECISIONS.md).
 
     """
 
-    def __init__(self, dim: int, eps: float = 1e-2, clip: float = 5.0) -> None:
+    def __init__(
+        self, dim: int, eps: float = 1e-2, clip: float = 5.0, raw_from: int | None = None
+    ) -> None:
         super().__init__()
         self.eps, self.clip = eps, clip
+        if raw_from is not None and not 0 <= raw_from <= dim:
+            raise ValueError(f"raw_from must be in [0, {dim}], got {raw_from}")
         self.register_buffer("mean", torch.zeros(dim))
         self.register_buffer("var", torch.ones(dim))
         self.register_buffer("count", torch.zeros((), dtype=torch.float64))
+        # Not in the state_dict: it follows from the model config, so older checkpoints load.
+        raw = torch.zeros(dim, dtype=torch.bool)
+        if raw_from is not None:
+            raw[raw_from:] = True
+        self.register_buffer("raw", raw, persistent=False)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         y = (x - self.mean) / (torch.sqrt(self.var) + self.eps)
-        return torch.clamp(y, -self.clip, self.clip)
+        return torch.where(self.raw, x, torch.clamp(y, -self.clip, self.clip))
 
     @torch.no_grad()
     def update(self, x: torch.Tensor) -> None:

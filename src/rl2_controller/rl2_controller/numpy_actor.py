@@ -46,9 +46,11 @@ class NumpyActor:
             self._mean = sd.pop("normalizer.mean")
             self._scale = 1.0 / (np.sqrt(sd.pop("normalizer.var")) + float(norm.eps))
             self._clip = float(norm.clip)
+            raw = sd.pop("normalizer.raw", None)  # exports before the raw height scan have none
+            self._raw = None if raw is None else raw.astype(bool)
             sd.pop("normalizer.count", None)
         else:
-            self._mean, self._scale, self._clip = None, None, np.inf
+            self._mean, self._scale, self._clip, self._raw = None, None, np.inf, None
         gru = metadata.get("gru")
         self.gru: list[tuple[np.ndarray, ...]] = []
         for i in range(gru["layers"] if gru else 0):
@@ -67,6 +69,8 @@ class NumpyActor:
         x = obs
         if self._mean is not None:
             x = np.clip((obs - self._mean) * self._scale, -self._clip, self._clip)
+            if self._raw is not None:
+                x = np.where(self._raw, obs, x)
         feat, h_new = x, h
         if self.gru:
             h_new = np.empty_like(h)
