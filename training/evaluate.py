@@ -172,12 +172,17 @@ def build_tables(results: list[dict[str, Any]], metric: str) -> tuple[str, list[
         lines += ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
         for test in tests:
             cell = by[(train, test)]
+            # One level of interval per row: over seeds once every algorithm has two, else over
+            # the pooled episodes for all (a 2-seed mean against 128 episodes is no comparison).
+            over_seeds = min(len(cell[a]) for a in cell) >= 2
             summary = {}
             for a in algos:
-                seeds = np.asarray(cell.get(a, []))
-                if seeds.size >= 2:
+                if a not in cell:
+                    continue
+                if over_seeds:
+                    seeds = np.asarray(cell[a])
                     summary[a] = (*ci95(seeds), seeds, False)
-                elif seeds.size == 1:  # one seed: CI over its episodes
+                else:
                     eps = np.concatenate(episodes[(train, test)][a])
                     summary[a] = (*ci95(eps), eps, True)
             best = (max if higher_is_better else min)(summary, key=lambda k: summary[k][0])
@@ -348,7 +353,8 @@ def write_tables(
 
 
 def table_legend(num_envs: int | str, episodes_per_env: int | str, seed: int | str) -> str:
-    return ("\nmean ± 95 % CI over seeds (t-distribution); † = one seed, CI over episodes. "
+    return ("\nmean ± 95 % CI over seeds (t-distribution); † = some algorithm of the row has one "
+            "seed, so every cell of that row gives the CI over its pooled episodes. "
             "**bold** = best of the row; * = not significantly different from the best "
             f"(Welch's t-test, α = 0.05). K = {num_envs} robots × {episodes_per_env} "
             f"episode(s), evaluation seed {seed}.\n")  # fmt: skip

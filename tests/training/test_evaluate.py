@@ -40,6 +40,22 @@ def test_best_is_bold_equivalent_is_starred_and_vs_ppo_is_relative():
     assert abs(rows[0]["ppo-rnn-concat_vs_ppo_pct"] - 100 * (21 - 11) / 11) < 1e-9
 
 
+def test_a_row_with_an_algorithm_on_one_seed_compares_episodes_for_every_algorithm():
+    two_seeds = [
+        {"algo": "ppo", "train": "mixed", "test": "boxes", "return": np.array(v),
+         "lin_vel_error_m_s": np.array([0.1] * 3), "fell": np.zeros(3)}
+        for v in ([1.0, 2.0, 3.0], [5.0, 6.0, 7.0])
+    ]  # fmt: skip
+    one_seed = [{**two_seeds[0], "algo": "ppo-sensor", "return": np.array([4.0, 4.0, 4.0])}]
+    md, rows = build_tables(two_seeds + one_seed, "return")
+    line = next(ln for ln in md.splitlines() if ln.startswith("| boxes"))
+    cells = [c.strip() for c in line.strip("|").split("|")]
+    assert "†" in cells[1] and "†" in cells[2]  # both over episodes, not PPO over its 2 seeds
+    pooled = np.array([1.0, 2.0, 3.0, 5.0, 6.0, 7.0])
+    assert rows[0]["ppo_n"] == 6
+    assert abs(rows[0]["ppo_ci95"] - ci95(pooled)[1]) < 1e-9
+
+
 def test_lower_is_better_for_tracking_error():
     results = _res("ppo", "RR", [1.0, 1.0]) + _res("ppo-rnn-concat", "RR", [1.0, 1.0])
     for r in results:
