@@ -232,8 +232,14 @@ def plot_curves(
     path: Path,
     metric: str = "episode_return",
     x_key: str = "env_steps",
+    smooth_iterations: int = 10,
 ) -> None:
-    """One line per group: mean across its seeds, shaded 95 % t-interval when it has several."""
+    """One line per group: mean across its seeds, shaded 95 % t-interval when it has several.
+
+    Each run is first smoothed by a trailing median over `smooth_iterations` logged iterations: one
+    iteration's return is the mean of the few episodes that happened to end in it, and without
+    smoothing that noise, not the spread between seeds, sets the width of the band.
+    """
     import matplotlib
 
     matplotlib.use("Agg")
@@ -243,7 +249,10 @@ def plot_curves(
     scale = 1e6 if x_key == "env_steps" else 60.0
     for label, curves in sorted(groups.items()):
         grid = np.linspace(0, min(c[0].max() for c in curves), 200)
-        ys = np.stack([np.interp(grid, x[~np.isnan(y)], y[~np.isnan(y)]) for x, y in curves])
+        ys = np.stack([
+            np.interp(grid, x[~np.isnan(y)], trailing_median(y[~np.isnan(y)], smooth_iterations))
+            for x, y in curves
+        ])  # fmt: skip
         mean = ys.mean(0)
         n = len(curves)
         ax.plot(grid / scale, mean, label=f"{label} ({n} seed{'s' * (n > 1)})")
@@ -252,6 +261,8 @@ def plot_curves(
             ax.fill_between(grid / scale, mean - half, mean + half, alpha=0.25)
     _clip_outliers(ax, [y for curves in groups.values() for _, y in curves])
     ax.set_xlabel("env steps (millions)" if x_key == "env_steps" else "training wall-clock (min)")
+    if smooth_iterations > 1:
+        ax.set_title(f"trailing median over {smooth_iterations} iterations per run", fontsize=8)
     ax.set_ylabel(
         metric.replace("_", " ") + (" (thesis scale)" if metric == "episode_return" else "")
     )
@@ -260,6 +271,15 @@ def plot_curves(
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
+
+
+def trailing_median(y: np.ndarray, window: int) -> np.ndarray:
+    """Median of each value and the `window - 1` before it (fewer at the start); a median so that
+    one absurd logged value (a diverged world's step) does not drag `window` points with it.
+    """
+    if window <= 1:
+        return y
+    return np.array([np.median(y[max(0, i + 1 - window) : i + 1]) for i in range(y.size)])
 
 
 def _clip_outliers(ax: Any, ys: list[np.ndarray]) -> None:

@@ -116,8 +116,12 @@ class LocomotionEnv:
 
     # ------------------------------------------------------------------------------ reset
     def reset(self) -> np.ndarray:
-        """Reset every env and return the first observation (N, 48)."""
-        self._reset_envs(np.arange(self.num_envs))
+        """Reset every env and return the first observation (N, 48).
+
+        No episode lies behind this reset, so the terrain curriculum keeps the levels it has
+        (initial, or restored from a checkpoint) instead of judging where the robots stand.
+        """
+        self._reset_envs(np.arange(self.num_envs), curriculum=False)
         self._obs = self._observe()
         return self._obs
 
@@ -138,6 +142,22 @@ class LocomotionEnv:
         self.terrain_type = (np.arange(n) * types) // n
         top = min(self.cfg.terrain.max_init_level, levels - 1)
         self.terrain_level = self.rng.integers(0, top + 1, n)
+        self.env_origin_w = self.terrain.origins_w[self.terrain_level, self.terrain_type].copy()
+
+    def set_terrain_levels(self, levels: np.ndarray) -> None:
+        """Put each env on the tile of its terrain type at `levels` (e.g. a resumed curriculum);
+        takes effect at each env's next reset.
+        """
+        levels = np.asarray(levels, dtype=np.int64)
+        num_levels = 1 if self.terrain is None else self.terrain.origins_w.shape[0]
+        if levels.shape != (self.num_envs,) or levels.min() < 0 or levels.max() >= num_levels:
+            raise ValueError(
+                f"terrain levels must be {self.num_envs} integers in [0, {num_levels}), got "
+                f"shape {levels.shape}, range [{levels.min()}, {levels.max()}]"
+            )
+        if self.terrain is None:
+            return
+        self.terrain_level = levels.copy()
         self.env_origin_w = self.terrain.origins_w[self.terrain_level, self.terrain_type].copy()
 
     def _out_of_bounds(self) -> np.ndarray:
@@ -174,10 +194,11 @@ class LocomotionEnv:
             self.terrain_level[ids], self.terrain_type[ids]
         ]
 
-    def _reset_envs(self, ids: np.ndarray) -> None:
+    def _reset_envs(self, ids: np.ndarray, curriculum: bool = True) -> None:
         if ids.size == 0:
             return
-        self._update_terrain_curriculum(ids)
+        if curriculum:
+            self._update_terrain_curriculum(ids)
         state = sample_reset_state(self.rng, ids.size, self.cfg.reset_randomization)
         state["base_pos"] = state["base_pos"] + self.env_origin_w[ids]
         self.world.reset(ids, **state)

@@ -4,8 +4,9 @@ One iteration = `num_steps_per_env` env steps of all envs (under inference mode)
 one PPO update. Returns are logged on the thesis's reward scale (the env's unclipped
 `thesis_reward`) even when training uses legged_gym's zero-clipped reward.
 A resume restores weights, normalizer, optimizer, learning rate, RNG states, the per-env GRU
-state, counters and the curriculum; the physics is not in the checkpoint, so resumed envs
-start new episodes (for RL² that is just the next episode of the same trial).
+state, counters, the command/penalty curriculum and each env's terrain level; the physics is not
+in the checkpoint, so resumed envs start new episodes (for RL² that is just the next episode of
+the same trial).
 """
 
 from __future__ import annotations
@@ -139,6 +140,7 @@ class Runner:
             counters={"iteration": self.iteration, "env_steps": self.env_steps,
                       "wall_s": self.wall_s, "command_scale": float(self.env.commands.scale)},
             hidden=h.clone() if h is not None else torch.zeros(0),
+            terrain_level=torch.from_numpy(self.env.terrain_level.copy()),
             rng={"torch": torch.get_rng_state(), "numpy_env": _np_state(self.env.rng)},
         )  # fmt: skip
 
@@ -156,6 +158,12 @@ class Runner:
             if data["hidden"].shape != self.model.hidden_shape(self.cfg.runner.num_envs):
                 raise ValueError("checkpoint hidden state was saved with another num_envs")
             self.model.set_hidden_state(data["hidden"])
+        if "terrain_level" in data:  # checkpoints before it was saved restart at initial levels
+            levels = data["terrain_level"].numpy()
+            try:
+                self.env.set_terrain_levels(levels)
+            except ValueError as exc:
+                raise ValueError(f"checkpoint does not fit this terrain: {exc}") from exc
         torch.set_rng_state(data["rng"]["torch"])
         self.env.rng.bit_generator.state = _np_unstate(data["rng"]["numpy_env"])
 

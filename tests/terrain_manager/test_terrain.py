@@ -179,3 +179,44 @@ def test_leaving_the_height_field_ends_the_episode_as_a_time_out_not_a_fall():
     assert info["episode"]["env_ids"].tolist() == [1]
     assert not info["episode"]["fell"].any()
     assert env.out_of_bounds_count == 1
+
+
+def _curriculum_env(num_envs: int, max_init_level: int) -> LocomotionEnv:
+    cfg = EnvConfig(
+        terrain=TerrainConfig(num_levels=3, max_init_level=max_init_level, tile_size_m=4.0,
+                              border_m=4.0),
+        reset_randomization=None,
+        push=PushConfig(enabled=False),
+        nthread=1,
+    )  # fmt: skip
+    return LocomotionEnv(cfg, num_envs=num_envs, seed=0)
+
+
+def test_the_first_reset_places_robots_without_moving_their_curriculum_level():
+    env = _curriculum_env(num_envs=8, max_init_level=0)
+    env.reset()  # no episode has been walked yet: nothing to promote
+    assert env.terrain_level.tolist() == [0] * 8
+    np.testing.assert_allclose(env.world.base_pos_w[:, :2], env.env_origin_w[:, :2], atol=1e-9)
+
+
+def test_curriculum_moves_up_after_walking_off_the_tile_and_down_after_walking_little():
+    env = _curriculum_env(num_envs=2, max_init_level=1)
+    env.set_terrain_levels(np.array([1, 1]))
+    env.reset()
+    pos = env.world.base_pos_w.copy()
+    pos[0, 0] += 2.5  # past the edge of its 4 m tile
+    env.world.reset(np.array([0]), base_pos=pos[:1])
+    env.commands.command[1] = [1.0, 0.0, 0.0]  # 20 m commanded, ~0 m walked
+    env.episode_step[:] = env.max_episode_steps - 1
+    env.step(np.zeros((2, 12)))  # both episodes time out and reset
+    assert env.terrain_level.tolist() == [2, 0]
+    origins = env.terrain.origins_w[[2, 0], env.terrain_type]
+    np.testing.assert_allclose(env.env_origin_w, origins)
+
+
+def test_terrain_levels_outside_the_grid_are_refused():
+    env = _curriculum_env(num_envs=2, max_init_level=0)
+    with pytest.raises(ValueError, match="terrain levels"):
+        env.set_terrain_levels(np.array([0, 3]))
+    with pytest.raises(ValueError, match="terrain levels"):
+        env.set_terrain_levels(np.array([0, 1, 2]))

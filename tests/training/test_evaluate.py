@@ -8,6 +8,7 @@ from training.evaluate import (
     condition_env_config,
     results_from_json,
     results_to_json,
+    trailing_median,
 )
 
 
@@ -109,3 +110,12 @@ def test_a_single_absurd_logged_value_does_not_flatten_the_learning_curve(tmp_pa
     assert -30 < lo < -5 and 20 < hi < 40
     assert any("outside the axis" in t.get_text() for t in ax.texts)
     plt.close(fig)
+
+
+def test_learning_curves_are_smoothed_by_a_trailing_median_that_ignores_one_outlier():
+    y = np.array([0.0, 1.0, 2.0, 1e9, 4.0, 5.0, 6.0])
+    smoothed = trailing_median(y, 3)
+    assert smoothed[0] == 0.0 and smoothed[1] == 0.5  # fewer values at the start
+    assert smoothed.max() < 10  # the outlier never becomes a plotted point
+    assert list(smoothed[-2:]) == [5.0, 5.0]
+    assert trailing_median(y, 1) is y

@@ -72,3 +72,17 @@ def test_resume_rejects_foreign_file(tmp_path):
     torch.save({"hello": 1}, bad)
     with pytest.raises(CheckpointError, match="not an anymal_rl2 checkpoint"):
         train.main(["--resume", str(bad), "--no-progress"])
+
+
+def test_resume_puts_every_env_back_on_its_curriculum_level(tmp_path):
+    a = _run(tmp_path, "a", "--iterations", "1", "--terrain", "random_rough")
+    levels = np.arange(a.env.num_envs) % a.env.terrain.origins_w.shape[0]
+    a.env.set_terrain_levels(levels)
+    a.save()
+    b = train.main(["--resume", str(tmp_path / "a"), "--iterations", "0", "--no-progress",
+                    "--out", str(tmp_path / "b")])  # fmt: skip
+    assert b.env.terrain_level.tolist() == levels.tolist()
+    origins = b.env.terrain.origins_w[levels, b.env.terrain_type]
+    np.testing.assert_allclose(b.env.env_origin_w, origins)
+    offset = b.env.world.base_pos_w[:, :2] - origins[:, :2]  # spawn randomization, < 1 m
+    assert np.abs(offset).max() < 1.0  # on its tile (tiles are 8 m apart)
