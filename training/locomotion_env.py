@@ -141,8 +141,7 @@ class LocomotionEnv:
         levels, types = self.terrain.origins_w.shape[:2]
         self.terrain_type = (np.arange(n) * types) // n
         top = min(self.cfg.terrain.max_init_level, levels - 1)
-        self.terrain_level = self.rng.integers(0, top + 1, n)
-        self.env_origin_w = self.terrain.origins_w[self.terrain_level, self.terrain_type].copy()
+        self.set_terrain_levels(self.rng.integers(0, top + 1, n))
 
     def set_terrain_levels(self, levels: np.ndarray) -> None:
         """Put each env on the tile of its terrain type at `levels` (e.g. a resumed curriculum);
