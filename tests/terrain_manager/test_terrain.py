@@ -1,8 +1,10 @@
 import dataclasses
 
+import mujoco
 import numpy as np
 import pytest
 
+from anymal_sim.model import build_model
 from terrain_manager.height_scan import NUM_SCAN_POINTS, SCAN_POINTS_B, height_scan
 from terrain_manager.terrain import (
     HORIZONTAL_SCALE_M,
@@ -220,3 +222,31 @@ def test_terrain_levels_outside_the_grid_are_refused():
         env.set_terrain_levels(np.array([0, 3]))
     with pytest.raises(ValueError, match="terrain levels"):
         env.set_terrain_levels(np.array([0, 1, 2]))
+
+
+def test_simulated_height_field_is_the_ground_the_height_scan_reads():
+    """Ray casts onto MuJoCo's compiled height field hit the heights `height_at` returns.
+
+    At grid vertices both are exact, so this pins the row/column order (rows along y), the centring
+    and the height offset; an asymmetric mixed terrain catches a transpose or a flipped axis.
+    """
+    t = build_terrain(TerrainConfig(kind="mixed", num_levels=2, tile_size_m=4.0, border_m=1.0))
+    m = build_model(terrain=t)
+    d = mujoco.MjData(m)
+    mujoco.mj_forward(m, d)
+    hfield_geom = int(np.flatnonzero(m.geom_type == mujoco.mjtGeom.mjGEOM_HFIELD)[0])
+    rows, cols = t.heights_m.shape
+    rng = np.random.default_rng(0)
+    r, c = rng.integers(1, rows - 1, 300), rng.integers(1, cols - 1, 300)
+    x = (c - (cols - 1) / 2) * t.horizontal_scale_m
+    y = (r - (rows - 1) / 2) * t.horizontal_scale_m
+    down = np.array([0.0, 0.0, -1.0])
+    hit = np.array(
+        [
+            10.0 - mujoco.mj_rayHfield(m, d, hfield_geom, np.array([a, b, 10.0]), down)
+            for a, b in zip(x, y)
+        ]
+    )
+    assert np.ptp(t.heights_m[r, c]) > 0.1  # the sample covers real relief
+    np.testing.assert_allclose(hit, t.heights_m[r, c], atol=1e-5)
+    np.testing.assert_allclose(t.height_at(x, y), t.heights_m[r, c], atol=1e-9)
