@@ -17,6 +17,10 @@ without simulating again.
     python training/evaluate.py runs/ppo_rr_s* runs/ppo_rnn_concat_rr_s* --out results/ --plot
     python training/evaluate.py runs/*_mixed_s* --conditions mixed boxes pyramid_slope \
         pyramid_slope_inv random_rough --out results/rough
+
+`--height-scan flat` evaluates PPO-Sensor runs with every scan point reading the ground height
+under the base (algo "ppo-sensor-flat-scan"): whatever return that costs is what the policy gets
+from seeing the terrain's shape.
 """
 
 from __future__ import annotations
@@ -33,6 +37,8 @@ import torch
 from scipy import stats
 
 from rl2_controller.checkpoint import load_checkpoint, model_from_checkpoint
+from rl2_controller.observation import PROPRIO_OBS_DIM
+from terrain_manager.height_scan import height_scan
 from training.config import from_dict
 from training.locomotion_env import EnvConfig, LocomotionEnv
 from training.train import FRICTIONS, TERRAINS, make_actuator
@@ -42,14 +48,25 @@ TEST_TERRAINS = ("mixed", "boxes", "pyramid_slope", "pyramid_slope_inv", "random
 CONDITIONS = (*FRICTIONS, *TEST_TERRAINS)
 METRICS = ("return", "lin_vel_error_m_s", "fell")
 
-ALGO_ORDER = ("ppo", "ppo-rnn-concat", "ppo-rnn-hidden", "ppo-sensor", "ppo-rnn-concat-reset")
+ALGO_ORDER = (
+    "ppo",
+    "ppo-rnn-concat",
+    "ppo-rnn-hidden",
+    "ppo-sensor",
+    "ppo-sensor-flat-scan",
+    "ppo-rnn-concat-reset",
+)
 ALGO_LABEL = {
     "ppo": "PPO",
     "ppo-rnn-concat": "PPO-Concat",
     "ppo-rnn-hidden": "PPO-Hidden",
     "ppo-sensor": "PPO-Sensor",
+    "ppo-sensor-flat-scan": "PPO-Sensor, scan of flat ground",
     "ppo-rnn-concat-reset": "PPO-Concat, GRU reset per episode",
 }
+# --height-scan: what a PPO-Sensor policy sees. "flat" is the ablation that asks whether the
+# policy uses the terrain's shape: every point reads the ground height under the base.
+SCAN_MODES = ("terrain", "flat")
 
 
 def algo_name(data: dict) -> str:
@@ -100,14 +117,20 @@ def evaluate_run(
     episodes_per_env: int = 1,
     seed: int = EVAL_SEED,
     actuator: str | None = None,
+    scan: str = "terrain",
 ) -> dict[str, np.ndarray]:
     """Per-episode returns, tracking errors and falls of one checkpoint on one condition.
 
     `actuator` overrides the one the run was trained with (e.g. "sea" for hardware mode).
+    `scan="flat"` replaces a PPO-Sensor policy's height scan by `flat_ground_scan`.
     """
     data = load_checkpoint(checkpoint)
     meta = data["metadata"]
     env_cfg = condition_env_config(data["train_config"]["env"], condition)
+    if scan not in SCAN_MODES:
+        raise ValueError(f"scan must be one of {SCAN_MODES}, got {scan!r}")
+    if scan == "flat" and not env_cfg.height_scan:
+        raise ValueError(f"{checkpoint}: scan='flat' needs a policy trained with the height scan")
     drive = make_actuator(actuator or meta["actuator"], num_envs)
     env = LocomotionEnv(env_cfg, num_envs, drive, seed=seed)
     model = model_from_checkpoint(data, num_envs).eval()
@@ -117,6 +140,8 @@ def evaluate_run(
     obs = env.reset()  # hidden state starts at zero: the start of the trial
     with torch.inference_mode():
         while done_count.min() < episodes_per_env:
+            if scan == "flat":
+                obs = flat_ground_scan(env, obs)
             mean, _ = model.step(model.normalizer(torch.from_numpy(obs)))
             obs, _, term, trunc, info = env.step(mean.numpy())
             ended = term | trunc
@@ -130,6 +155,20 @@ def evaluate_run(
                 out["fell"] += list(ep["fell"][keep].astype(float))
             done_count += ended
     return {k: np.asarray(v, dtype=float) for k, v in out.items()}
+
+
+def flat_ground_scan(env: LocomotionEnv, obs: np.ndarray) -> np.ndarray:
+    """`obs` with the height scan of a flat plane at the ground height under each base.
+
+    The policy keeps its height above the ground but loses the terrain's shape; the points read
+    the scan's value for that height without observation noise.
+    """
+    base = env.world.base_pos_w.copy()
+    if env.terrain is not None:
+        base[:, 2] -= env.terrain.height_at(base[:, 0], base[:, 1])
+    out = obs.copy()
+    out[:, PROPRIO_OBS_DIM:] = height_scan(None, base, np.zeros(len(base)))
+    return out
 
 
 def ci95(values: np.ndarray) -> tuple[float, float]:
@@ -323,14 +362,19 @@ def evaluate_runs(
     episodes_per_env: int = 1,
     seed: int = EVAL_SEED,
     log: bool = True,
+    scan: str = "terrain",
 ) -> list[dict[str, Any]]:
     """Per-episode results of every run on every condition (condition i uses seed + i)."""
     results = []
     for run in runs:
         data = load_checkpoint(_checkpoint_of(run))
         algo, train = algo_name(data), train_label(data)
+        if scan == "flat":
+            algo = f"{algo}-flat-scan"
         for i, cond in enumerate(conditions):
-            r = evaluate_run(_checkpoint_of(run), cond, num_envs, episodes_per_env, seed + i)
+            r = evaluate_run(
+                _checkpoint_of(run), cond, num_envs, episodes_per_env, seed + i, scan=scan
+            )
             results.append({"run": str(run), "algo": algo, "train": train, "test": cond, **r})
             if log:
                 print(
@@ -390,6 +434,9 @@ def main(argv: list[str] | None = None) -> list[dict[str, Any]]:
     p.add_argument("--seed", type=int, default=EVAL_SEED, help="evaluation seed (fixed)")
     p.add_argument("--out", type=Path, default=Path("results"))
     p.add_argument("--plot", action="store_true", help="learning curves (PNG) from progress.csv")
+    p.add_argument("--height-scan", choices=SCAN_MODES, default="terrain",
+                   help="PPO-Sensor only: 'flat' feeds the scan of flat ground at the height\n"
+                        "under the base (does the policy use the terrain's shape?)")  # fmt: skip
     p.add_argument("--from-json", nargs="+", type=Path, default=[],
                    help="rebuild tables from per_episode.json, no simulation")  # fmt: skip
     a = p.parse_args(argv)
@@ -399,7 +446,9 @@ def main(argv: list[str] | None = None) -> list[dict[str, Any]]:
     results = []
     for f in a.from_json:
         results += results_from_json(json.loads(f.read_text()))
-    results += evaluate_runs(a.runs, a.conditions, a.envs, a.episodes_per_env, a.seed)
+    results += evaluate_runs(
+        a.runs, a.conditions, a.envs, a.episodes_per_env, a.seed, scan=a.height_scan
+    )
     text = write_tables(results, a.out, table_legend(a.envs, a.episodes_per_env, a.seed))
     print(text)
     if a.plot:

@@ -6,6 +6,8 @@ from training.evaluate import (
     build_tables,
     ci95,
     condition_env_config,
+    evaluate_run,
+    flat_ground_scan,
     results_from_json,
     results_to_json,
     trailing_median,
@@ -119,3 +121,46 @@ def test_learning_curves_are_smoothed_by_a_trailing_median_that_ignores_one_outl
     assert smoothed.max() < 10  # the outlier never becomes a plotted point
     assert list(smoothed[-2:]) == [5.0, 5.0]
     assert trailing_median(y, 1) is y
+
+
+def test_flat_ground_scan_keeps_proprioception_and_reads_the_ground_under_the_base():
+    from terrain_manager.height_scan import height_scan
+    from terrain_manager.terrain import TerrainConfig
+    from training.locomotion_env import EnvConfig, LocomotionEnv, PushConfig
+
+    terrain = TerrainConfig(kind="boxes", num_levels=2, max_init_level=1, tile_size_m=4.0)
+    cfg = EnvConfig(terrain=terrain, height_scan=True, observation_noise=False,
+                    push=PushConfig(enabled=False), nthread=1)  # fmt: skip
+    env = LocomotionEnv(cfg, num_envs=3, seed=0)
+    env.reset()
+    for _ in range(5):
+        obs = env.step(np.zeros((3, 12)))[0]
+    w = env.world
+    blind = flat_ground_scan(env, obs)
+    np.testing.assert_array_equal(blind[:, :48], obs[:, :48])
+    ground = env.terrain.height_at(w.base_pos_w[:, 0], w.base_pos_w[:, 1])
+    expected = np.clip(w.base_pos_w[:, 2] - ground - 0.5, -1.0, 1.0)
+    np.testing.assert_allclose(blind[:, 48:], np.repeat(expected[:, None], 187, 1), atol=1e-6)
+    # The real scan sees the boxes, so the ablation removes something.
+    real = height_scan(env.terrain, w.base_pos_w, np.zeros(3))
+    assert np.ptp(real, axis=1).max() > 0.04
+
+
+def test_flat_scan_is_refused_for_a_blind_policy(tmp_path):
+    import pytest
+    import yaml
+
+    from training import train
+
+    cfg = tmp_path / "tiny.yaml"
+    cfg.write_text(yaml.safe_dump({
+        "runner": {"num_envs": 2, "num_steps_per_env": 8, "save_interval_minutes": 0.0},
+        "env": {"nthread": 1, "episode_length_s": 1.0},
+    }))  # fmt: skip
+    train.main(["--algo", "ppo", "--friction", "1.0", "--config", str(cfg), "--iterations", "1",
+                "--out", str(tmp_path / "run"), "--no-progress"])  # fmt: skip
+    ckpt = tmp_path / "run" / "checkpoints" / "last.pt"
+    with pytest.raises(ValueError, match="needs a policy trained with the height scan"):
+        evaluate_run(ckpt, "1.0", 2, scan="flat")
+    with pytest.raises(ValueError, match="scan must be one of"):
+        evaluate_run(ckpt, "1.0", 2, scan="none")
