@@ -273,7 +273,9 @@ def plot_curves(
     x_key: str = "env_steps",
     smooth_iterations: int = 10,
 ) -> None:
-    """One line per group: mean across its seeds, shaded 95 % t-interval when it has several.
+    """One line per group: mean across its seeds, each seed as a thin line of the same colour, and
+    the shaded 95 % t-interval from 3 seeds on (with 2, t = 12.7 makes a band that covers the
+    axis and hides the seeds).
 
     Each run is first smoothed by a trailing median over `smooth_iterations` logged iterations: one
     iteration's return is the mean of the few episodes that happened to end in it, and without
@@ -294,10 +296,14 @@ def plot_curves(
         ])  # fmt: skip
         mean = ys.mean(0)
         n = len(curves)
-        ax.plot(grid / scale, mean, label=f"{label} ({n} seed{'s' * (n > 1)})")
+        (line,) = ax.plot(grid / scale, mean, label=f"{label} ({n} seed{'s' * (n > 1)})")
         if n > 1:
+            for y in ys:
+                ax.plot(grid / scale, y, color=line.get_color(), linewidth=0.6, alpha=0.5)
+        if n > 2:
             half = stats.t.ppf(0.975, n - 1) * ys.std(0, ddof=1) / np.sqrt(n)
-            ax.fill_between(grid / scale, mean - half, mean + half, alpha=0.25)
+            band = (mean - half, mean + half)
+            ax.fill_between(grid / scale, *band, color=line.get_color(), alpha=0.2)
     _clip_outliers(ax, [y for curves in groups.values() for _, y in curves])
     ax.set_xlabel("env steps (millions)" if x_key == "env_steps" else "training wall-clock (min)")
     if smooth_iterations > 1:
@@ -341,7 +347,7 @@ def _clip_outliers(ax: Any, ys: list[np.ndarray]) -> None:
 def plot_learning_curves(
     run_dirs: list[Path], path: Path, metric: str = "episode_return", x_key: str = "env_steps"
 ) -> None:
-    """Mean ± 95 % CI across seeds of `metric` vs env steps (or wall_s), per (algo, train)."""
+    """Learning curves of `metric` vs env steps (or wall_s) per (algo, train); see plot_curves."""
     groups = defaultdict(list)
     for d in run_dirs:
         data = load_checkpoint(_checkpoint_of(d))

@@ -164,3 +164,34 @@ def test_flat_scan_is_refused_for_a_blind_policy(tmp_path):
         evaluate_run(ckpt, "1.0", 2, scan="flat")
     with pytest.raises(ValueError, match="scan must be one of"):
         evaluate_run(ckpt, "1.0", 2, scan="none")
+
+
+def test_learning_curve_plot_draws_every_seed_and_a_ci_band_only_from_three_seeds(
+    tmp_path, monkeypatch
+):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from matplotlib.axes import Axes
+
+    from training.evaluate import plot_curves
+
+    calls = {"plot": 0, "fill_between": 0}
+    for name in calls:
+        original = getattr(Axes, name)
+
+        def counted(self, *args, _name=name, _original=original, **kwargs):
+            calls[_name] += 1
+            return _original(self, *args, **kwargs)
+
+        monkeypatch.setattr(Axes, name, counted)
+    x = np.arange(50, dtype=float)
+
+    def seeds(n):
+        return [(x, x * (1 + 0.1 * s)) for s in range(n)]
+
+    for n, lines, bands in ((1, 1, 0), (2, 3, 0), (3, 4, 1)):
+        calls.update(plot=0, fill_between=0)
+        plot_curves({"PPO": seeds(n)}, tmp_path / f"{n}.png")
+        assert (calls["plot"], calls["fill_between"]) == (lines, bands), n
+        assert (tmp_path / f"{n}.png").stat().st_size > 0
