@@ -1,0 +1,288 @@
+"""Does the policy's memory know the ground friction? A probe of the GRU state (RL²'s mechanism).
+
+RL²'s argument is that the recurrent state identifies the unknown ground from proprioception,
+so the policy can act on it. This rolls an exported policy out on the task env under RI
+friction (a new μ every 5–10 s and at every reset) and records, at every control step, what the
+policy holds and the coefficient μ of the ground under the robot. A probe is then fitted on half
+of the robots and scored on the other half:
+
+  observation         the current 48-D observation: what a memoryless policy has;
+  GRU state           the recurrent state after that observation (recurrent policies only);
+  GRU state + obs.    both, which is what the Concat policy's MLP reads.
+
+If the GRU state predicts μ much better than the observation, the memory has identified the
+ground; the error binned by time since the last friction change says how fast. Two probes:
+ridge regression (what a linear read-out finds) and a small MLP (what any read-out finds).
+
+    python training/memory_probe.py policies/ppo_rnn_concat_rr policies/ppo_rr \
+        --out docs/results/memory_probe
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from anymal_sim import constants as C
+from rl2_controller.policy import DeployedPolicy
+from terrain_manager.friction import DEFAULT_RI_INTERVAL_S
+from training.locomotion_env import EnvConfig, LocomotionEnv
+from training.train import make_actuator
+
+PROBE_SEED = 20_000
+# Time walked on the current ground (s): 0 = a change or reset has just happened.
+SINCE_CHANGE_BINS_S = (0.0, 0.1, 0.5, 1.0, 2.0, 5.0, np.inf)
+FEATURE_SETS = ("observation", "gru_state", "gru_state+observation")
+
+
+def rollout(
+    policy_dir: Path,
+    num_envs: int,
+    duration_s: float,
+    seed: int = PROBE_SEED,
+    stride: int = 2,
+    ri_interval_s: tuple[float, float] = DEFAULT_RI_INTERVAL_S,
+) -> dict[str, Any]:
+    """Observations, GRU states, ground μ and time on that ground, every `stride` control steps.
+
+    The GRU state is recorded after the policy has read the observation, and μ is the ground the
+    robot stands on at that moment; the state is carried across episodes if the policy was
+    trained that way, as in the evaluation.
+    """
+    if num_envs < 2:
+        raise ValueError("the probe needs at least 2 robots (one half fits, the other scores)")
+    if duration_s <= 0 or stride < 1:
+        raise ValueError(f"duration_s must be > 0 and stride >= 1, got {duration_s}, {stride}")
+    policy = DeployedPolicy.load(policy_dir, backend="torchscript")
+    meta = policy.metadata
+    module = policy.module
+    gru = meta["gru"]
+    h = torch.zeros((gru["layers"], num_envs, gru["hidden_size"]) if gru else (1, num_envs, 1))
+    env = LocomotionEnv(
+        EnvConfig(friction="RI", friction_ri_interval_s=ri_interval_s),
+        num_envs,
+        make_actuator(meta["actuator"], num_envs),
+        seed=seed,
+    )
+    obs = env.reset()
+    since_change_s = np.zeros(num_envs)
+    rec: dict[str, list] = {"obs": [], "gru": [], "mu": [], "since_change_s": []}
+    steps = int(round(duration_s / C.POLICY_DT_S))
+    with torch.inference_mode():
+        for k in range(steps):
+            action, h_next = module(torch.from_numpy(obs).float(), h)
+            if k % stride == 0:
+                rec["obs"].append(obs.copy())
+                rec["gru"].append(h_next.permute(1, 0, 2).reshape(num_envs, -1).numpy().copy())
+                rec["mu"].append(env.friction.coefficient.copy())
+                rec["since_change_s"].append(since_change_s.copy())
+            mu_before = env.friction.coefficient.copy()
+            obs, _, term, trunc, _ = env.step(action.numpy().astype(np.float64))
+            ended = term | trunc
+            h = h_next
+            if not meta["rl2_carry_hidden"] and gru:
+                h[:, torch.from_numpy(ended)] = 0.0
+            changed = ended | (env.friction.coefficient != mu_before)
+            since_change_s = np.where(changed, 0.0, since_change_s + C.POLICY_DT_S)
+    return {
+        "policy": str(policy_dir),
+        "algo": meta["algo"],
+        "train_friction": meta["train_friction"],
+        "recurrent": gru is not None,
+        **{k: np.stack(v, axis=1) for k, v in rec.items()},  # (envs, samples, ...)
+    }
+
+
+def _standardize(train: np.ndarray, test: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    mean, std = train.mean(0), train.std(0)
+    std = np.where(std > 1e-8, std, 1.0)  # constant features (a dead unit) carry nothing
+    return (train - mean) / std, (test - mean) / std
+
+
+def ridge_probe(
+    x_train: np.ndarray, y_train: np.ndarray, x_test: np.ndarray, l2: float = 1e-2
+) -> np.ndarray:
+    """Predictions of a ridge regression (standardized features, intercept not penalized)."""
+    xs, xt = _standardize(x_train, x_test)
+    xs = np.hstack([xs, np.ones((len(xs), 1))])
+    xt = np.hstack([xt, np.ones((len(xt), 1))])
+    reg = l2 * len(xs) * np.eye(xs.shape[1])
+    reg[-1, -1] = 0.0
+    w = np.linalg.solve(xs.T @ xs + reg, xs.T @ y_train)
+    return xt @ w
+
+
+def mlp_probe(
+    x_train: np.ndarray,
+    y_train: np.ndarray,
+    x_test: np.ndarray,
+    hidden: int = 64,
+    iterations: int = 2000,
+    seed: int = 0,
+) -> np.ndarray:
+    """Predictions of a 2-layer MLP regressor (Adam, mini-batches of 512)."""
+    xs, xt = _standardize(x_train, x_test)
+    gen = torch.Generator().manual_seed(seed)
+    torch.manual_seed(seed)
+    net = torch.nn.Sequential(
+        torch.nn.Linear(xs.shape[1], hidden),
+        torch.nn.ELU(),
+        torch.nn.Linear(hidden, hidden),
+        torch.nn.ELU(),
+        torch.nn.Linear(hidden, 1),
+    )
+    opt = torch.optim.Adam(net.parameters(), lr=1e-3)
+    x = torch.from_numpy(xs).float()
+    y = torch.from_numpy(y_train).float().unsqueeze(1)
+    for _ in range(iterations):
+        idx = torch.randint(0, len(x), (min(512, len(x)),), generator=gen)
+        loss = torch.nn.functional.mse_loss(net(x[idx]), y[idx])
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+    with torch.no_grad():
+        return net(torch.from_numpy(xt).float()).squeeze(1).numpy().astype(np.float64)
+
+
+def r_squared(y: np.ndarray, pred: np.ndarray) -> float:
+    """1 - SSE/SST: 1 is a perfect read-out, 0 is no better than the mean μ."""
+    sst = float(((y - y.mean()) ** 2).sum())
+    return 1.0 - float(((y - pred) ** 2).sum()) / sst if sst > 0 else float("nan")
+
+
+def features(data: dict[str, Any], name: str) -> np.ndarray:
+    """(envs, samples, D) feature array of one feature set."""
+    if name == "observation":
+        return data["obs"]
+    if not data["recurrent"]:
+        raise ValueError(f"{data['policy']} has no GRU; feature set {name!r} needs one")
+    if name == "gru_state":
+        return data["gru"]
+    if name == "gru_state+observation":
+        return np.concatenate([data["gru"], data["obs"]], axis=2)
+    raise ValueError(f"unknown feature set {name!r}; expected one of {FEATURE_SETS}")
+
+
+def probe(data: dict[str, Any], mlp_iterations: int = 2000) -> dict[str, Any]:
+    """R² and mean |error| of μ per feature set and probe, on the held-out robots (odd ids)."""
+    mu, since = data["mu"], data["since_change_s"]
+    train, test = slice(0, None, 2), slice(1, None, 2)
+    y_train, y_test = mu[train].reshape(-1), mu[test].reshape(-1)
+    since_test = since[test].reshape(-1)
+    bins = np.digitize(since_test, SINCE_CHANGE_BINS_S[1:-1])
+    out: dict[str, Any] = {
+        "policy": data["policy"],
+        "algo": data["algo"],
+        "train_friction": data["train_friction"],
+        "samples": {"fit": int(y_train.size), "score": int(y_test.size)},
+        "since_change_bins_s": [
+            list(b) for b in zip(SINCE_CHANGE_BINS_S[:-1], SINCE_CHANGE_BINS_S[1:])
+        ],
+        "samples_per_bin": [int((bins == b).sum()) for b in range(len(SINCE_CHANGE_BINS_S) - 1)],
+        "mean_mu_abs_error": _binned_abs_error(y_test, np.full_like(y_test, y_train.mean()), bins),
+        "probes": {},
+    }
+    sets = FEATURE_SETS if data["recurrent"] else FEATURE_SETS[:1]
+    for name in sets:
+        x = features(data, name)
+        d = x.shape[2]
+        x_train, x_test = x[train].reshape(-1, d), x[test].reshape(-1, d)
+        for kind in ("ridge", "mlp"):
+            if kind == "ridge":
+                pred = ridge_probe(x_train, y_train, x_test)
+            else:
+                pred = mlp_probe(x_train, y_train, x_test, iterations=mlp_iterations)
+            out["probes"][f"{name}/{kind}"] = {
+                "r2": round(r_squared(y_test, pred), 4),
+                "abs_error": round(float(np.abs(pred - y_test).mean()), 4),
+                "abs_error_by_since_change": _binned_abs_error(y_test, pred, bins),
+            }
+    return out
+
+
+def _binned_abs_error(y: np.ndarray, pred: np.ndarray, bins: np.ndarray) -> list[float | None]:
+    err = np.abs(pred - y)
+    return [
+        round(float(err[bins == b].mean()), 4) if (bins == b).any() else None
+        for b in range(len(SINCE_CHANGE_BINS_S) - 1)
+    ]
+
+
+def table(results: list[dict[str, Any]]) -> str:
+    """Markdown: R² overall and mean |μ error| per time-since-change bin, one row per probe."""
+    edges = SINCE_CHANGE_BINS_S
+    heads = [
+        f"{a:g}–{b:g} s" if np.isfinite(b) else f"≥ {a:g} s" for a, b in zip(edges[:-1], edges[1:])
+    ]
+    lines = [
+        "| policy | features / probe | R² | " + " | ".join(f"\\|err\\| {h}" for h in heads) + " |",
+        "|---|---|---|" + "---|" * len(heads),
+    ]
+    for r in results:
+        name = f"{r['algo']} ({Path(r['policy']).name})"
+        base = " | ".join(_fmt(v) for v in r["mean_mu_abs_error"])
+        lines.append(f"| {name} | mean μ (no probe) | 0 | {base} |")
+        for key, p in r["probes"].items():
+            errs = " | ".join(_fmt(v) for v in p["abs_error_by_since_change"])
+            lines.append(f"| {name} | {key} | {p['r2']:.2f} | {errs} |")
+    counts = results[0]["samples_per_bin"] if results else []
+    lines.append("")
+    lines.append(
+        "Held-out samples per bin: " + ", ".join(f"{h}: {c}" for h, c in zip(heads, counts)) + "."
+    )
+    return "\n".join(lines) + "\n"
+
+
+def _fmt(v: float | None) -> str:
+    return "–" if v is None else f"{v:.3f}"
+
+
+def main(argv: list[str] | None = None) -> list[dict[str, Any]]:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+    p.add_argument("policies", nargs="+", type=Path, help="exported policy directories")
+    p.add_argument("--num-envs", type=int, default=128)
+    p.add_argument("--seconds", type=float, default=40.0, help="sim time per robot")
+    p.add_argument("--stride", type=int, default=2, help="record every N-th control step")
+    p.add_argument("--mlp-iterations", type=int, default=2000)
+    p.add_argument("--seed", type=int, default=PROBE_SEED)
+    p.add_argument("--out", type=Path, default=None, help="write probe.json and table.md here")
+    a = p.parse_args(argv)
+    results = []
+    for pol in a.policies:
+        data = rollout(pol, a.num_envs, a.seconds, a.seed, a.stride)
+        results.append(probe(data, a.mlp_iterations))
+        print(
+            f"{pol}: "
+            + ", ".join(f"{k} R² {v['r2']:.2f}" for k, v in results[-1]["probes"].items()),
+            flush=True,
+        )
+    md = table(results)
+    print(md)
+    if a.out is not None:
+        a.out.mkdir(parents=True, exist_ok=True)
+        (a.out / "probe.json").write_text(
+            json.dumps(
+                {
+                    "command": "python training/memory_probe.py "
+                    + " ".join(sys.argv[1:] if argv is None else argv),
+                    "num_envs": a.num_envs,
+                    "seconds": a.seconds,
+                    "stride": a.stride,
+                    "seed": a.seed,
+                    "results": results,
+                },
+                indent=1,
+            )
+        )
+        (a.out / "table.md").write_text(md)
+    return results
+
+
+if __name__ == "__main__":
+    main()
