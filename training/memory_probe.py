@@ -38,7 +38,11 @@ from training.train import make_actuator
 PROBE_SEED = 20_000
 # Time walked on the current ground (s): 0 = a change or reset has just happened.
 SINCE_CHANGE_BINS_S = (0.0, 0.1, 0.5, 1.0, 2.0, 5.0, np.inf)
-FEATURE_SETS = ("observation", "gru_state", "gru_state+observation")
+# A fixed window of past observations (every 2nd control step over 0.48 s, 13 frames): what a
+# policy with a plain history buffer, and no learned memory, could know.
+HISTORY_FRAMES, HISTORY_STRIDE = 13, 2
+FEATURE_SETS = ("observation", "observation_history", "gru_state", "gru_state+observation")
+MEMORYLESS_SETS = FEATURE_SETS[:2]
 
 
 def rollout(
@@ -72,13 +76,16 @@ def rollout(
     )
     obs = env.reset()
     since_change_s = np.zeros(num_envs)
-    rec: dict[str, list] = {"obs": [], "gru": [], "mu": [], "since_change_s": []}
+    rec: dict[str, list] = {"obs": [], "history": [], "gru": [], "mu": [], "since_change_s": []}
+    window = (HISTORY_FRAMES - 1) * HISTORY_STRIDE + 1
+    past = [obs.copy()] * window  # the newest last; the trial's first frame stands in before t = 0
     steps = int(round(duration_s / C.POLICY_DT_S))
     with torch.inference_mode():
         for k in range(steps):
             action, h_next = module(torch.from_numpy(obs).float(), h)
             if k % stride == 0:
                 rec["obs"].append(obs.copy())
+                rec["history"].append(np.concatenate(past[::-HISTORY_STRIDE], axis=1))
                 rec["gru"].append(h_next.permute(1, 0, 2).reshape(num_envs, -1).numpy().copy())
                 rec["mu"].append(env.friction.coefficient.copy())
                 rec["since_change_s"].append(since_change_s.copy())
@@ -86,6 +93,7 @@ def rollout(
             obs, _, term, trunc, _ = env.step(action.numpy().astype(np.float64))
             ended = term | trunc
             h = h_next
+            past = [*past[1:], obs.copy()]
             if not meta["rl2_carry_hidden"] and gru:
                 h[:, torch.from_numpy(ended)] = 0.0
             changed = ended | (env.friction.coefficient != mu_before)
@@ -160,6 +168,8 @@ def features(data: dict[str, Any], name: str) -> np.ndarray:
     """(envs, samples, D) feature array of one feature set."""
     if name == "observation":
         return data["obs"]
+    if name == "observation_history":
+        return data["history"]
     if not data["recurrent"]:
         raise ValueError(f"{data['policy']} has no GRU; feature set {name!r} needs one")
     if name == "gru_state":
@@ -188,7 +198,7 @@ def probe(data: dict[str, Any], mlp_iterations: int = 2000) -> dict[str, Any]:
         "mean_mu_abs_error": _binned_abs_error(y_test, np.full_like(y_test, y_train.mean()), bins),
         "probes": {},
     }
-    sets = FEATURE_SETS if data["recurrent"] else FEATURE_SETS[:1]
+    sets = FEATURE_SETS if data["recurrent"] else MEMORYLESS_SETS
     for name in sets:
         x = features(data, name)
         d = x.shape[2]

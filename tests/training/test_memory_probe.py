@@ -49,14 +49,24 @@ def test_rollout_records_the_time_on_the_current_ground_and_resets_it_at_each_ch
     assert np.all((mu >= 0.0) & (mu <= 1.0))
 
 
+def test_observation_history_holds_every_second_past_observation_newest_first():
+    data = mp.rollout(PPO, num_envs=2, duration_s=0.8, stride=1)
+    obs, hist = data["obs"], data["history"]
+    assert hist.shape == obs.shape[:2] + (mp.HISTORY_FRAMES * 48,)
+    frames = hist.reshape(*obs.shape[:2], mp.HISTORY_FRAMES, 48)
+    for j in range(mp.HISTORY_FRAMES):
+        lag = j * mp.HISTORY_STRIDE
+        np.testing.assert_array_equal(frames[:, lag:, j], obs[:, : obs.shape[1] - lag])
+        np.testing.assert_array_equal(frames[:, :lag, j], np.repeat(obs[:, :1], lag, axis=1))
+
+
 def test_probe_scores_every_feature_set_of_a_recurrent_policy_and_only_obs_for_the_mlp():
     concat = mp.probe(mp.rollout(CONCAT, 4, 0.4), mlp_iterations=5)
     assert set(concat["probes"]) == {f"{f}/{k}" for f in mp.FEATURE_SETS for k in ("ridge", "mlp")}
     ppo_data = mp.rollout(PPO, 4, 0.4)
     assert not ppo_data["recurrent"]
     assert set(mp.probe(ppo_data, mlp_iterations=5)["probes"]) == {
-        "observation/ridge",
-        "observation/mlp",
+        f"{f}/{k}" for f in mp.MEMORYLESS_SETS for k in ("ridge", "mlp")
     }
     with pytest.raises(ValueError, match="has no GRU"):
         mp.features(ppo_data, "gru_state")
