@@ -101,6 +101,7 @@ def rollout(
     return {
         "policy": str(policy_dir),
         "algo": meta["algo"],
+        "seed": meta.get("seed"),
         "train_friction": meta["train_friction"],
         "recurrent": gru is not None,
         **{k: np.stack(v, axis=1) for k, v in rec.items()},  # (envs, samples, ...)
@@ -189,6 +190,7 @@ def probe(data: dict[str, Any], mlp_iterations: int = 2000) -> dict[str, Any]:
     out: dict[str, Any] = {
         "policy": data["policy"],
         "algo": data["algo"],
+        "seed": data.get("seed"),
         "train_friction": data["train_friction"],
         "samples": {"fit": int(y_train.size), "score": int(y_test.size)},
         "since_change_bins_s": [
@@ -224,18 +226,46 @@ def _binned_abs_error(y: np.ndarray, pred: np.ndarray, bins: np.ndarray) -> list
     ]
 
 
+def policy_label(result: dict[str, Any]) -> str:
+    """'ppo-rnn-concat s0 (ppo_rnn_concat_rr)': algorithm, training seed and directory."""
+    path = Path(result["policy"])
+    name = path.parent.name if path.name == "policy" else path.name  # runs/<run>/policy
+    seed = result.get("seed")
+    return (
+        f"{result['algo']} s{seed} ({name})" if seed is not None else f"{result['algo']} ({name})"
+    )
+
+
 def table(results: list[dict[str, Any]]) -> str:
-    """Markdown: R² overall and mean |μ error| per time-since-change bin, one row per probe."""
+    """Markdown: a summary (R² of every feature set, MLP and ridge probe), then per probe the
+    mean |μ error| binned by time since the last friction change.
+    """
+    summary = [
+        "| policy | " + " | ".join(FEATURE_SETS) + " |",
+        "|---|" + "---|" * len(FEATURE_SETS),
+    ]
+    for r in results:
+        cells = []
+        for f in FEATURE_SETS:
+            mlp, ridge = r["probes"].get(f"{f}/mlp"), r["probes"].get(f"{f}/ridge")
+            cells.append("–" if mlp is None else f"{mlp['r2']:.2f} ({ridge['r2']:.2f})")
+        summary.append(f"| {policy_label(r)} | " + " | ".join(cells) + " |")
     edges = SINCE_CHANGE_BINS_S
     heads = [
         f"{a:g}–{b:g} s" if np.isfinite(b) else f"≥ {a:g} s" for a, b in zip(edges[:-1], edges[1:])
     ]
     lines = [
-        "| policy | features / probe | R² | " + " | ".join(f"\\|err\\| {h}" for h in heads) + " |",
+        "R² of μ on the held-out robots, MLP probe (ridge probe in brackets):",
+        "",
+        *summary,
+        "",
+        "Mean |μ error| by time on the current ground (since the last friction change or reset):",
+        "",
+        "| policy | features / probe | R² | " + " | ".join(f"{h}" for h in heads) + " |",
         "|---|---|---|" + "---|" * len(heads),
     ]
     for r in results:
-        name = f"{r['algo']} ({Path(r['policy']).name})"
+        name = policy_label(r)
         base = " | ".join(_fmt(v) for v in r["mean_mu_abs_error"])
         lines.append(f"| {name} | mean μ (no probe) | 0 | {base} |")
         for key, p in r["probes"].items():

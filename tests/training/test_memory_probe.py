@@ -86,3 +86,9 @@ def test_rollout_rejects_settings_that_leave_nothing_to_score(kwargs, match):
     args = {"num_envs": 4, "duration_s": 0.4, **kwargs}
     with pytest.raises(ValueError, match=match):
         mp.rollout(CONCAT, **args)
+
+
+def test_policy_label_names_a_run_directory_by_its_run_not_by_policy():
+    result = {"policy": "runs/ppo_rr_s1/policy", "algo": "ppo", "seed": 1}
+    assert mp.policy_label(result) == "ppo s1 (ppo_rr_s1)"
+    assert mp.policy_label({**result, "policy": "policies/ppo_rr"}) == "ppo s1 (ppo_rr)"
