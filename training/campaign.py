@@ -16,8 +16,8 @@ committed summaries alone, so anyone can regenerate the published tables.
     python training/campaign.py --only rr --max-runs 1 --stop-after-minutes 170
     python training/campaign.py --tables              # tables and plots only, no training
 
-Ctrl-C (or the --stop-after-minutes deadline) stops the training process, which saves a
-checkpoint; the next invocation resumes it.
+Ctrl-C, a SIGTERM to the driver (`kill`) or the --stop-after-minutes deadline stops the training
+process, which saves a checkpoint; the next invocation resumes it.
 """
 
 from __future__ import annotations
@@ -297,8 +297,10 @@ class Campaign:
                         proc.wait()
                         return False
                     time.sleep(1.0)
-            except KeyboardInterrupt:
-                proc.wait()  # it got the SIGINT too and is saving its checkpoint
+            except KeyboardInterrupt as exc:
+                if isinstance(exc, Terminated):
+                    proc.send_signal(signal.SIGTERM)  # only the driver got it; pass it on
+                proc.wait()  # a Ctrl-C reached it too; either way it is saving its checkpoint
                 raise
         if proc.returncode != 0:
             raise RuntimeError(f"{spec.name}: train.py exited {proc.returncode}; see its log")
@@ -455,6 +457,18 @@ class Campaign:
         )
 
 
+class Terminated(KeyboardInterrupt):
+    """SIGTERM to the driver (`kill`, a batch scheduler, a session's end): stop like Ctrl-C.
+
+    A background job started from a script ignores SIGINT, and a SIGTERM reaches only the driver,
+    not its training process; the driver passes it on so the run saves its checkpoint.
+    """
+
+
+def _raise_terminated(signum: int, frame: object) -> None:
+    raise Terminated()
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     p.add_argument("--config", type=Path, default=DEFAULT_CONFIG)
@@ -477,6 +491,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--results-dir", type=Path, default=REPO / "results" / "campaign")
     p.add_argument("--tables-dir", type=Path, default=REPO / "docs" / "results")
     a = p.parse_args(argv)
+    old_handler = signal.signal(signal.SIGTERM, _raise_terminated)
     try:
         campaign = Campaign(load_campaign(a.config), a.runs_dir, a.results_dir, a.tables_dir)
         if a.list:
@@ -493,6 +508,8 @@ def main(argv: list[str] | None = None) -> int:
     except (RuntimeError, ValueError, OSError) as exc:
         print(f"[campaign] error: {exc}", file=sys.stderr)
         return 1
+    finally:
+        signal.signal(signal.SIGTERM, old_handler)
     return 0
 
 

@@ -126,3 +126,53 @@ def test_bad_campaign_files_are_refused_with_the_reason(tmp_path, change, messag
     path.write_text(yaml.safe_dump({"experiments": [exp]}))
     with pytest.raises(ValueError, match=message):
         load_campaign(path)
+
+
+def _processes_mentioning(text):
+    from pathlib import Path
+
+    pids = []
+    for cmdline in Path("/proc").glob("[0-9]*/cmdline"):
+        try:
+            if text in cmdline.read_bytes().decode(errors="replace"):
+                pids.append(int(cmdline.parent.name))
+        except OSError:
+            continue
+    return pids
+
+
+def test_sigterm_to_the_driver_stops_its_training_process_with_a_checkpoint(tmp_path):
+    """`kill <campaign pid>` (or a scheduler's SIGTERM) must not leave train.py running."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+    from pathlib import Path
+
+    repo = Path(__file__).resolve().parents[2]
+    c = _campaign(tmp_path, algos=("ppo",), steps=10_000 * PER_ITERATION)
+    run_dir = tmp_path / "runs" / "ppo_rr_s0"
+    cmd = [sys.executable, str(repo / "training" / "campaign.py"), "--config",
+           str(tmp_path / "campaign.yaml"), "--runs-dir", str(c.runs_dir), "--results-dir",
+           str(c.results_dir), "--tables-dir", str(c.tables_dir)]  # fmt: skip
+    driver = subprocess.Popen(cmd, cwd=repo, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+    try:
+        progress = run_dir / "progress.csv"
+        deadline = time.monotonic() + 120
+        while not (progress.exists() and len(progress.read_text().splitlines()) > 2):
+            assert driver.poll() is None and time.monotonic() < deadline, driver.stdout.read()
+            time.sleep(0.5)
+        driver.send_signal(signal.SIGTERM)
+        out = driver.communicate(timeout=120)[0].decode()
+        assert driver.returncode == 130, out
+        assert "interrupted" in out
+        log = (tmp_path / "runs" / "ppo_rr_s0.log").read_text()
+        assert "interrupted: saving checkpoint" in log
+        assert (run_dir / "checkpoints" / "last.pt").is_file()
+        assert not _processes_mentioning(str(run_dir)), "train.py outlived its driver"
+        assert [state for _, _, state in c.plan()] == ["resume"]
+    finally:
+        driver.kill()
+        for pid in _processes_mentioning(str(run_dir)):
+            os.kill(pid, signal.SIGKILL)
