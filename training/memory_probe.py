@@ -193,8 +193,9 @@ def probe(data: dict[str, Any], mlp_iterations: int = 2000) -> dict[str, Any]:
         "seed": data.get("seed"),
         "train_friction": data["train_friction"],
         "samples": {"fit": int(y_train.size), "score": int(y_test.size)},
-        "since_change_bins_s": [
-            list(b) for b in zip(SINCE_CHANGE_BINS_S[:-1], SINCE_CHANGE_BINS_S[1:])
+        "since_change_bins_s": [  # [from, to) in s; None = open-ended (strict JSON has no inf)
+            [a, b if np.isfinite(b) else None]
+            for a, b in zip(SINCE_CHANGE_BINS_S[:-1], SINCE_CHANGE_BINS_S[1:])
         ],
         "samples_per_bin": [int((bins == b).sum()) for b in range(len(SINCE_CHANGE_BINS_S) - 1)],
         "mean_mu_abs_error": _binned_abs_error(y_test, np.full_like(y_test, y_train.mean()), bins),

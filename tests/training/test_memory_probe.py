@@ -1,5 +1,6 @@
 """The friction probe of the GRU state: its read-outs and its rollout bookkeeping."""
 
+import json
 from pathlib import Path
 
 import numpy as np
@@ -92,3 +93,9 @@ def test_policy_label_names_a_run_directory_by_its_run_not_by_policy():
     result = {"policy": "runs/ppo_rr_s1/policy", "algo": "ppo", "seed": 1}
     assert mp.policy_label(result) == "ppo s1 (ppo_rr_s1)"
     assert mp.policy_label({**result, "policy": "policies/ppo_rr"}) == "ppo s1 (ppo_rr)"
+
+
+def test_probe_results_are_strict_json():
+    result = mp.probe(mp.rollout(PPO, 4, 0.4), mlp_iterations=5)
+    text = json.dumps(result, allow_nan=False)  # raises on inf/nan
+    assert json.loads(text)["since_change_bins_s"][-1] == [5.0, None]
