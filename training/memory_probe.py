@@ -206,11 +206,11 @@ def probe(data: dict[str, Any], mlp_iterations: int = 2000) -> dict[str, Any]:
         x = features(data, name)
         d = x.shape[2]
         x_train, x_test = x[train].reshape(-1, d), x[test].reshape(-1, d)
-        for kind in ("ridge", "mlp"):
-            if kind == "ridge":
-                pred = ridge_probe(x_train, y_train, x_test)
-            else:
-                pred = mlp_probe(x_train, y_train, x_test, iterations=mlp_iterations)
+        predictions = {
+            "ridge": ridge_probe(x_train, y_train, x_test),
+            "mlp": mlp_probe(x_train, y_train, x_test, iterations=mlp_iterations),
+        }
+        for kind, pred in predictions.items():
             out["probes"][f"{name}/{kind}"] = {
                 "r2": round(r_squared(y_test, pred), 4),
                 "abs_error": round(float(np.abs(pred - y_test).mean()), 4),
