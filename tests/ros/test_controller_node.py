@@ -177,6 +177,21 @@ def test_stale_backwards_and_absurd_stamps_are_ignored(controller):
     assert stamp_ns(sim.targets[-1].header.stamp) >= now
 
 
+def test_a_command_that_arrives_after_its_tick_is_counted_late(controller, graph):
+    sim, _, _ = controller
+    rng = np.random.default_rng(4)
+    sim.step += (-sim.step) % 4
+    count = len(sim.targets)
+    tick_ns = sim.publish(*sim.state(rng))
+    sim.wait(count + 1)
+    sim.command(tick_ns * 1e-9, 0.5, 0.0, 0.0)  # valid from a tick that already ran
+    sim.command(tick_ns * 1e-9 + 100.0, 0.5, 0.0, 0.0)  # ahead of time: not late
+    graph.spin_for(0.3)
+    sim.step += (-sim.step) % 4
+    sim.publish(*sim.state(rng))
+    sim.wait(count + 2)  # the late command counts in the stats (checked at shutdown below)
+
+
 def test_absurd_commands_fall_back_to_zero_and_commands_are_clipped(controller, graph):
     sim, proc, stats = controller
     sim.command(0.0, 1e6, 0.0, 0.0)
@@ -195,6 +210,7 @@ def test_absurd_commands_fall_back_to_zero_and_commands_are_clipped(controller, 
     data = json.loads(stats.read_text())
     assert data["cmd_vel"]["reasons"].get("magnitude", 0) >= 1
     assert data["counters"]["resets"] == 1 and data["counters"]["safe_ticks"] >= 6
+    assert data["counters"]["late_cmd_vel"] == 1
     assert data["tick_ms_p99"] is not None and data["published"]["/c/targets"] == len(sim.targets)
 
 

@@ -78,15 +78,21 @@ def test_sim_friction_follows_the_terrain_manager_schedule(run):
     assert segments[1]["adaptation_time_s"] is None or segments[1]["adaptation_time_s"] >= 0
 
 
-def test_lockstep_run_had_no_timeouts_and_matches_the_training_env(run):
-    _, result, stdout = run
-    sim = result.get("node_stats", {}).get("anymal_sim") or {}
+def test_lockstep_run_kept_the_schedule_and_matches_the_training_env(run):
+    out, result, _ = run
+    deviations = result["lockstep_deviations"]
+    stats = {p.stem: json.loads(p.read_text()) for p in (out / "stats").glob("*.json")}
+    from_files = {k: stats[k.split(".")[0]]["counters"][k.split(".")[1]] for k in deviations}
+    assert deviations == from_files and len(deviations) == 8
+    # No timeout, safe step or late schedule item in any node: every step got its input in time.
+    assert not any(deviations.values()), deviations
     s2s = result["sim2sim"]
-    assert s2s["gap_pct"] <= 2.0, s2s
-    assert s2s["ros_falls"] == s2s["env_falls"]
+    assert s2s["gap_pct"] <= 2.0, (s2s, deviations)
+    assert s2s["ros_falls"] == s2s["env_falls"], (s2s, deviations)
     if s2s["ros_falls"] == 0:  # no fall: the trajectory is the same to the bit
-        np.testing.assert_allclose(s2s["ros_final_base_pos_w"], s2s["env_final_base_pos_w"])
-    assert "sim-to-sim" in stdout and sim == {} or sim["counters"]["timeouts"] == 0
+        np.testing.assert_allclose(
+            s2s["ros_final_base_pos_w"], s2s["env_final_base_pos_w"], err_msg=str(deviations)
+        )
 
 
 def test_analyze_cli_reproduces_the_summary(run):

@@ -206,6 +206,10 @@ def test_friction_follows_the_latched_topic_on_the_policy_grid(sim):
     r.friction_pub.publish(Float64MultiArray(data=[-1.0, 0.2, 0.2, 0.0]))  # ignored
     r.steps(20)
     assert r.applied[-1][2] == 0.25
+    now = stamp_ns(r.states[-1].header.stamp)
+    r.friction_pub.publish(Float64MultiArray(data=[0.3, 0.2, 0.2, (now - L.POLICY_DT_NS) * 1e-9]))
+    r.steps(60)  # too late for its time: applied at the next boundary, counted as late
+    assert r.applied[-1][2] == 0.2 and L.seconds_to_ns(r.applied[-1][3]) >= now
 
 
 def test_reset_service_resets_the_robot_and_announces_it(sim, graph):
@@ -227,6 +231,7 @@ def test_sigint_exits_cleanly_and_writes_counters(sim, graph):
     assert graph.stop(proc) == 0
     data = json.loads(stats.read_text())
     assert data["counters"]["timeouts"] >= 10 and data["counters"]["safe_steps"] >= 30
+    assert data["counters"]["late_friction"] == 1
     assert data["torque_input"]["reasons"].get("non_finite", 0) >= 2
     assert data["published"]["/joint_states"] >= len(r.states)
 

@@ -52,10 +52,31 @@ def policy_actuator(policy_path: str) -> str:
     return actuator if actuator in ACTUATOR_MODELS else "ideal_pd"
 
 
+# Node counters that mean a step or tick did not get its scheduled input in time: a lockstep run
+# with any of them non-zero differs from the training env (safe steps, late schedule items).
+DEVIATION_COUNTERS = {
+    "anymal_sim": ("timeouts", "safe_steps", "late_friction"),
+    "actuator_net": ("timeouts", "hold_steps"),
+    "rl2_controller": ("timeouts", "safe_ticks", "late_cmd_vel"),
+}
+
+
+def lockstep_deviations(stats: dict[str, dict]) -> dict[str, int | None]:
+    """`node.counter` -> count from the nodes' stats files (None: the node wrote none)."""
+    out: dict[str, int | None] = {}
+    for node, names in DEVIATION_COUNTERS.items():
+        counters = stats.get(node, {}).get("counters")
+        for name in names:
+            out[f"{node}.{name}"] = None if counters is None else counters.get(name)
+    return out
+
+
 class SlipTestNode(Node):
     """The launcher's own node: bag recorder, /cmd_vel player and the sim's start client."""
 
-    def __init__(self, scenario: Scenario, bag_path: Path, lead_s: float = 0.5) -> None:
+    def __init__(
+        self, scenario: Scenario, bag_path: Path, lead_s: float = L.SCHEDULE_LEAD_S
+    ) -> None:
         super().__init__("slip_test")
         self.scenario = scenario
         self.lead_ns = L.seconds_to_ns(lead_s)
@@ -267,6 +288,9 @@ class SlipTest:
         if sim.get("wall_s"):
             result["real_time_factor"] = sim["sim_s"] / sim["wall_s"]
         result["controller_tick_ms_p99"] = stats.get("rl2_controller", {}).get("tick_ms_p99")
+        result["lockstep_deviations"] = deviations = lockstep_deviations(stats)
+        if self.a.mode == "lockstep" and any(deviations.values()):
+            self._log(f"the run left the schedule (not reproducible step for step): {deviations}")
         result["wall_s"] = wall_s
         result["launcher_cpu_s"] = getattr(self, "launcher_cpu_s", None)
         try:

@@ -17,6 +17,10 @@ PHYSICS_DT_NS: int = round(C.PHYSICS_DT_S * 1e9)
 POLICY_DT_NS: int = PHYSICS_DT_NS * C.DECIMATION
 # Stamps within this of a grid point count as on it (float seconds -> ns round-off).
 GRID_TOLERANCE_NS: int = 1_000
+# How far ahead (sim s) schedules announce a change (/cmd_vel, /friction). In lockstep the sim
+# runs at 3-5x real time when idle, so this is only ~0.5 s of wall time for the sender to be
+# scheduled; an item that arrives after its time is counted and logged as late by its reader.
+SCHEDULE_LEAD_S: float = 2.0
 
 T = TypeVar("T")
 

@@ -116,6 +116,7 @@ class AnymalSimNode(Node):
         self._latest_tau_ns = -1
         self.counters = {"steps": 0, "safe_steps": 0, "timeouts": 0, "falls": 0, "resets": 0}
         self.counters.update({"late_torques": 0, "friction_changes": 0, "diverged": 0})
+        self.counters["late_friction"] = 0
         log = self.get_logger()
         safe = "hold default pose (PD)" if p.safe_torque == "hold" else "zero torque"
         self.trouble = TroubleTracker(
@@ -278,9 +279,16 @@ class AnymalSimNode(Node):
             self.friction_trouble.report(str(exc), exc.kind)
             return
         self.friction_trouble.clear()
-        self._friction_queue.push(
-            L.snap_up_to_policy_grid_ns(L.seconds_to_ns(eff_s)), (static, dynamic, mu)
-        )
+        effective_ns = L.snap_up_to_policy_grid_ns(L.seconds_to_ns(eff_s))
+        if self.started and 0 < effective_ns < L.step_stamp_ns(self.step):
+            # Not an input error (the value is applied now), but the run no longer follows
+            # the schedule to the step: a lockstep run is not reproducible from here.
+            self.counters["late_friction"] += 1
+            self.get_logger().warning(
+                f"friction for t={eff_s:.3f} s arrived at t={self.step * C.PHYSICS_DT_S:.3f} s; "
+                "applying it at the next policy boundary (raise the sender's lead_s)"
+            )
+        self._friction_queue.push(effective_ns, (static, dynamic, mu))
         if not self.started:  # before step 0: everything due at t = 0 applies now
             self._apply_friction()
 

@@ -173,6 +173,7 @@ class Rl2ControllerNode(Node):
         self._tick_t0 = (0.0, 0.0)
         self._state_parse = (0.0, 0.0)
         self.counters = {"ticks": 0, "safe_ticks": 0, "timeouts": 0, "resets": 0}
+        self.counters["late_cmd_vel"] = 0
         log = self.get_logger()
         self.trouble = TroubleTracker("controller inputs", log.warning, log.info, "default pose")
         self.cmd_trouble = TroubleTracker("cmd_vel", log.warning, log.info, "zero command")
@@ -287,7 +288,17 @@ class Rl2ControllerNode(Node):
             lim = np.asarray(self.p.cmd_limits)
             cmd = np.clip(cmd, -lim, lim)
         if isinstance(msg, TwistStamped):
-            self._cmd.push(stamp_ns(msg.header.stamp), cmd)
+            valid_from_ns = stamp_ns(msg.header.stamp)
+            last_tick_ns = L.step_stamp_ns(self._last_tick * C.DECIMATION)
+            if 0 < valid_from_ns <= last_tick_ns and self._last_tick >= 0:
+                # The tick at valid_from already ran with the old command: the run no longer
+                # follows the scenario to the tick (a lockstep run is not reproducible).
+                self.counters["late_cmd_vel"] += 1
+                self.get_logger().warning(
+                    f"cmd_vel valid from t={valid_from_ns * 1e-9:.3f} s arrived after the tick "
+                    f"at t={last_tick_ns * 1e-9:.3f} s; using it from the next tick"
+                )
+            self._cmd.push(valid_from_ns, cmd)
         else:
             self._cmd.push(0, cmd)
             self._cmd_rx_ns = self._latest_state_ns

@@ -7,7 +7,7 @@ terrain_manager:
     horizon_s: 600.0
     random_range: [0.0, 1.0]
     ri_interval_s: [5.0, 10.0]
-    lead_s: 0.5                  # publish each change this long before it applies
+    lead_s: 2.0                  # publish each change this long (sim s) before it applies
     check_period_s: 0.02
     friction_topic: /friction
     history_depth: 10

@@ -5,7 +5,8 @@ U(5, 10) s, resolved with the training sampler) or the path of a friction schedu
 Each change goes out on /friction as std_msgs/Float64MultiArray
 [static, dynamic, mujoco_mu, effective_time_s] `lead_s` of sim time BEFORE it takes effect;
 the simulator applies it at the first policy boundary >= effective_time_s, so a lockstep run
-changes friction at the same step however the processes are scheduled. The topic is reliable +
+changes friction at the same step however the processes are scheduled, as long as the message
+arrives within lead_s (the sim counts a later one as `late_friction`). The topic is reliable +
 transient-local with depth `history_depth`: a late joiner (the recorder, a restarted sim) gets
 the value in force plus the pending one.
 """
@@ -17,6 +18,7 @@ from rclpy.node import Node
 from std_msgs.msg import Float64MultiArray
 
 from anymal_sim import constants as C
+from anymal_sim import lockstep as L
 from anymal_sim.ros_common import (
     CountedPublisher,
     StartupError,
@@ -42,7 +44,7 @@ class TerrainManagerNode(Node):
                 "horizon_s": (600.0, "how far ahead RI is resolved (sim s)"),
                 "random_range": ([0.0, 1.0], "RR/RI static and dynamic coefficient range"),
                 "ri_interval_s": ([5.0, 10.0], "RI redraw interval range (s)"),
-                "lead_s": (0.5, "publish each change this long (sim s) before it applies"),
+                "lead_s": (L.SCHEDULE_LEAD_S, "publish each change this long (sim s) early"),
                 "check_period_s": (0.02, "sim-time period of the schedule check"),
                 "friction_topic": ("/friction", "std_msgs/Float64MultiArray out (latched)"),
                 "history_depth": (10, "transient-local depth (current + pending values)"),
