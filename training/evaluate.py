@@ -38,6 +38,7 @@ from scipy import stats
 
 from rl2_controller.checkpoint import load_checkpoint, model_from_checkpoint
 from rl2_controller.observation import PROPRIO_OBS_DIM
+from terrain_manager.friction import FrictionSchedule, ScheduleEntry
 from terrain_manager.height_scan import height_scan
 from training.config import from_dict
 from training.locomotion_env import EnvConfig, LocomotionEnv
@@ -87,23 +88,46 @@ def train_label(data: dict) -> str:
     return kind if kind != "flat" else data["metadata"]["train_friction"]
 
 
+def constant_mu(condition: str) -> float | None:
+    """μ of a "mu<value>" test condition, e.g. "mu0.06"; None for any other condition name.
+
+    One MuJoCo coefficient (static = dynamic) for the whole episode: the grounds between the
+    thesis's FI values that `friction_sweep.py` probes. "mu0.1" is the same ground as FI 0.1.
+    """
+    if not condition.startswith("mu"):
+        return None
+    try:
+        mu = float(condition[2:])
+    except ValueError:
+        mu = float("nan")
+    if not 0.0 <= mu <= 10.0:
+        raise ValueError(f"friction condition {condition!r}: expected mu<0..10>, e.g. mu0.06")
+    return mu
+
+
 def condition_env_config(train_env: dict[str, Any], condition: str) -> EnvConfig:
     """The run's env config with one test condition applied.
 
-    A friction condition keeps the run's ground; a terrain condition keeps the run's friction and
-    spreads the robots evenly over all difficulty levels of that terrain, without curriculum.
+    A friction condition (or "mu<value>") keeps the run's ground; a terrain condition keeps the
+    run's friction and spreads the robots evenly over all difficulty levels of that terrain,
+    without curriculum.
     """
     env = dict(train_env)
     env["only_positive_rewards"] = False
+    mu = constant_mu(condition)
     if condition in FRICTIONS:
         env["friction"] = condition
+    elif mu is not None:
+        env["friction"] = FrictionSchedule((ScheduleEntry(0.0, mu, mu),))
     elif condition in TERRAINS and condition != "flat":
         terrain = dict(env.get("terrain") or {})
         levels = int(terrain.get("num_levels", 5))
         terrain.update(kind=condition, curriculum=False, max_init_level=levels - 1)
         env["terrain"] = terrain
     else:
-        raise ValueError(f"unknown test condition {condition!r}; expected one of {CONDITIONS}")
+        raise ValueError(
+            f"unknown test condition {condition!r}; expected one of {CONDITIONS} or mu<value>"
+        )
     return from_dict(EnvConfig, env)
 
 
@@ -203,6 +227,8 @@ def build_tables(results: list[dict[str, Any]], metric: str) -> tuple[str, list[
         present = {a for t in tests for a in by[(train, t)]}
         algos = [a for a in ALGO_ORDER if a in present] + sorted(present - set(ALGO_ORDER))
         header = ["FI" if friction_tests else "terrain"]
+        if all(t.startswith("mu") for t in tests):
+            header = ["μ"]
         for a in algos:
             header.append(ALGO_LABEL.get(a, a))
             if a != "ppo" and "ppo" in algos:
@@ -254,8 +280,13 @@ def _metric_title(metric: str) -> str:
             "fell": "falls per episode"}[metric]  # fmt: skip
 
 
-def _condition_key(c: str) -> tuple[int, str]:
-    return (CONDITIONS.index(c) if c in CONDITIONS else len(CONDITIONS), c)
+def _condition_key(c: str) -> tuple[int, float, str]:
+    if c in CONDITIONS:
+        return (CONDITIONS.index(c), 0.0, c)
+    try:
+        return (len(CONDITIONS), constant_mu(c) or 0.0, c)  # mu conditions by value
+    except ValueError:
+        return (len(CONDITIONS), 0.0, c)
 
 
 def learning_curve(progress_csv: Path, metric: str, x_key: str) -> tuple[np.ndarray, np.ndarray]:
@@ -433,8 +464,8 @@ def table_legend(num_envs: int | str, episodes_per_env: int | str, seed: int | s
 def main(argv: list[str] | None = None) -> list[dict[str, Any]]:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     p.add_argument("runs", nargs="*", type=Path, help="run directories or checkpoint files")
-    p.add_argument("--conditions", nargs="+", default=list(FRICTIONS), choices=CONDITIONS,
-                   help="friction conditions and/or rough test terrains")  # fmt: skip
+    p.add_argument("--conditions", nargs="+", default=list(FRICTIONS), type=_condition_arg,
+                   help=f"{' | '.join(CONDITIONS)} | mu<value> (a constant μ)")  # fmt: skip
     p.add_argument("--envs", type=int, default=32, help="robots per condition (K)")
     p.add_argument("--episodes-per-env", type=int, default=1)
     p.add_argument("--seed", type=int, default=EVAL_SEED, help="evaluation seed (fixed)")
@@ -464,6 +495,17 @@ def main(argv: list[str] | None = None) -> list[dict[str, Any]]:
             plot_learning_curves(dirs, a.out / "learning_curves_wall.png", x_key="wall_s")
             plot_learning_curves(dirs, a.out / "tracking_error.png", "lin_vel_error_m_s")
     return results
+
+
+def _condition_arg(text: str) -> str:
+    if text in CONDITIONS:
+        return text
+    try:
+        if constant_mu(text) is not None:
+            return text
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from exc
+    raise argparse.ArgumentTypeError(f"{text!r}: expected one of {CONDITIONS} or mu<value>")
 
 
 def _write_csv(path: Path, rows: list[dict]) -> None:
