@@ -48,13 +48,14 @@ def test_mujoco_coefficient_is_the_smaller_of_static_and_dynamic():
 
 
 @pytest.mark.parametrize(
-    "name,expected", [("0.1", "0.1"), (0.5, "0.5"), ("FI1.0", "1.0"), ("rr", "RR"), ("RI", "RI")]
+    "name,expected",
+    [("0.1", "0.1"), (0.5, "0.5"), ("FI1.0", "1.0"), ("fi 0.10", "0.1"), (1, "1.0"), ("rr", "RR")],
 )
 def test_condition_names_are_normalized(name, expected):
     assert normalize_condition(name) == expected
 
 
-@pytest.mark.parametrize("name", ["0.3", "slippery", "", None])
+@pytest.mark.parametrize("name", ["0.3", "slippery", "", None, "0.06", 0.14, "FI0.96"])
 def test_unknown_condition_is_a_value_error(name):
     with pytest.raises(ValueError):
         normalize_condition(name)

@@ -34,18 +34,21 @@ def mujoco_coefficient(static: np.ndarray | float, dynamic: np.ndarray | float) 
 
 def normalize_condition(name: str | float) -> str:
     """Accept '0.1', 0.1, 'FI0.1', 'fi 0.1', 'rr', 'RI' and return the canonical name."""
+    value = None
     if isinstance(name, (int, float)) and not isinstance(name, bool):
-        text = f"{float(name):.1f}"
+        value = float(name)
+        text = f"{value:.1f}"
     elif isinstance(name, str):
         text = name.strip().upper().replace("FI", "").replace("_", "").strip()
         if text not in RANDOM_CONDITIONS:
             try:
-                text = f"{float(text):.1f}"
+                value = float(text)
+                text = f"{value:.1f}"
             except ValueError:
                 text = name
     else:
         raise ValueError(f"friction condition must be a name or a number, got {name!r}")
-    if text not in CONDITIONS:
+    if text not in CONDITIONS or (value is not None and value != FIXED_CONDITIONS[text]):
         raise ValueError(
             f"unknown friction condition {name!r}; expected one of {list(CONDITIONS)}"
         )
