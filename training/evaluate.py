@@ -142,11 +142,13 @@ def evaluate_run(
     seed: int = EVAL_SEED,
     actuator: str | None = None,
     scan: str = "terrain",
+    with_episode_index: bool = False,
 ) -> dict[str, np.ndarray]:
     """Per-episode returns, tracking errors and falls of one checkpoint on one condition.
 
     `actuator` overrides the one the run was trained with (e.g. "sea" for hardware mode).
     `scan="flat"` replaces a PPO-Sensor policy's height scan by `flat_ground_scan`.
+    `with_episode_index` adds "robot" and "episode_index" (0 = the robot's first episode).
     """
     data = load_checkpoint(checkpoint)
     meta = data["metadata"]
@@ -161,6 +163,7 @@ def evaluate_run(
     carry = meta["rl2_carry_hidden"]
     done_count = np.zeros(num_envs, dtype=int)
     out: dict[str, list] = {"return": [], "lin_vel_error_m_s": [], "fell": []}
+    robot, episode_index = [], []
     obs = env.reset()  # hidden state starts at zero: the start of the trial
     with torch.inference_mode():
         while done_count.min() < episodes_per_env:
@@ -177,8 +180,14 @@ def evaluate_run(
                 out["return"] += list(ep["return"][keep])
                 out["lin_vel_error_m_s"] += list(ep["lin_vel_error_m_s"][keep])
                 out["fell"] += list(ep["fell"][keep].astype(float))
+                robot += list(ep["env_ids"][keep])
+                episode_index += list(done_count[ep["env_ids"][keep]])
             done_count += ended
-    return {k: np.asarray(v, dtype=float) for k, v in out.items()}
+    result = {k: np.asarray(v, dtype=float) for k, v in out.items()}
+    if with_episode_index:
+        result["robot"] = np.asarray(robot, dtype=int)
+        result["episode_index"] = np.asarray(episode_index, dtype=int)
+    return result
 
 
 def flat_ground_scan(env: LocomotionEnv, obs: np.ndarray) -> np.ndarray:

@@ -160,8 +160,9 @@ def plot_sweep(results: list[dict[str, Any]], path: Path) -> None:
     plt.close(fig)
 
 
-def write_outputs(results: list[dict[str, Any]], out: Path, num_envs: int, seed: int) -> str:
+def write_outputs(results: list[dict[str, Any]], out: Path, seed: int) -> str:
     out.mkdir(parents=True, exist_ok=True)
+    num_envs = results[0]["return"].size
     text, _ = build_tables(results, "return")
     falls, _ = build_tables(results, "fell")
     legend = table_legend(num_envs, 1, f"{seed} at every μ")
@@ -202,7 +203,7 @@ def main(argv: list[str] | None = None) -> list[dict[str, Any]]:
             results = sweep(a.runs, a.mu, a.envs, cache, a.seed)
         except ValueError as exc:
             p.error(str(exc))
-    print(write_outputs(results, a.out, a.envs, a.seed))
+    print(write_outputs(results, a.out, a.seed))
     return results
 
 

@@ -4,26 +4,10 @@ import json
 
 import numpy as np
 import pytest
-import yaml
 
 from training import friction_sweep as fs
 from training.evaluate import condition_env_config, constant_mu, evaluate_run
 from training.locomotion_env import LocomotionEnv
-
-
-@pytest.fixture(scope="module")
-def tiny_run(tmp_path_factory):
-    from training import train
-
-    tmp = tmp_path_factory.mktemp("sweep")
-    cfg = tmp / "tiny.yaml"
-    cfg.write_text(yaml.safe_dump({
-        "runner": {"num_envs": 4, "num_steps_per_env": 16, "save_interval_minutes": 0.0},
-        "env": {"nthread": 1, "episode_length_s": 1.0}, "model": {"seq_len": 8},
-    }))  # fmt: skip
-    train.main(["--algo", "ppo-rnn-concat", "--friction", "RR", "--config", str(cfg),
-                "--iterations", "1", "--out", str(tmp / "run"), "--no-progress"])  # fmt: skip
-    return tmp / "run"
 
 
 def test_a_constant_mu_ground_is_the_same_as_the_fi_condition_of_that_value(tiny_run):
@@ -70,7 +54,7 @@ def test_the_sweep_resumes_from_its_cache_and_refuses_another_robot_count(
     with pytest.raises(ValueError, match="robots, not 3"):
         fs.sweep([tiny_run], [0.0], 3, cache)
 
-    md = fs.write_outputs(results, tmp_path / "out", 2, 10_000)
+    md = fs.write_outputs(results, tmp_path / "out", 10_000)
     assert "| μ | PPO-Concat |" in md and "| mu0.5 |" in md
     assert "| run | μ 0 | μ 0.5 | μ 1 | μ at half return |" in md
     assert (tmp_path / "out" / "sweep.png").stat().st_size > 10_000
