@@ -8,7 +8,7 @@ docs/DECISIONS.md, "Friction"), its contacts saw μ = 0.06, 0.3 and 0.6 where ou
 and 1.0. This sweep evaluates trained runs on constant-μ grounds ("mu<value>" conditions of
 evaluate.py: static = dynamic = μ, the GRU state carried across episodes as in every evaluation)
 and writes, per algorithm, the return (mean ± 95 % CI over seeds) at each μ, a plot, and per run
-the μ at which the return first reaches half of its value at the largest μ of the grid.
+the μ at which the return first reaches half of its best value on the grid.
 
 Every μ uses the same evaluation seed, so the commands, pushes and reset states are the same
 at every μ (a paired comparison along the grid). Results are cached per (run, μ) in
@@ -87,11 +87,14 @@ def sweep(
 
 
 def half_return_mu(mus: np.ndarray, returns: np.ndarray) -> float | None:
-    """Smallest μ (linear interpolation) where the return reaches half its value at max μ."""
+    """Smallest μ (linear interpolation) where the return reaches half its best on the grid.
+
+    The best, not the value at the largest μ: our policies score less at μ = 1 than at 0.3.
+    """
     order = np.argsort(mus)
     mus, returns = mus[order], returns[order]
-    target = 0.5 * returns[-1]
-    if returns[-1] <= 0:
+    target = 0.5 * returns.max()
+    if target <= 0:
         return None
     above = np.nonzero(returns >= target)[0]
     i = int(above[0])
@@ -169,7 +172,7 @@ def write_outputs(results: list[dict[str, Any]], out: Path, seed: int) -> str:
     md = (f"# Friction sweep: return against μ\n\nRegenerate with `python "
           f"training/friction_sweep.py --tables --out {out}`.\n{text}\n{falls}\n{legend}\n"
           f"**Per run** (return; μ at half return = where the return first reaches half of "
-          f"its value at the largest μ)\n\n{per_run_table(results)}\n")  # fmt: skip
+          f"its best value on the grid)\n\n{per_run_table(results)}\n")  # fmt: skip
     (out / "table.md").write_text(md)
     plot_sweep(results, out / "sweep.png")
     return md

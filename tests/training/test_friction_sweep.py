@@ -32,6 +32,7 @@ def test_half_return_mu_interpolates_the_first_crossing():
     assert fs.half_return_mu(mus, np.array([0.0, 10.0, 20.0])) == pytest.approx(0.1)
     assert fs.half_return_mu(mus, np.array([0.0, 4.0, 20.0])) == pytest.approx(0.1375)
     assert fs.half_return_mu(mus[::-1], np.array([20.0, 4.0, 0.0])) == pytest.approx(0.1375)
+    assert fs.half_return_mu(mus, np.array([0.0, 40.0, 20.0])) == pytest.approx(0.05)  # of best
     assert fs.half_return_mu(mus, np.array([-1.0, -2.0, -3.0])) is None
 
 
