@@ -235,9 +235,8 @@ def build_tables(results: list[dict[str, Any]], metric: str) -> tuple[str, list[
         tests = sorted(in_block, key=_condition_key)
         present = {a for t in tests for a in by[(train, t)]}
         algos = [a for a in ALGO_ORDER if a in present] + sorted(present - set(ALGO_ORDER))
-        header = ["FI" if friction_tests else "terrain"]
-        if all(t.startswith("mu") for t in tests):
-            header = ["μ"]
+        mu_tests = all(t.startswith("mu") for t in tests)
+        header = ["μ" if mu_tests else "FI" if friction_tests else "terrain"]
         for a in algos:
             header.append(ALGO_LABEL.get(a, a))
             if a != "ppo" and "ppo" in algos:
@@ -260,7 +259,8 @@ def build_tables(results: list[dict[str, Any]], metric: str) -> tuple[str, list[
                     eps = np.concatenate(episodes[(train, test)][a])
                     summary[a] = (*ci95(eps), eps, True)
             best = (max if higher_is_better else min)(summary, key=lambda k: summary[k][0])
-            row_md, row_csv = [test], {"train": train, "test": test, "metric": metric}
+            label = f"{constant_mu(test):g}" if mu_tests else test
+            row_md, row_csv = [label], {"train": train, "test": test, "metric": metric}
             for a in algos:
                 if a not in summary:
                     row_md.append("–")

@@ -28,8 +28,11 @@ from typing import Any
 
 import numpy as np
 import torch
+import yaml
 
 from rl2_controller.checkpoint import load_checkpoint
+from terrain_manager.friction import FIXED_CONDITIONS
+from training.campaign import THESIS_TABLES
 from training.evaluate import (
     ALGO_LABEL,
     ALGO_ORDER,
@@ -47,6 +50,7 @@ from training.evaluate import (
 )
 
 DEFAULT_MU_GRID = (0.0, 0.02, 0.04, 0.06, 0.08, 0.1, 0.2, 0.3, 0.6, 1.0)
+THESIS_TABLE_OF_TRAIN = {"0.1": "4.3", "RR": "4.6", "RI": "4.7"}
 # The thesis's FI 0.1 / 0.5 / 1.0 if its contacts multiplied them by the robot's 0.8 / 0.6
 # (MuJoCo's single coefficient = the smaller product, 0.6 * FI).
 MULTIPLY_READING_MU = {"0.1": 0.06, "0.5": 0.3, "1.0": 0.6}
@@ -125,6 +129,16 @@ def per_run_table(results: list[dict[str, Any]]) -> str:
     return "\n".join(lines)
 
 
+def thesis_points(train: str) -> dict[str, dict[float, float]]:
+    """The thesis's mean returns at its FI test grounds for runs trained on `train`, by algo."""
+    table = THESIS_TABLE_OF_TRAIN.get(train)
+    if table is None:
+        return {}
+    data = yaml.safe_load(THESIS_TABLES.read_text())[table]
+    return {algo: {float(c): v[0] for c, v in row.items() if c in FIXED_CONDITIONS}
+            for algo, row in data.items()}  # fmt: skip
+
+
 def plot_sweep(results: list[dict[str, Any]], path: Path) -> None:
     import matplotlib
 
@@ -134,9 +148,14 @@ def plot_sweep(results: list[dict[str, Any]], path: Path) -> None:
     by_algo: dict[str, dict[str, dict[float, float]]] = defaultdict(lambda: defaultdict(dict))
     for r in results:
         by_algo[r["algo"]][r["run"]][constant_mu(r["test"])] = float(r["return"].mean())
+    trains = {r["train"] for r in results}
+    thesis = thesis_points(trains.pop()) if len(trains) == 1 else {}
     fig, ax = plt.subplots(figsize=(7, 4.2))
     for k, algo in enumerate(a for a in ALGO_ORDER if a in by_algo):
         color = f"C{k}"
+        if algo in thesis:
+            mus, means = zip(*sorted(thesis[algo].items()))
+            ax.plot(mus, means, ls="none", marker="x", ms=7, mew=2, color=color)
         runs = by_algo[algo]
         mus = sorted(set.intersection(*(set(d) for d in runs.values())))
         curves = np.array([[runs[run][m] for m in mus] for run in sorted(runs)])
@@ -155,7 +174,8 @@ def plot_sweep(results: list[dict[str, Any]], path: Path) -> None:
     ax.set_xscale("symlog", linthresh=0.1)
     ax.set_xlabel("ground friction μ (static = dynamic)")
     ax.set_ylabel("return per episode (thesis scale)")
-    ax.set_title("Return against friction (mean ± 95 % CI over seeds; thin: seeds)")
+    title = "Return against friction (mean ± 95 % CI over seeds; thin: seeds"
+    ax.set_title(title + ("; ×: thesis at its FI" if thesis else "") + ")", fontsize=10)
     ax.legend(fontsize=8, loc="lower right")
     ax.grid(alpha=0.3)
     fig.tight_layout()

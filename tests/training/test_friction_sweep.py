@@ -56,6 +56,12 @@ def test_the_sweep_resumes_from_its_cache_and_refuses_another_robot_count(
         fs.sweep([tiny_run], [0.0], 3, cache)
 
     md = fs.write_outputs(results, tmp_path / "out", 10_000)
-    assert "| μ | PPO-Concat |" in md and "| mu0.5 |" in md
+    assert "| μ | PPO-Concat |" in md and "| 0.5 |" in md
     assert "| run | μ 0 | μ 0.5 | μ 1 | μ at half return |" in md
     assert (tmp_path / "out" / "sweep.png").stat().st_size > 10_000
+
+
+def test_the_plot_marks_the_thesis_returns_of_the_training_condition_at_its_fi_grounds():
+    points = fs.thesis_points("RR")  # Table 4.6
+    assert points["ppo"] == {0.0: -0.60, 0.1: 6.27, 0.5: 15.40, 1.0: 14.48}
+    assert fs.thesis_points("1.0") == {}
