@@ -29,6 +29,7 @@ import argparse
 import csv
 import json
 from collections import defaultdict
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -504,6 +505,42 @@ def main(argv: list[str] | None = None) -> list[dict[str, Any]]:
             plot_learning_curves(dirs, a.out / "learning_curves_wall.png", x_key="wall_s")
             plot_learning_curves(dirs, a.out / "tracking_error.png", "lin_vel_error_m_s")
     return results
+
+
+def add_study_args(p: argparse.ArgumentParser, default_out: Path) -> None:
+    """Arguments of the evaluation studies that cache per-episode results in <out>."""
+    p.add_argument("runs", nargs="*", type=Path, help="run directories or checkpoint files")
+    p.add_argument("--envs", type=int, default=128, help="robots per run and condition")
+    p.add_argument("--seed", type=int, default=EVAL_SEED, help="evaluation seed (fixed)")
+    p.add_argument("--out", type=Path, default=default_out)
+    p.add_argument("--tables", action="store_true", help="only rebuild outputs from the cache")
+
+
+def run_or_load_study(
+    p: argparse.ArgumentParser,
+    a: argparse.Namespace,
+    run: Callable[[Path], list[dict[str, Any]]],
+    load: Callable[[list], list[dict[str, Any]]] = list,
+) -> list[dict[str, Any]]:
+    """`run(cache)` for the given runs, or with --tables `load` the cache <out>/per_episode.json.
+
+    Bad arguments and a cache made with other settings (`run` raises ValueError) are CLI errors.
+    """
+    if not a.runs and not a.tables:
+        p.error("give run directories, or --tables to rebuild from the cache")
+    missing = [str(r) for r in a.runs if not _checkpoint_of(r).exists()]
+    if missing:
+        p.error(f"no checkpoint for {missing}")
+    torch.set_num_threads(1)
+    cache = a.out / "per_episode.json"
+    if a.tables:
+        if not cache.exists():
+            p.error(f"{cache} does not exist: run the evaluation first")
+        return load(json.loads(cache.read_text()))
+    try:
+        return run(cache)
+    except ValueError as exc:
+        p.error(str(exc))
 
 
 def _condition_arg(text: str) -> str:

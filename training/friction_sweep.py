@@ -27,7 +27,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import torch
 import yaml
 
 from rl2_controller.checkpoint import load_checkpoint
@@ -38,6 +37,7 @@ from training.evaluate import (
     ALGO_ORDER,
     EVAL_SEED,
     _checkpoint_of,
+    add_study_args,
     algo_name,
     build_tables,
     ci95,
@@ -45,6 +45,7 @@ from training.evaluate import (
     evaluate_run,
     results_from_json,
     results_to_json,
+    run_or_load_study,
     table_legend,
     train_label,
 )
@@ -200,32 +201,15 @@ def write_outputs(results: list[dict[str, Any]], out: Path, seed: int) -> str:
 
 def main(argv: list[str] | None = None) -> list[dict[str, Any]]:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
-    p.add_argument("runs", nargs="*", type=Path, help="run directories or checkpoint files")
+    add_study_args(p, Path("docs/results/friction_sweep"))
     p.add_argument("--mu", nargs="+", type=float, default=list(DEFAULT_MU_GRID))
-    p.add_argument("--envs", type=int, default=128, help="robots per μ")
-    p.add_argument("--seed", type=int, default=EVAL_SEED)
-    p.add_argument("--out", type=Path, default=Path("docs/results/friction_sweep"))
-    p.add_argument("--tables", action="store_true", help="only rebuild outputs from the cache")
     a = p.parse_args(argv)
     bad = [m for m in a.mu if not 0.0 <= m <= 10.0]
     if bad:
         p.error(f"--mu values must be in [0, 10], got {bad}")
-    if not a.runs and not a.tables:
-        p.error("give run directories, or --tables to rebuild from the cache")
-    missing = [str(r) for r in a.runs if not _checkpoint_of(r).exists()]
-    if missing:
-        p.error(f"no checkpoint for {missing}")
-    torch.set_num_threads(1)
-    cache = a.out / "per_episode.json"
-    if a.tables:
-        if not cache.exists():
-            p.error(f"{cache} does not exist: run the sweep first")
-        results = results_from_json(json.loads(cache.read_text()))
-    else:
-        try:
-            results = sweep(a.runs, a.mu, a.envs, cache, a.seed)
-        except ValueError as exc:
-            p.error(str(exc))
+    results = run_or_load_study(
+        p, a, lambda cache: sweep(a.runs, a.mu, a.envs, cache, a.seed), results_from_json
+    )
     print(write_outputs(results, a.out, a.seed))
     return results
 

@@ -27,19 +27,19 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import torch
 
 from rl2_controller.checkpoint import load_checkpoint
 from training.evaluate import (
     ALGO_LABEL,
     ALGO_ORDER,
-    EVAL_SEED,
     _checkpoint_of,
     _condition_arg,
     _condition_key,
+    add_study_args,
     algo_name,
     ci95,
     evaluate_run,
+    run_or_load_study,
 )
 
 DEFAULT_GROUNDS = ("0.1", "1.0", "RR")
@@ -151,32 +151,15 @@ def write_outputs(items: list[dict[str, Any]], out: Path, seed: int) -> str:
 
 def main(argv: list[str] | None = None) -> list[dict[str, Any]]:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
-    p.add_argument("runs", nargs="*", type=Path, help="run directories or checkpoint files")
+    add_study_args(p, Path("docs/results/rl2_carryover"))
     p.add_argument("--grounds", nargs="+", type=_condition_arg, default=list(DEFAULT_GROUNDS))
     p.add_argument("--episodes", type=int, default=DEFAULT_EPISODES, help="per robot (>= 2)")
-    p.add_argument("--envs", type=int, default=128, help="robots per run and ground")
-    p.add_argument("--seed", type=int, default=EVAL_SEED)
-    p.add_argument("--out", type=Path, default=Path("docs/results/rl2_carryover"))
-    p.add_argument("--tables", action="store_true", help="only rebuild outputs from the cache")
     a = p.parse_args(argv)
     if a.episodes < 2:
         p.error("--episodes must be >= 2: the carry-over acts from the second episode on")
-    if not a.runs and not a.tables:
-        p.error("give run directories, or --tables to rebuild from the cache")
-    missing = [str(r) for r in a.runs if not _checkpoint_of(r).exists()]
-    if missing:
-        p.error(f"no checkpoint for {missing}")
-    torch.set_num_threads(1)
-    cache = a.out / "per_episode.json"
-    if a.tables:
-        if not cache.exists():
-            p.error(f"{cache} does not exist: run the evaluation first")
-        items = json.loads(cache.read_text())
-    else:
-        try:
-            items = run_all(a.runs, a.grounds, a.envs, a.episodes, cache, a.seed)
-        except ValueError as exc:
-            p.error(str(exc))
+    items = run_or_load_study(
+        p, a, lambda cache: run_all(a.runs, a.grounds, a.envs, a.episodes, cache, a.seed)
+    )
     print(write_outputs(items, a.out, a.seed))
     return items
 

@@ -65,3 +65,15 @@ def test_the_plot_marks_the_thesis_returns_of_the_training_condition_at_its_fi_g
     points = fs.thesis_points("RR")  # Table 4.6
     assert points["ppo"] == {0.0: -0.60, 0.1: 6.27, 0.5: 15.40, 1.0: 14.48}
     assert fs.thesis_points("1.0") == {}
+
+
+def test_the_cli_rebuilds_from_its_cache_and_refuses_what_it_cannot_do(tiny_run, tmp_path, capsys):
+    results = fs.main([str(tiny_run), "--mu", "0.2", "--envs", "2", "--out", str(tmp_path)])
+    again = fs.main(["--tables", "--out", str(tmp_path)])
+    assert len(again) == 1  # the cache keeps 4 decimals
+    np.testing.assert_allclose(again[0]["return"], results[0]["return"], atol=5e-5)
+    for argv in (["--tables", "--out", str(tmp_path / "none")], [str(tmp_path / "no_run")],
+                 [str(tiny_run), "--mu", "-1"], []):  # fmt: skip
+        with pytest.raises(SystemExit):
+            fs.main(argv)
+    assert "does not exist" in capsys.readouterr().err
