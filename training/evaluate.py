@@ -229,11 +229,11 @@ def build_tables(results: list[dict[str, Any]], metric: str) -> tuple[str, list[
         by[(r["train"], r["test"])][r["algo"]].append(float(r[metric].mean()))
         episodes[(r["train"], r["test"])][r["algo"]].append(r[metric])
     blocks = sorted({(k[0], k[1] in FRICTIONS) for k in by},
-                    key=lambda b: (not b[1], _condition_key(b[0])))  # fmt: skip
+                    key=lambda b: (not b[1], condition_sort_key(b[0])))  # fmt: skip
     lines, rows = [], []
     for train, friction_tests in blocks:
         in_block = {k[1] for k in by if k[0] == train and (k[1] in FRICTIONS) == friction_tests}
-        tests = sorted(in_block, key=_condition_key)
+        tests = sorted(in_block, key=condition_sort_key)
         present = {a for t in tests for a in by[(train, t)]}
         algos = [a for a in ALGO_ORDER if a in present] + sorted(present - set(ALGO_ORDER))
         mu_tests = all(t.startswith("mu") for t in tests)
@@ -290,7 +290,8 @@ def _metric_title(metric: str) -> str:
             "fell": "falls per episode"}[metric]  # fmt: skip
 
 
-def _condition_key(c: str) -> tuple[int, float, str]:
+def condition_sort_key(c: str) -> tuple[int, float, str]:
+    """Table order: the thesis's conditions first, then mu<value> grounds by μ."""
     if c in CONDITIONS:
         return (CONDITIONS.index(c), 0.0, c)
     try:
@@ -391,14 +392,15 @@ def plot_learning_curves(
     """Learning curves of `metric` vs env steps (or wall_s) per (algo, train); see plot_curves."""
     groups = defaultdict(list)
     for d in run_dirs:
-        data = load_checkpoint(_checkpoint_of(d))
+        data = load_checkpoint(checkpoint_of(d))
         name = algo_name(data)
         label = f"{ALGO_LABEL.get(name, name)} (train {train_label(data)})"
         groups[label].append(learning_curve(d / "progress.csv", metric, x_key))
     plot_curves(groups, path, metric, x_key)
 
 
-def _checkpoint_of(run: Path) -> Path:
+def checkpoint_of(run: Path) -> Path:
+    """A run directory's last checkpoint (a checkpoint file is taken as it is)."""
     return run if run.is_file() else run / "checkpoints" / "last.pt"
 
 
@@ -414,13 +416,13 @@ def evaluate_runs(
     """Per-episode results of every run on every condition (condition i uses seed + i)."""
     results = []
     for run in runs:
-        data = load_checkpoint(_checkpoint_of(run))
+        data = load_checkpoint(checkpoint_of(run))
         algo, train = algo_name(data), train_label(data)
         if scan == "flat":
             algo = f"{algo}-flat-scan"
         for i, cond in enumerate(conditions):
             r = evaluate_run(
-                _checkpoint_of(run), cond, num_envs, episodes_per_env, seed + i, scan=scan
+                checkpoint_of(run), cond, num_envs, episodes_per_env, seed + i, scan=scan
             )
             results.append({"run": str(run), "algo": algo, "train": train, "test": cond, **r})
             if log:
@@ -474,7 +476,7 @@ def table_legend(num_envs: int | str, episodes_per_env: int | str, seed: int | s
 def main(argv: list[str] | None = None) -> list[dict[str, Any]]:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     p.add_argument("runs", nargs="*", type=Path, help="run directories or checkpoint files")
-    p.add_argument("--conditions", nargs="+", default=list(FRICTIONS), type=_condition_arg,
+    p.add_argument("--conditions", nargs="+", default=list(FRICTIONS), type=condition_arg,
                    help=f"{' | '.join(CONDITIONS)} | mu<value> (a constant μ)")  # fmt: skip
     p.add_argument("--envs", type=int, default=32, help="robots per condition (K)")
     p.add_argument("--episodes-per-env", type=int, default=1)
@@ -528,7 +530,7 @@ def run_or_load_study(
     """
     if not a.runs and not a.tables:
         p.error("give run directories, or --tables to rebuild from the cache")
-    missing = [str(r) for r in a.runs if not _checkpoint_of(r).exists()]
+    missing = [str(r) for r in a.runs if not checkpoint_of(r).exists()]
     if missing:
         p.error(f"no checkpoint for {missing}")
     torch.set_num_threads(1)
@@ -543,7 +545,8 @@ def run_or_load_study(
         p.error(str(exc))
 
 
-def _condition_arg(text: str) -> str:
+def condition_arg(text: str) -> str:
+    """The `--conditions` type: a name of CONDITIONS or mu<value>."""
     if text in CONDITIONS:
         return text
     try:

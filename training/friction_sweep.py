@@ -36,10 +36,10 @@ from training.evaluate import (
     ALGO_LABEL,
     ALGO_ORDER,
     EVAL_SEED,
-    _checkpoint_of,
     add_study_args,
     algo_name,
     build_tables,
+    checkpoint_of,
     ci95,
     constant_mu,
     evaluate_run,
@@ -76,13 +76,13 @@ def sweep(
                          "use the same --envs or another --out")  # fmt: skip
     done = {(r["run"], r["test"]) for r in results}
     for run in runs:
-        data = load_checkpoint(_checkpoint_of(run))
+        data = load_checkpoint(checkpoint_of(run))
         algo, train = algo_name(data), train_label(data)
         for mu in mus:
             test = mu_condition(mu)
             if (str(run), test) in done:
                 continue
-            r = evaluate_run(_checkpoint_of(run), test, num_envs, 1, seed)
+            r = evaluate_run(checkpoint_of(run), test, num_envs, 1, seed)
             results.append({"run": str(run), "algo": algo, "train": train, "test": test, **r})
             ret, fell = r["return"].mean(), r["fell"].mean()
             print(f"{run} μ {mu:<5g} return {ret:6.2f}  falls {fell:.2f}", flush=True)

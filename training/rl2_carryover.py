@@ -32,12 +32,12 @@ from rl2_controller.checkpoint import load_checkpoint
 from training.evaluate import (
     ALGO_LABEL,
     ALGO_ORDER,
-    _checkpoint_of,
-    _condition_arg,
-    _condition_key,
     add_study_args,
     algo_name,
+    checkpoint_of,
     ci95,
+    condition_arg,
+    condition_sort_key,
     evaluate_run,
     run_or_load_study,
 )
@@ -68,12 +68,12 @@ def run_all(
         raise ValueError(f"{cache} was made with other --envs/--episodes: use another --out")
     done = {(i["run"], i["test"]) for i in items}
     for run in runs:
-        data = load_checkpoint(_checkpoint_of(run))
+        data = load_checkpoint(checkpoint_of(run))
         algo = algo_name(data)
         for ground in grounds:
             if (str(run), ground) in done:
                 continue
-            r = evaluate_run(_checkpoint_of(run), ground, num_envs, episodes, seed,
+            r = evaluate_run(checkpoint_of(run), ground, num_envs, episodes, seed,
                              with_episode_index=True)  # fmt: skip
             item = {"run": str(run), "algo": algo, "test": ground, "episodes": episodes}
             item.update({k: [round(float(x), 4) for x in v] for k, v in r.items()})
@@ -95,7 +95,7 @@ def tables(items: list[dict[str, Any]]) -> str:
     cells: dict[tuple[str, str], list[dict]] = defaultdict(list)
     for i in items:
         cells[(i["test"], i["algo"])].append(_arrays(i))
-    grounds = sorted({g for g, _ in cells}, key=_condition_key)
+    grounds = sorted({g for g, _ in cells}, key=condition_sort_key)
     present = {a for _, a in cells}
     algos = [a for a in ALGO_ORDER if a in present] + sorted(present - set(ALGO_ORDER))
     head = ["ground", "algorithm", "seeds"] + [f"episode {k + 1}" for k in range(episodes)]
@@ -126,7 +126,7 @@ def per_run_table(items: list[dict[str, Any]]) -> str:
              "|---|---|---|---|"]  # fmt: skip
     order = {a: n for n, a in enumerate(ALGO_ORDER)}
     for i in sorted(items, key=lambda i: (order.get(i["algo"], 99), i["run"],
-                                          _condition_key(i["test"]))):  # fmt: skip
+                                          condition_sort_key(i["test"]))):  # fmt: skip
         s = _arrays(i)
         first, later = s["fell"][s["episode_index"] == 0], s["fell"][s["episode_index"] > 0]
         lines.append(f"| {Path(i['run']).name} | {i['test']} | {later_episode_gain(s):+.2f} | "
@@ -152,7 +152,7 @@ def write_outputs(items: list[dict[str, Any]], out: Path, seed: int) -> str:
 def main(argv: list[str] | None = None) -> list[dict[str, Any]]:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     add_study_args(p, Path("docs/results/rl2_carryover"))
-    p.add_argument("--grounds", nargs="+", type=_condition_arg, default=list(DEFAULT_GROUNDS))
+    p.add_argument("--grounds", nargs="+", type=condition_arg, default=list(DEFAULT_GROUNDS))
     p.add_argument("--episodes", type=int, default=DEFAULT_EPISODES, help="per robot (>= 2)")
     a = p.parse_args(argv)
     if a.episodes < 2:
