@@ -89,16 +89,24 @@ def train_label(data: dict) -> str:
     return kind if kind != "flat" else data["metadata"]["train_friction"]
 
 
+MU_PREFIX = "mu"  # "mu0.06": a constant-friction test ground
+
+
+def mu_condition(mu: float) -> str:
+    """The test-condition name of a constant-μ ground."""
+    return f"{MU_PREFIX}{mu:g}"
+
+
 def constant_mu(condition: str) -> float | None:
     """μ of a "mu<value>" test condition, e.g. "mu0.06"; None for any other condition name.
 
     One MuJoCo coefficient (static = dynamic) for the whole episode: the grounds between the
     thesis's FI values that `friction_sweep.py` probes. "mu0.1" is the same ground as FI 0.1.
     """
-    if not condition.startswith("mu"):
+    if not condition.startswith(MU_PREFIX):
         return None
     try:
-        mu = float(condition[2:])
+        mu = float(condition[len(MU_PREFIX) :])
     except ValueError:
         mu = float("nan")
     if not 0.0 <= mu <= 10.0:
@@ -236,7 +244,7 @@ def build_tables(results: list[dict[str, Any]], metric: str) -> tuple[str, list[
         tests = sorted(in_block, key=condition_sort_key)
         present = {a for t in tests for a in by[(train, t)]}
         algos = [a for a in ALGO_ORDER if a in present] + sorted(present - set(ALGO_ORDER))
-        mu_tests = all(t.startswith("mu") for t in tests)
+        mu_tests = all(constant_mu(t) is not None for t in tests)
         header = ["μ" if mu_tests else "FI" if friction_tests else "terrain"]
         for a in algos:
             header.append(ALGO_LABEL.get(a, a))

@@ -43,6 +43,7 @@ from training.evaluate import (
     ci95,
     constant_mu,
     evaluate_run,
+    mu_condition,
     results_from_json,
     results_to_json,
     run_or_load_study,
@@ -55,10 +56,6 @@ THESIS_TABLE_OF_TRAIN = {"0.1": "4.3", "RR": "4.6", "RI": "4.7"}
 # The thesis's FI 0.1 / 0.5 / 1.0 if its contacts multiplied them by the robot's 0.8 / 0.6
 # (MuJoCo's single coefficient = the smaller product, 0.6 * FI).
 MULTIPLY_READING_MU = {"0.1": 0.06, "0.5": 0.3, "1.0": 0.6}
-
-
-def mu_condition(mu: float) -> str:
-    return f"mu{mu:g}"
 
 
 def sweep(
