@@ -17,7 +17,13 @@ committed summaries alone, so anyone can regenerate the published tables.
     python training/campaign.py --tables              # tables and plots only, no training
 
 Ctrl-C, a SIGTERM to the driver (`kill`) or the --stop-after-minutes deadline stops the training
-process, which saves a checkpoint; the next invocation resumes it.
+process, which saves a checkpoint; the next invocation resumes it. `runs/` is scratch that does not
+leave the machine; to go on elsewhere (a fresh clone, another cluster node), `--park` copies each
+stopped run's checkpoint and learning curve to results/in_progress/<run>/ (~1 MB a run, to
+commit), and the driver resumes from there when runs/<run>/ is missing. A finished run's summary
+replaces its parked copy.
+
+    python training/campaign.py --park                # after a stop: carry the runs elsewhere
 """
 
 from __future__ import annotations
@@ -25,6 +31,7 @@ from __future__ import annotations
 import argparse
 import csv
 import json
+import shutil
 import signal
 import subprocess
 import sys
@@ -54,6 +61,9 @@ CURVE_COLUMNS = (
     "lin_vel_error_m_s",
     "fall_rate",
 )
+# What a stopped run needs to go on elsewhere: the checkpoint (model, optimizer, counters, GRU
+# state, RNG) and the learning curve so far, which summarize() publishes. Not the snapshots or tb/.
+PARKED_FILES = ("checkpoints/last.pt", "progress.csv", "commands.txt")
 RESET_SUFFIX = "-reset"  # algorithm name suffix: GRU state reset at every episode (no RL²)
 
 
@@ -198,7 +208,11 @@ def thesis_table_md(table: str, algos: tuple[str, ...], tests: tuple[str, ...]) 
 
 
 class Campaign:
-    """Plans, trains, evaluates, tabulates; `runs_dir` is scratch, `results_dir` is committed."""
+    """Plans, trains, evaluates, tabulates; `runs_dir` is scratch, the other dirs are committed.
+
+    `parked_dir` (default: `in_progress/` beside `results_dir`) holds stopped runs carried over
+    from another machine.
+    """
 
     def __init__(
         self,
@@ -206,9 +220,11 @@ class Campaign:
         runs_dir: Path = REPO / "runs",
         results_dir: Path = REPO / "results" / "campaign",
         tables_dir: Path = REPO / "docs" / "results",
+        parked_dir: Path | None = None,
     ) -> None:
         self.experiments = experiments
         self.runs_dir, self.results_dir, self.tables_dir = runs_dir, results_dir, tables_dir
+        self.parked_dir = parked_dir or results_dir.parent / "in_progress"
 
     # ------------------------------------------------------------------ state of one run
     def summary_dir(self, spec: RunSpec) -> Path:
@@ -228,7 +244,7 @@ class Campaign:
         done = self.evaluated(spec, eval_envs)
         if set(test) <= done and (self.summary_dir(spec) / "summary.json").exists():
             return "done"
-        ckpt = self.runs_dir / spec.name / "checkpoints" / "last.pt"
+        ckpt = self.checkpoint(spec)
         if not ckpt.exists():
             if done:
                 raise RuntimeError(
@@ -242,6 +258,41 @@ class Campaign:
         c = data["counters"]
         spent = c["env_steps"] >= spec.steps or c["wall_s"] / 60.0 >= spec.max_minutes
         return "evaluate" if spent else "resume"
+
+    def checkpoint(self, spec: RunSpec) -> Path:
+        """runs/<run>/'s checkpoint, or the parked one if runs/<run>/ has none."""
+        local = self.runs_dir / spec.name / PARKED_FILES[0]
+        parked = self.parked_dir / spec.name / PARKED_FILES[0]
+        return parked if parked.exists() and not local.exists() else local
+
+    def park(self, spec: RunSpec) -> Path | None:
+        """Copy a stopped run to the parked dir; None if runs/<run>/ holds no checkpoint."""
+        src, dst = self.runs_dir / spec.name, self.parked_dir / spec.name
+        ckpt = src / PARKED_FILES[0]
+        if not ckpt.exists():
+            return None
+        data = load_checkpoint(ckpt)
+        self._check_matches(spec, data, ckpt)
+        shutil.rmtree(dst, ignore_errors=True)
+        _copy_run(src, dst)
+        # A hard kill can leave curve rows after the last save; the resumed run repeats them.
+        _trim_curve(dst / "progress.csv", data["counters"]["iteration"])
+        return dst
+
+    def park_stopped(self, only: list[str] | None = None) -> list[Path]:
+        """Park every run of the plan that is stopped (resume or evaluate) in runs/."""
+        return [
+            d
+            for _, spec, state in self.plan(only)
+            if state in ("resume", "evaluate") and (d := self.park(spec)) is not None
+        ]
+
+    def _unpark(self, spec: RunSpec) -> None:
+        """Copy a parked run into runs/<run>/ if that has no checkpoint, to go on from there."""
+        src, dst = self.parked_dir / spec.name, self.runs_dir / spec.name
+        if self.checkpoint(spec).is_relative_to(self.parked_dir):
+            print(f"[campaign] restore {spec.name} from {src}", flush=True)
+            _copy_run(src, dst)
 
     @staticmethod
     def _check_matches(spec: RunSpec, data: dict, ckpt: Path) -> None:
@@ -388,6 +439,7 @@ class Campaign:
             if state == "done":
                 continue
             test = self.tests_of(spec)
+            self._unpark(spec)
             if state in ("start", "resume"):
                 if max_runs is not None and trained >= max_runs:
                     continue  # finished runs further down still get evaluated
@@ -395,10 +447,12 @@ class Campaign:
                     break
                 trained += 1
                 if not self.train(spec, resume=state == "resume", deadline=deadline):
+                    print("[campaign] to go on on another machine: campaign.py --park, commit")
                     break
                 if self.status(spec, test, exp.eval_envs) != "evaluate":
                     raise RuntimeError(f"{spec.name}: train.py ended before the budget was spent")
             self.summarize(spec, test, exp.eval_envs)
+            shutil.rmtree(self.parked_dir / spec.name, ignore_errors=True)  # summary replaces it
             finished.append(spec.name)
         return finished
 
@@ -457,6 +511,28 @@ class Campaign:
         )
 
 
+def _copy_run(src: Path, dst: Path) -> None:
+    for rel in PARKED_FILES:
+        if (src / rel).exists():
+            (dst / rel).parent.mkdir(parents=True, exist_ok=True)
+            shutil.copy2(src / rel, dst / rel)
+
+
+def _trim_curve(path: Path, last_iteration: int) -> None:
+    """Drop progress.csv rows logged after the checkpoint's iteration."""
+    if not path.exists():
+        return
+    with path.open(newline="") as f:
+        reader = csv.DictReader(f)
+        fields, rows = reader.fieldnames, list(reader)
+    kept = [r for r in rows if int(r["iteration"]) <= last_iteration]
+    if len(kept) < len(rows):
+        with path.open("w", newline="") as f:
+            w = csv.DictWriter(f, fieldnames=fields)
+            w.writeheader()
+            w.writerows(kept)
+
+
 class Terminated(KeyboardInterrupt):
     """SIGTERM to the driver (`kill`, a batch scheduler, a session's end): stop like Ctrl-C.
 
@@ -487,16 +563,31 @@ def main(argv: list[str] | None = None) -> int:
     )
     p.add_argument("--list", action="store_true", help="print the plan and exit")
     p.add_argument("--tables", action="store_true", help="only rebuild tables and plots")
+    p.add_argument(
+        "--park",
+        action="store_true",
+        help="copy stopped runs to results/in_progress/ (to commit) and exit",
+    )
     p.add_argument("--runs-dir", type=Path, default=REPO / "runs")
     p.add_argument("--results-dir", type=Path, default=REPO / "results" / "campaign")
     p.add_argument("--tables-dir", type=Path, default=REPO / "docs" / "results")
+    p.add_argument(
+        "--parked-dir", type=Path, default=None, help="default: in_progress/ beside --results-dir"
+    )
     a = p.parse_args(argv)
     old_handler = signal.signal(signal.SIGTERM, _raise_terminated)
     try:
-        campaign = Campaign(load_campaign(a.config), a.runs_dir, a.results_dir, a.tables_dir)
+        campaign = Campaign(
+            load_campaign(a.config), a.runs_dir, a.results_dir, a.tables_dir, a.parked_dir
+        )
         if a.list:
             for exp, spec, state in campaign.plan(a.only):
-                print(f"{exp.name:>14}  {spec.name:<40} {state}")
+                parked = campaign.checkpoint(spec).is_relative_to(campaign.parked_dir)
+                print(f"{exp.name:>14}  {spec.name:<40} {state}{' (parked)' if parked else ''}")
+            return 0
+        if a.park:
+            for path in campaign.park_stopped(a.only):
+                print(f"[campaign] parked {path}")
             return 0
         if not a.tables:
             campaign.run(a.only, a.max_runs, a.stop_after_minutes)

@@ -72,18 +72,57 @@ def test_a_changed_evaluation_size_re_evaluates_finished_runs(tmp_path):
     assert summary["eval_envs"] == 3 and summary["iterations"] == 2
 
 
-def test_campaign_resumes_a_partial_run_to_its_budget(tmp_path):
+def _partial_concat_run(tmp_path, iterations=1):
+    """A campaign whose one run (3 iterations) was stopped after `iterations`."""
     c = _campaign(tmp_path, algos=("ppo-rnn-concat",), steps=3 * PER_ITERATION)
     (spec,) = c.experiments[0].runs
     cfg = tmp_path / "tiny.yaml"
     cfg.write_text(yaml.safe_dump(TINY_TRAIN))
     train.main(["--algo", "ppo-rnn-concat", "--friction", "RR", "--seed", "0", "--config",
-                str(cfg), "--iterations", "1", "--out", str(tmp_path / "runs" / spec.name),
-                "--no-progress"])  # fmt: skip
+                str(cfg), "--iterations", str(iterations), "--out",
+                str(tmp_path / "runs" / spec.name), "--no-progress"])  # fmt: skip
+    return c, spec
+
+
+def test_campaign_resumes_a_partial_run_to_its_budget(tmp_path):
+    c, spec = _partial_concat_run(tmp_path)
     assert [state for _, _, state in c.plan()] == ["resume"]
     c.run()
     summary = json.loads((tmp_path / "results" / spec.name / "summary.json").read_text())
     assert summary["iterations"] == 3
+
+
+def test_a_parked_run_resumes_on_a_machine_without_its_run_directory(tmp_path):
+    import shutil
+
+    c, spec = _partial_concat_run(tmp_path, iterations=2)
+    curve = tmp_path / "runs" / spec.name / "progress.csv"
+    # A row logged after the last save (hard kill): parking must not carry it over.
+    rows = curve.read_text().splitlines()
+    curve.write_text("\n".join([*rows, rows[-1].replace("2,", "3,", 1)]) + "\n")
+    (parked,) = c.park_stopped()
+    assert parked == tmp_path / "in_progress" / spec.name
+    parked_rows = (parked / "progress.csv").read_text().splitlines()
+    assert [r.split(",")[0] for r in parked_rows[1:]] == ["1", "2"]
+    shutil.rmtree(tmp_path / "runs")  # the fresh clone: only committed files
+    assert [state for _, _, state in c.plan()] == ["resume"]
+    assert c.checkpoint(spec) == parked / "checkpoints" / "last.pt"
+    assert c.run() == [spec.name]
+    summary = json.loads((tmp_path / "results" / spec.name / "summary.json").read_text())
+    assert summary["iterations"] == 3 and summary["env_steps"] == 3 * PER_ITERATION
+    curve_rows = (tmp_path / "results" / spec.name / "curve.csv").read_text().splitlines()
+    assert [r.split(",")[0] for r in curve_rows[1:]] == ["1", "2", "3"]  # one row per iteration
+    assert "--resume" in (tmp_path / "runs" / f"{spec.name}.log").read_text()  # not restarted
+    assert not parked.exists()  # the summary replaced the parked copy
+    assert c.park_stopped() == []  # nothing stopped any more
+
+
+def test_parking_refuses_a_run_directory_holding_another_run(tmp_path):
+    c, spec = _partial_concat_run(tmp_path)
+    other = dataclasses.replace(spec, seed=1)
+    (tmp_path / "runs" / spec.name).rename(tmp_path / "runs" / other.name)
+    with pytest.raises(RuntimeError, match="move that run directory away"):
+        c.park(other)
 
 
 def test_campaign_refuses_a_run_directory_holding_another_run(tmp_path):
