@@ -261,14 +261,14 @@ class Campaign:
 
     def checkpoint(self, spec: RunSpec) -> Path:
         """runs/<run>/'s checkpoint, or the parked one if runs/<run>/ has none."""
-        local = self.runs_dir / spec.name / PARKED_FILES[0]
-        parked = self.parked_dir / spec.name / PARKED_FILES[0]
+        local = evaluate.checkpoint_of(self.runs_dir / spec.name)
+        parked = evaluate.checkpoint_of(self.parked_dir / spec.name)
         return parked if parked.exists() and not local.exists() else local
 
     def park(self, spec: RunSpec) -> Path | None:
         """Copy a stopped run to the parked dir; None if runs/<run>/ holds no checkpoint."""
         src, dst = self.runs_dir / spec.name, self.parked_dir / spec.name
-        ckpt = src / PARKED_FILES[0]
+        ckpt = evaluate.checkpoint_of(src)
         if not ckpt.exists():
             return None
         data = load_checkpoint(ckpt)
@@ -360,7 +360,7 @@ class Campaign:
     def summarize(self, spec: RunSpec, test: tuple[str, ...], eval_envs: int) -> None:
         """Evaluate the conditions not yet evaluated and (re)write the run's committed summary."""
         run_dir = self.runs_dir / spec.name
-        data = load_checkpoint(run_dir / "checkpoints" / "last.pt")
+        data = load_checkpoint(evaluate.checkpoint_of(run_dir))
         out = self.summary_dir(spec)
         out.mkdir(parents=True, exist_ok=True)
         old = self._episodes(spec, eval_envs)
