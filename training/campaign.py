@@ -24,6 +24,12 @@ commit), and the driver resumes from there when runs/<run>/ is missing. A finish
 replaces its parked copy.
 
     python training/campaign.py --park                # after a stop: carry the runs elsewhere
+
+An experiment can continue another one with a larger budget (`continues:`, e.g. FI 0.1 trained
+2.5x longer, as the thesis did): its runs resume the other experiment's finished runs, whose
+final checkpoint is kept for that purpose in results/campaign/<run>/final/, instead of training
+the first part again. The schedules depend on samples seen, not on the budget, so a continued run
+is the same as one started with the larger budget.
 """
 
 from __future__ import annotations
@@ -78,12 +84,16 @@ class RunSpec:
     steps: int
     max_minutes: float
     config: dict[str, Any] = field(default_factory=dict, compare=False, hash=False)
+    tag: str = ""  # run-name part of an experiment that trains a condition again (e.g. "long")
+    # The finished run of a shorter experiment that this one goes on from (`continues:`).
+    base: RunSpec | None = field(default=None, compare=False, hash=False)
 
     @property
     def name(self) -> str:
         friction = self.train.lower() if self.train in ("RR", "RI") else f"fi{self.train}"
         ground = "" if self.terrain == "flat" else f"_{self.terrain}"
-        return f"{self.algo.replace('-', '_')}_{friction}{ground}_s{self.seed}"
+        tag = f"_{self.tag}" if self.tag else ""
+        return f"{self.algo.replace('-', '_')}_{friction}{ground}{tag}_s{self.seed}"
 
     @property
     def train_label(self) -> str:
@@ -151,8 +161,10 @@ def load_campaign(path: Path = DEFAULT_CONFIG) -> list[Experiment]:
         "eval_envs",
         "test",
         "config",
+        "continues",
+        "run_tag",
     }
-    experiments = []
+    experiments: list[Experiment] = []
     for raw in data.get("experiments") or []:
         e = {**defaults, **raw}
         if set(e) - known:
@@ -169,6 +181,7 @@ def load_campaign(path: Path = DEFAULT_CONFIG) -> list[Experiment]:
         for algo in e["algos"]:
             if algo.removesuffix(RESET_SUFFIX) not in evaluate.ALGO_LABEL:
                 raise ValueError(f"{path}: {e['name']}: unknown algorithm {algo!r}")
+        bases = _bases(path, e, experiments, train, terrain)
         runs = tuple(
             RunSpec(
                 algo,
@@ -178,6 +191,8 @@ def load_campaign(path: Path = DEFAULT_CONFIG) -> list[Experiment]:
                 int(e["steps"]),
                 float(e["max_minutes"]),
                 e.get("config") or {},
+                str(e.get("run_tag", "")),
+                bases.get((algo, int(seed))),
             )
             for seed in e["seeds"]
             for algo in e["algos"]
@@ -188,15 +203,41 @@ def load_campaign(path: Path = DEFAULT_CONFIG) -> list[Experiment]:
     return experiments
 
 
+def _bases(
+    path: Path, e: dict, earlier: list[Experiment], train: str, terrain: str
+) -> dict[tuple[str, int], RunSpec]:
+    """(algo, seed) -> the run of the experiment that `e` continues; {} if it continues none."""
+    if "continues" not in e:
+        return {}
+    name = e["name"]
+    base = next((x for x in earlier if x.name == e["continues"]), None)
+    if base is None:
+        raise ValueError(f"{path}: {name}: continues {e['continues']!r}, no earlier experiment")
+    first = base.runs[0]
+    if (first.train, first.terrain) != (train, terrain):
+        raise ValueError(f"{path}: {name}: must train on what {base.name} trains on")
+    if not e.get("run_tag"):
+        raise ValueError(
+            f"{path}: {name}: needs a run_tag to name its runs apart from {base.name}'s"
+        )
+    if int(e["steps"]) <= first.steps:
+        raise ValueError(f"{path}: {name}: steps must exceed {base.name}'s {first.steps}")
+    if (e.get("config") or {}) != first.config:
+        raise ValueError(f"{path}: {name}: config must equal {base.name}'s, which it resumes")
+    return {(s.algo, s.seed): s for s in base.runs}
+
+
 def thesis_table_md(table: str, algos: tuple[str, ...], tests: tuple[str, ...]) -> str:
     """The thesis's numbers for the same rows and algorithms, as a Markdown table ('' if none)."""
-    data = (yaml.safe_load(THESIS_TABLES.read_text()) or {}).get(table)
+    facts = yaml.safe_load(THESIS_TABLES.read_text()) or {}
+    data = facts.get(table)
     if not data:
         return ""
     cols = [a for a in evaluate.ALGO_ORDER if a in algos and a in data]
     first = "FI" if all(t in FRICTIONS for t in tests) else "terrain"
+    minutes = facts["minutes_per_seed"][table]
     lines = [
-        f"**Thesis, Table {table}** (10 seeds, ~40 min per seed on an RTX 4090)\n",
+        f"**Thesis, Table {table}** (10 seeds, ~{minutes} min per seed on an RTX 4090)\n",
         "| " + " | ".join([first, *(evaluate.ALGO_LABEL[a] for a in cols)]) + " |",
         "|" + "---|" * (len(cols) + 1),
     ]
@@ -211,7 +252,8 @@ class Campaign:
     """Plans, trains, evaluates, tabulates; `runs_dir` is scratch, the other dirs are committed.
 
     `parked_dir` (default: `in_progress/` beside `results_dir`) holds stopped runs carried over
-    from another machine.
+    from another machine; `results_dir/<run>/final/` the finished runs that another experiment
+    continues.
     """
 
     def __init__(
@@ -225,10 +267,15 @@ class Campaign:
         self.experiments = experiments
         self.runs_dir, self.results_dir, self.tables_dir = runs_dir, results_dir, tables_dir
         self.parked_dir = parked_dir or results_dir.parent / "in_progress"
+        self.continued = {s.base.name for e in experiments for s in e.runs if s.base is not None}
 
     # ------------------------------------------------------------------ state of one run
     def summary_dir(self, spec: RunSpec) -> Path:
         return self.results_dir / spec.name
+
+    def final_dir(self, spec: RunSpec) -> Path:
+        """Where a finished run that another experiment continues keeps its last checkpoint."""
+        return self.summary_dir(spec) / "final"
 
     def _episodes(self, spec: RunSpec, eval_envs: int) -> list[dict]:
         """Committed per-condition episodes taken with `eval_envs` robots; others are stale."""
@@ -260,10 +307,27 @@ class Campaign:
         return "evaluate" if spent else "resume"
 
     def checkpoint(self, spec: RunSpec) -> Path:
-        """runs/<run>/'s checkpoint, or the parked one if runs/<run>/ has none."""
+        """runs/<run>/'s checkpoint, else the parked one, else the continued run's final one.
+
+        runs/<run>/'s (missing) path when none of them exists.
+        """
         local = evaluate.checkpoint_of(self.runs_dir / spec.name)
-        parked = evaluate.checkpoint_of(self.parked_dir / spec.name)
-        return parked if parked.exists() and not local.exists() else local
+        others = [self.parked_dir / spec.name]
+        if spec.base is not None:
+            others.append(self.final_dir(spec.base))
+        for ckpt in [evaluate.checkpoint_of(d) for d in others]:
+            if ckpt.exists() and not local.exists():
+                return ckpt
+        return local
+
+    def source(self, spec: RunSpec) -> str:
+        """'' if the run trains in runs/<run>/, else where its checkpoint comes from."""
+        ckpt = self.checkpoint(spec)
+        if ckpt.is_relative_to(self.parked_dir):
+            return "parked"
+        if spec.base is not None and ckpt.is_relative_to(self.final_dir(spec.base)):
+            return f"from {spec.base.name}"
+        return ""
 
     def park(self, spec: RunSpec) -> Path | None:
         """Copy a stopped run to the parked dir; None if runs/<run>/ holds no checkpoint."""
@@ -280,19 +344,50 @@ class Campaign:
         return dst
 
     def park_stopped(self, only: list[str] | None = None) -> list[Path]:
-        """Park every run of the plan that is stopped (resume or evaluate) in runs/."""
-        return [
-            d
-            for _, spec, state in self.plan(only)
-            if state in ("resume", "evaluate") and (d := self.park(spec)) is not None
-        ]
+        """Park the plan's stopped runs; keep the final checkpoint of finished continued ones."""
+        out = []
+        for _, spec, state in self.plan(only):
+            if state in ("resume", "evaluate"):
+                d = self.park(spec)
+            elif state == "done" and spec.name in self.continued:
+                d = self.keep_final(spec)
+            else:
+                d = None
+            if d is not None:
+                out.append(d)
+        return out
+
+    def keep_final(self, spec: RunSpec) -> Path | None:
+        """Copy a finished run's checkpoint and curve to final_dir.
+
+        None if they are there already or runs/<run>/ has no checkpoint at the budget.
+        """
+        src, dst = self.runs_dir / spec.name, self.final_dir(spec)
+        ckpt = evaluate.checkpoint_of(src)
+        if evaluate.checkpoint_of(dst).exists() or not ckpt.exists():
+            return None
+        data = load_checkpoint(ckpt)
+        self._check_matches(spec, data, ckpt)
+        if data["counters"]["env_steps"] < spec.steps:
+            return None
+        _copy_run(src, dst)
+        _trim_curve(dst / "progress.csv", data["counters"]["iteration"])
+        return dst
 
     def _unpark(self, spec: RunSpec) -> None:
-        """Copy a parked run into runs/<run>/ if that has no checkpoint, to go on from there."""
-        src, dst = self.parked_dir / spec.name, self.runs_dir / spec.name
-        if self.checkpoint(spec).is_relative_to(self.parked_dir):
-            print(f"[campaign] restore {spec.name} from {src}", flush=True)
-            _copy_run(src, dst)
+        """Fill an empty runs/<run>/ from its parked copy or the continued run's final one."""
+        src, dst = self.checkpoint(spec).parent.parent, self.runs_dir / spec.name
+        if src == dst:
+            return
+        print(f"[campaign] restore {spec.name} from {src}", flush=True)
+        _copy_run(src, dst)
+        if spec.base is not None and src == self.final_dir(spec.base):
+            iteration = load_checkpoint(self.checkpoint(spec))["counters"]["iteration"]
+            with (dst / "commands.txt").open("a") as f:
+                f.write(
+                    f"# continued from {spec.base.name} at iteration {iteration}: "
+                    f"train.py --resume runs/{spec.name} --steps {spec.steps}\n"
+                )
 
     @staticmethod
     def _check_matches(spec: RunSpec, data: dict, ckpt: Path) -> None:
@@ -435,10 +530,11 @@ class Campaign:
             None if stop_after_minutes is None else time.monotonic() + 60 * stop_after_minutes
         )
         trained, finished = 0, []
-        for exp, spec, state in self.plan(only):
+        for exp, spec, _ in self.plan(only):
+            test = self.tests_of(spec)
+            state = self.status(spec, test, exp.eval_envs)  # its base may have just finished
             if state == "done":
                 continue
-            test = self.tests_of(spec)
             self._unpark(spec)
             if state in ("start", "resume"):
                 if max_runs is not None and trained >= max_runs:
@@ -453,6 +549,8 @@ class Campaign:
                     raise RuntimeError(f"{spec.name}: train.py ended before the budget was spent")
             self.summarize(spec, test, exp.eval_envs)
             shutil.rmtree(self.parked_dir / spec.name, ignore_errors=True)  # summary replaces it
+            if spec.name in self.continued:
+                self.keep_final(spec)
             finished.append(spec.name)
         return finished
 
@@ -566,7 +664,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument(
         "--park",
         action="store_true",
-        help="copy stopped runs to results/in_progress/ (to commit) and exit",
+        help="copy stopped runs to results/in_progress/ and the final checkpoints of continued"
+        " runs to results/campaign/<run>/final/ (to commit), and exit",
     )
     p.add_argument("--runs-dir", type=Path, default=REPO / "runs")
     p.add_argument("--results-dir", type=Path, default=REPO / "results" / "campaign")
@@ -582,8 +681,8 @@ def main(argv: list[str] | None = None) -> int:
         )
         if a.list:
             for exp, spec, state in campaign.plan(a.only):
-                parked = campaign.checkpoint(spec).is_relative_to(campaign.parked_dir)
-                print(f"{exp.name:>14}  {spec.name:<40} {state}{' (parked)' if parked else ''}")
+                source = campaign.source(spec) if state != "done" else ""
+                print(f"{exp.name:>14}  {spec.name:<40} {state}{f' ({source})' if source else ''}")
             return 0
         if a.park:
             for path in campaign.park_stopped(a.only):

@@ -136,6 +136,87 @@ def test_campaign_refuses_a_run_directory_holding_another_run(tmp_path):
         c.plan()
 
 
+def _continued_campaign(tmp_path, long_seeds=(0,)):
+    """tiny (2 iterations, seed 0) and tiny_long, which continues it to 3 iterations."""
+    cfg = {
+        "defaults": {"steps": 2 * PER_ITERATION, "max_minutes": 10.0, "eval_envs": 2,
+                     "test": ["1.0"], "config": TINY_TRAIN, "train": "RR", "algos": ["ppo"]},
+        "experiments": [
+            {"name": "tiny", "thesis_table": "4.3", "seeds": [0]},
+            {"name": "tiny_long", "thesis_table": "4.3", "seeds": list(long_seeds),
+             "continues": "tiny", "run_tag": "long", "steps": 3 * PER_ITERATION},
+        ],
+    }  # fmt: skip
+    path = tmp_path / "campaign.yaml"
+    path.write_text(yaml.safe_dump(cfg))
+    return Campaign(
+        load_campaign(path), tmp_path / "runs", tmp_path / "results", tmp_path / "docs"
+    )
+
+
+def test_a_continuing_experiment_resumes_the_shorter_runs_final_checkpoint(tmp_path):
+    import shutil
+
+    c = _continued_campaign(tmp_path, long_seeds=(0, 1))
+    assert [s.name for _, s, _ in c.plan()] == ["ppo_rr_s0", "ppo_rr_long_s0", "ppo_rr_long_s1"]
+    assert c.run(only=["tiny"]) == ["ppo_rr_s0"]
+    final = tmp_path / "results" / "ppo_rr_s0" / "final"
+    assert (final / "checkpoints" / "last.pt").is_file()  # kept: tiny_long continues it
+    shutil.rmtree(tmp_path / "runs")  # a fresh clone: only committed files
+    (long_s0, long_s1) = c.experiments[1].runs
+    assert c.source(long_s0) == "from ppo_rr_s0" and c.source(long_s1) == ""  # s1: no base
+    assert [state for _, _, state in c.plan(["tiny_long"])] == ["resume", "start"]
+    assert c.run(only=["tiny_long"]) == ["ppo_rr_long_s0", "ppo_rr_long_s1"]
+    log = (tmp_path / "runs" / "ppo_rr_long_s0.log").read_text()
+    assert "--resume" in log and "--seed" not in log  # went on from iteration 2, no restart
+    summary = json.loads((tmp_path / "results" / "ppo_rr_long_s0" / "summary.json").read_text())
+    assert summary["iterations"] == 3 and summary["env_steps"] == 3 * PER_ITERATION
+    assert "continued from ppo_rr_s0 at iteration 2" in summary["command"]
+    curve = (tmp_path / "results" / "ppo_rr_long_s0" / "curve.csv").read_text().splitlines()
+    assert [r.split(",")[0] for r in curve[1:]] == ["1", "2", "3"]  # the base's rows included
+    assert (
+        json.loads((tmp_path / "results" / "ppo_rr_long_s1" / "summary.json").read_text())[
+            "iterations"
+        ]
+        == 3
+    )  # trained from the start
+    assert not (tmp_path / "results" / "ppo_rr_long_s0" / "final").exists()  # nobody continues it
+    table = next(p for p in c.tables() if p.parent.name == "tiny_long").read_text()
+    assert "~120 min per seed" in table  # the thesis's FI 0.1 wall-clock, not the 40 min of RR
+
+
+def test_parking_keeps_the_final_checkpoint_of_a_finished_run_that_is_continued(tmp_path):
+    import shutil
+
+    c = _continued_campaign(tmp_path)
+    c.run(only=["tiny"])
+    final = tmp_path / "results" / "ppo_rr_s0" / "final"
+    shutil.rmtree(final)  # e.g. summarized before its continuation was planned
+    assert c.park_stopped() == [final]
+    assert (final / "checkpoints" / "last.pt").is_file() and (final / "progress.csv").is_file()
+    assert c.park_stopped() == []  # kept once
+
+
+@pytest.mark.parametrize(
+    ("change", "message"),
+    [
+        ({"continues": "nothing"}, "no earlier experiment"),
+        ({"run_tag": ""}, "needs a run_tag"),
+        ({"steps": 2}, "steps must exceed"),
+        ({"train": "RI"}, "must train on what"),
+        ({"config": {"env": {"nthread": 2}}}, "config must equal"),
+    ],
+)
+def test_bad_continuations_are_refused_with_the_reason(tmp_path, change, message):
+    base = {"name": "a", "train": "RR", "algos": ["ppo"], "seeds": [0], "steps": 2,
+            "max_minutes": 1, "eval_envs": 1, "test": ["RR"]}  # fmt: skip
+    path = tmp_path / "c.yaml"
+    cont = {**base, "name": "b", "continues": "a", "run_tag": "long", "steps": 4, **change}
+    path.write_text(yaml.safe_dump({"experiments": [base, cont]}))
+    with pytest.raises(ValueError, match=message):
+        load_campaign(path)
+
+
 def test_shipped_campaign_names_match_the_shipped_runs_and_share_the_rl2_runs():
     experiments = {e.name: e for e in load_campaign(DEFAULT_CONFIG)}
     rr = experiments["rr"]
@@ -147,6 +228,9 @@ def test_shipped_campaign_names_match_the_shipped_runs_and_share_the_rl2_runs():
     assert "ppo_rnn_concat_rr_s0" in ablation and "ppo_rnn_concat_reset_rr_s0" in ablation
     mixed = experiments["mixed"]
     assert mixed.test[0] == "mixed" and mixed.runs[0].name == "ppo_fi1.0_mixed_s0"
+    long, fi01 = experiments["fi0.1_long"], experiments["fi0.1"]
+    assert long.runs[0].steps == round(2.5 * fi01.runs[0].steps)  # the thesis's 250k vs 100k
+    assert {s.base.name for s in long.runs} == {s.name for s in fi01.runs}
 
 
 @pytest.mark.parametrize(

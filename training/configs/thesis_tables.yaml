@@ -1,7 +1,12 @@
 # The thesis's evaluation tables (total reward per episode, mean ± 95 % CI over 10 seeds, each
-# seed trained ~40 min on an RTX 4090), transcribed from ../shared/seed/ for side-by-side
+# seed trained on an RTX 4090 with 4096 envs), transcribed from ../shared/seed/ for side-by-side
 # comparison in docs/results/. '*' in the thesis (equivalent to the best) is not transcribed.
 # Keys: thesis table -> algorithm -> test condition -> [mean, ci95].
+#
+# Wall-clock per seed as the thesis states it for each table (§4.1-4.2). FI 0.1 trained for
+# 250k timesteps instead of the 100k of the other flat cases ("convergence took considerably
+# longer"), the mixed terrain for up to 1M.
+minutes_per_seed: {"4.3": 120, "4.6": 40, "4.7": 40, "4.8": 960}
 "4.3":  # train FI 0.1
   ppo:            {"0.0": [0.05, 0.22], "0.1": [7.03, 1.06], "0.5": [3.52, 0.60], "1.0": [2.08, 0.53], RR: [2.93, 0.48], RI: [2.88, 0.50]}
   ppo-rnn-concat: {"0.0": [0.65, 0.53], "0.1": [22.33, 0.22], "0.5": [4.38, 1.73], "1.0": [1.90, 1.44], RR: [4.26, 1.43], RI: [3.71, 1.47]}
