@@ -236,8 +236,9 @@ def thesis_table_md(table: str, algos: tuple[str, ...], tests: tuple[str, ...]) 
     cols = [a for a in evaluate.ALGO_ORDER if a in algos and a in data]
     first = "FI" if all(t in FRICTIONS for t in tests) else "terrain"
     minutes = facts["minutes_per_seed"][table]
+    per_seed = f"~{minutes} min" if minutes < 180 else f"~{minutes / 60:.0f} h"
     lines = [
-        f"**Thesis, Table {table}** (10 seeds, ~{minutes} min per seed on an RTX 4090)\n",
+        f"**Thesis, Table {table}** (10 seeds, {per_seed} per seed on an RTX 4090)\n",
         "| " + " | ".join([first, *(evaluate.ALGO_LABEL[a] for a in cols)]) + " |",
         "|" + "---|" * (len(cols) + 1),
     ]
