@@ -288,7 +288,9 @@ class Campaign:
         return {r["test"] for r in self._episodes(spec, eval_envs)}
 
     def status(self, spec: RunSpec, test: tuple[str, ...], eval_envs: int) -> str:
-        """'done', 'evaluate' (budget spent), 'resume' (checkpoint below budget) or 'start'."""
+        """'done', 'evaluate' (budget spent), 'resume' (checkpoint below budget), 'start', or
+        'wait' (it continues a run that has not finished: training it alone would repeat that).
+        """
         done = self.evaluated(spec, eval_envs)
         if set(test) <= done and (self.summary_dir(spec) / "summary.json").exists():
             return "done"
@@ -300,6 +302,9 @@ class Campaign:
                     f"but its checkpoint {ckpt} is gone; retrain it (delete its summary) or "
                     "restore the checkpoint"
                 )
+            base = spec.base
+            if base is not None and not (self.summary_dir(base) / "summary.json").exists():
+                return "wait"
             return "start"
         data = load_checkpoint(ckpt)
         self._check_matches(spec, data, ckpt)
@@ -536,6 +541,9 @@ class Campaign:
             state = self.status(spec, test, exp.eval_envs)  # its base may have just finished
             if state == "done":
                 continue
+            if state == "wait":
+                print(f"[campaign] {spec.name} waits for {spec.base.name}", flush=True)
+                continue
             self._unpark(spec)
             if state in ("start", "resume"):
                 if max_runs is not None and trained >= max_runs:
@@ -682,7 +690,9 @@ def main(argv: list[str] | None = None) -> int:
         )
         if a.list:
             for exp, spec, state in campaign.plan(a.only):
-                source = campaign.source(spec) if state != "done" else ""
+                source = "" if state == "done" else campaign.source(spec)
+                if state == "wait":
+                    source = f"for {spec.base.name}"  # type: ignore[union-attr]
                 print(f"{exp.name:>14}  {spec.name:<40} {state}{f' ({source})' if source else ''}")
             return 0
         if a.park:

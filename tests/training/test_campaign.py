@@ -158,15 +158,22 @@ def test_a_continuing_experiment_resumes_the_shorter_runs_final_checkpoint(tmp_p
     import shutil
 
     c = _continued_campaign(tmp_path, long_seeds=(0, 1))
-    assert [s.name for _, s, _ in c.plan()] == ["ppo_rr_s0", "ppo_rr_long_s0", "ppo_rr_long_s1"]
+    plan = [(s.name, state) for _, s, state in c.plan()]
+    assert plan == [
+        ("ppo_rr_s0", "start"),
+        ("ppo_rr_long_s0", "wait"),
+        ("ppo_rr_long_s1", "start"),
+    ]
+    # Alone, the continuation waits for its base instead of training those samples again.
+    assert c.run(only=["tiny_long"], max_runs=1) == ["ppo_rr_long_s1"]  # s1 has no base
     assert c.run(only=["tiny"]) == ["ppo_rr_s0"]
     final = tmp_path / "results" / "ppo_rr_s0" / "final"
     assert (final / "checkpoints" / "last.pt").is_file()  # kept: tiny_long continues it
     shutil.rmtree(tmp_path / "runs")  # a fresh clone: only committed files
     (long_s0, long_s1) = c.experiments[1].runs
     assert c.source(long_s0) == "from ppo_rr_s0" and c.source(long_s1) == ""  # s1: no base
-    assert [state for _, _, state in c.plan(["tiny_long"])] == ["resume", "start"]
-    assert c.run(only=["tiny_long"]) == ["ppo_rr_long_s0", "ppo_rr_long_s1"]
+    assert [state for _, _, state in c.plan(["tiny_long"])] == ["resume", "done"]
+    assert c.run(only=["tiny_long"]) == ["ppo_rr_long_s0"]
     log = (tmp_path / "runs" / "ppo_rr_long_s0.log").read_text()
     assert "--resume" in log and "--seed" not in log  # went on from iteration 2, no restart
     summary = json.loads((tmp_path / "results" / "ppo_rr_long_s0" / "summary.json").read_text())
