@@ -321,9 +321,10 @@ class Campaign:
         others = [self.parked_dir / spec.name]
         if spec.base is not None:
             others.append(self.final_dir(spec.base))
-        for ckpt in [evaluate.checkpoint_of(d) for d in others]:
-            if ckpt.exists() and not local.exists():
-                return ckpt
+        if not local.exists():
+            for ckpt in map(evaluate.checkpoint_of, others):
+                if ckpt.exists():
+                    return ckpt
         return local
 
     def source(self, spec: RunSpec) -> str:
