@@ -345,9 +345,7 @@ class Campaign:
         data = load_checkpoint(ckpt)
         self._check_matches(spec, data, ckpt)
         shutil.rmtree(dst, ignore_errors=True)
-        _copy_run(src, dst)
-        # A hard kill can leave curve rows after the last save; the resumed run repeats them.
-        _trim_curve(dst / "progress.csv", data["counters"]["iteration"])
+        _copy_run(src, dst, upto_iteration=data["counters"]["iteration"])
         return dst
 
     def park_stopped(self, only: list[str] | None = None) -> list[Path]:
@@ -377,8 +375,7 @@ class Campaign:
         self._check_matches(spec, data, ckpt)
         if data["counters"]["env_steps"] < spec.steps:
             return None
-        _copy_run(src, dst)
-        _trim_curve(dst / "progress.csv", data["counters"]["iteration"])
+        _copy_run(src, dst, upto_iteration=data["counters"]["iteration"])
         return dst
 
     def _unpark(self, spec: RunSpec) -> None:
@@ -619,11 +616,16 @@ class Campaign:
         )
 
 
-def _copy_run(src: Path, dst: Path) -> None:
+def _copy_run(src: Path, dst: Path, upto_iteration: int | None = None) -> None:
+    """Copy PARKED_FILES; with `upto_iteration`, drop curve rows logged after that checkpoint
+    (a hard kill can leave some, and the resumed run repeats them).
+    """
     for rel in PARKED_FILES:
         if (src / rel).exists():
             (dst / rel).parent.mkdir(parents=True, exist_ok=True)
             shutil.copy2(src / rel, dst / rel)
+    if upto_iteration is not None:
+        _trim_curve(dst / "progress.csv", upto_iteration)
 
 
 def _trim_curve(path: Path, last_iteration: int) -> None:
