@@ -22,20 +22,6 @@ experiments:
     thesis_table: "4.3"
     train: "0.1"
     algos: [ppo, ppo-rnn-concat]
-  - name: fi0.1_long
-    thesis_table: "4.3"
-    train: "0.1"
-    # The thesis trained FI 0.1 for 250k timesteps against 100k in the other flat cases
-    # (§4.1.2: "convergence took considerably longer"): the same 2.5x here, 70.6 M samples =
-    # 2155 iterations. Each run resumes the fi0.1 run of its algorithm and seed from that run's
-    # kept final checkpoint (results/campaign/<run>/final/) when there is one. Seeds 1-2 first:
-    # their fi0.1 checkpoints are kept; seed 0's were lost, so those two train from the start.
-    continues: fi0.1
-    run_tag: long
-    steps: 70615040
-    max_minutes: 400.0  # 2155 iterations at up to 8 s on a busy 2-core machine
-    seeds: [1, 2, 0]
-    algos: [ppo-rnn-concat, ppo]
   - name: ri
     thesis_table: "4.7"
     train: RI
@@ -54,3 +40,19 @@ experiments:
     # ppo-rnn-concat-reset = PPO-RNN-Concat with the GRU state reset at every episode; the
     # carried-over runs are the same run directories as in the rr experiment.
     algos: [ppo-rnn-concat, ppo-rnn-concat-reset]
+  - name: fi0.1_long
+    thesis_table: "4.3"
+    train: "0.1"
+    # The thesis trained FI 0.1 for 250k timesteps against 100k in the other flat cases
+    # (§4.1.2: "convergence took considerably longer"): the same 2.5x here, 70.6 M samples =
+    # 2155 iterations. Each run resumes the fi0.1 run of its algorithm and seed from that run's
+    # kept final checkpoint (results/campaign/<run>/final/) when there is one. Seeds 1-2 first:
+    # their fi0.1 checkpoints are kept; seed 0's were lost, so those two train from the start.
+    continues: fi0.1
+    run_tag: long
+    steps: 70615040
+    max_minutes: 400.0  # 2155 iterations at up to 8 s on a busy 2-core machine
+    # Not one of the issue's five experiments, and it costs more than ri and rl2_ablation
+    # together, so it comes last.
+    seeds: [1, 2, 0]
+    algos: [ppo-rnn-concat, ppo]
