@@ -8,8 +8,8 @@ seeds, and one step budget shared by all of them. For every run, in priority ord
   3. when the budget is spent, evaluates the run on the experiment's test conditions and writes
      the summary: summary.json (config, steps, wall-clock), curve.csv (learning curve) and
      per_episode.json (every evaluation episode, from which the tables are rebuilt).
-Then it rebuilds docs/results/<experiment>/ (table.md, CSVs, learning-curve PNGs) from the
-committed summaries alone, so anyone can regenerate the published tables.
+Then it rebuilds docs/results/<experiment>/ (table.md, training_progress.md, CSVs, learning-curve
+PNGs) from the committed summaries alone, so anyone can regenerate the published tables.
 
     python training/campaign.py                       # run what is missing, then the tables
     python training/campaign.py --list                # done / partial / missing per run
@@ -71,6 +71,10 @@ CURVE_COLUMNS = (
 # state, RNG) and the learning curve so far, which summarize() publishes. Not the snapshots or tb/.
 PARKED_FILES = ("checkpoints/last.pt", "progress.csv", "commands.txt")
 RESET_SUFFIX = "-reset"  # algorithm name suffix: GRU state reset at every episode (no RL²)
+# training_progress.md: where each run stood at each quarter of its budget, as the median over
+# the logged iterations up to there (one iteration's return averages the few episodes it ended).
+PROGRESS_FRACTIONS = (0.25, 0.5, 0.75, 1.0)
+PROGRESS_WINDOW = 30
 
 
 @dataclass(frozen=True)
@@ -584,6 +588,16 @@ class Campaign:
             algos = tuple(dict.fromkeys(spec.algo for spec in exp.runs))
             thesis = thesis_table_md(exp.thesis_table, algos, exp.test)
             (out / "table.md").write_text(self._header(exp, runs) + "\n" + thesis + text)
+            progress = {  # one column per run, grouped by algorithm
+                f"{evaluate.ALGO_LABEL.get(spec.algo, spec.algo)} s{spec.seed}": (
+                    self.summary_dir(spec) / "curve.csv"
+                )
+                for spec in sorted(exp.runs, key=lambda r: (algos.index(r.algo), r.seed))
+                if (self.summary_dir(spec) / "summary.json").exists()
+            }
+            (out / "training_progress.md").write_text(
+                training_progress_md(progress, exp.runs[0].steps, exp.name)
+            )
             for metric, x_key, png in (
                 ("episode_return", "env_steps", "learning_curves.png"),
                 ("episode_return", "wall_s", "learning_curves_wall.png"),
@@ -614,6 +628,45 @@ class Campaign:
             "with `python training/campaign.py --tables`.\n\n"
             "| run | samples | wall-clock | code |\n|---|---|---|---|\n" + "\n".join(rows) + "\n"
         )
+
+
+def training_progress_md(
+    curves: dict[str, Path], budget: int, name: str, window: int = PROGRESS_WINDOW
+) -> str:
+    """Median training return / falls per episode of each run at each quarter of the budget: the
+    final evaluation alone does not say whether a run was still climbing when its budget ran out.
+    """
+    logged = [list(csv.DictReader(path.open())) for path in curves.values()]
+    rows = []
+    for fraction in PROGRESS_FRACTIONS:
+        cells, iteration = [], None
+        for data in logged:
+            upto = [r for r in data if float(r["env_steps"]) <= fraction * budget]
+            if not upto or float(upto[-1]["env_steps"]) < fraction * budget * 0.99:
+                cells.append("–")  # the run (its logged curve) does not reach this far
+                continue
+            last = upto[-window:]
+            iteration = iteration or int(last[-1]["iteration"])
+            ret, falls = (
+                np.nanmedian([float(r[k]) if r[k] else np.nan for r in last])
+                for k in ("episode_return", "fall_rate")
+            )
+            cells.append(f"{ret:.1f} / {falls:.2f}")
+        where = f"{fraction * budget / 1e6:.1f} M" + (f" (it. {iteration})" if iteration else "")
+        rows.append(f"| {where} | " + " | ".join(cells) + " |")
+    return (
+        f"# Experiment {name}: training progress\n\n"
+        f"Median training return / falls per episode over the {window} logged iterations up to"
+        " each quarter of the budget (`results/campaign/<run>/curve.csv`). Regenerate with"
+        " `python training/campaign.py --tables`.\n\n"
+        "| samples | "
+        + " | ".join(curves)
+        + " |\n|---|"
+        + "---|" * len(curves)
+        + "\n"
+        + "\n".join(rows)
+        + "\n"
+    )
 
 
 def _copy_run(src: Path, dst: Path, upto_iteration: int | None = None) -> None:

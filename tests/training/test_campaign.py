@@ -7,7 +7,7 @@ import pytest
 import yaml
 
 from training import train
-from training.campaign import DEFAULT_CONFIG, Campaign, load_campaign
+from training.campaign import DEFAULT_CONFIG, Campaign, load_campaign, training_progress_md
 
 TINY_TRAIN = {
     "runner": {"num_envs": 4, "num_steps_per_env": 16, "save_interval_minutes": 0.0},
@@ -222,6 +222,24 @@ def test_bad_continuations_are_refused_with_the_reason(tmp_path, change, message
     path.write_text(yaml.safe_dump({"experiments": [base, cont]}))
     with pytest.raises(ValueError, match=message):
         load_campaign(path)
+
+
+def test_training_progress_is_the_median_of_the_iterations_up_to_each_quarter(tmp_path):
+    def curve(name, iterations, returns):
+        path = tmp_path / f"{name}.csv"
+        rows = ["iteration,env_steps,episode_return,fall_rate"]
+        rows += [f"{i},{i * 10},{r},{0.5 if i <= 2 else 0.0}" for i, r in zip(iterations, returns)]
+        path.write_text("\n".join(rows) + "\n")
+        return path
+
+    full = curve("full", range(1, 9), [1, 2, 100, 4, 5, "", 7, 9])  # an empty cell: no episode
+    half = curve("half", range(1, 5), [1, 2, 3, 4])  # stopped at half the budget
+    text = training_progress_md({"A s0": full, "B s0": half}, budget=80, name="x", window=3)
+    rows = [line for line in text.splitlines() if line.startswith("| 0.0")]
+    assert rows[0] == "| 0.0 M (it. 2) | 1.5 / 0.50 | 1.5 / 0.50 |"  # iterations 1-2
+    assert rows[1] == "| 0.0 M (it. 4) | 4.0 / 0.00 | 3.0 / 0.00 |"  # 2, 100, 4: no outlier
+    assert rows[3] == "| 0.0 M (it. 8) | 8.0 / 0.00 | – |"  # 7, (empty), 9; B never got there
+    assert "| samples | A s0 | B s0 |" in text
 
 
 def test_shipped_campaign_names_match_the_shipped_runs_and_share_the_rl2_runs():
