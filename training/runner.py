@@ -6,7 +6,8 @@ one PPO update. Returns are logged on the thesis's reward scale (the env's uncli
 A resume restores weights, normalizer, optimizer, learning rate, RNG states, the per-env GRU
 state, counters, the command/penalty curriculum and each env's terrain level; the physics is not
 in the checkpoint, so resumed envs start new episodes (for RL² that is just the next episode of
-the same trial).
+the same trial), at random points of the episode clock as at the start: started together, their
+time-outs would all fall in one iteration and stay bunched for several episodes.
 """
 
 from __future__ import annotations
@@ -183,8 +184,7 @@ class Runner:
             total_iters = min(total_iters, max_iterations)
         old_handler = signal.signal(signal.SIGTERM, _raise_interrupt)
         obs = torch.from_numpy(self.env.reset())
-        if self.iteration == 0:
-            self.env.randomize_episode_progress()
+        self.env.randomize_episode_progress()
         last_save = time.monotonic()
         bar = tqdm(total=total_iters, disable=not progress, dynamic_ncols=True)
         try:

@@ -50,11 +50,13 @@ def test_smoke_run_writes_checkpoint_export_and_logs(tmp_path):
 
 
 def test_resume_restores_the_learner_exactly(tmp_path):
-    """After --resume, the next PPO update on the same rollout gives identical losses."""
+    """After --resume, the next PPO update on the same rollout gives identical losses, and the
+    restarted episodes have spread time-outs as at the start."""
     a = _run(tmp_path, "a", "--iterations", "2")
     b = train.main(["--resume", str(tmp_path / "a"), "--iterations", "0", "--no-progress",
                     "--out", str(tmp_path / "b")])  # fmt: skip
     assert b.iteration == 2 and b.env_steps == a.env_steps
+    assert len(set(b.env.episode_step.tolist())) > 1  # time-outs spread, not all at once
     torch.testing.assert_close(b.model.get_hidden_state(), a.model.get_hidden_state())
     # Same rollout into both learners, same RNG for the mini-batch shuffle.
     obs = torch.from_numpy(a.env.reset())
