@@ -642,6 +642,7 @@ def training_progress_md(
         cells, iteration = [], None
         for data in logged:
             upto = [r for r in data if float(r["env_steps"]) <= fraction * budget]
+            # A quarter can fall between two logged iterations: the one just before it counts.
             if not upto or float(upto[-1]["env_steps"]) < fraction * budget * 0.99:
                 cells.append("–")  # the run (its logged curve) does not reach this far
                 continue
