@@ -546,12 +546,13 @@ class Campaign:
             if state == "wait":
                 print(f"[campaign] {spec.name} waits for {spec.base.name}", flush=True)
                 continue
-            self._unpark(spec)
             if state in ("start", "resume"):
                 if max_runs is not None and trained >= max_runs:
                     continue  # finished runs further down still get evaluated
                 if deadline is not None and time.monotonic() > deadline:
                     break
+            self._unpark(spec)  # only a run about to be trained or evaluated
+            if state in ("start", "resume"):
                 trained += 1
                 if not self.train(spec, resume=state == "resume", deadline=deadline):
                     print("[campaign] to go on on another machine: campaign.py --park, commit")

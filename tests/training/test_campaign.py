@@ -107,6 +107,8 @@ def test_a_parked_run_resumes_on_a_machine_without_its_run_directory(tmp_path):
     shutil.rmtree(tmp_path / "runs")  # the fresh clone: only committed files
     assert [state for _, _, state in c.plan()] == ["resume"]
     assert c.checkpoint(spec) == parked / "checkpoints" / "last.pt"
+    assert c.run(max_runs=0) == []  # a run it does not train is not restored into runs/
+    assert not (tmp_path / "runs" / spec.name).exists()
     assert c.run() == [spec.name]
     summary = json.loads((tmp_path / "results" / spec.name / "summary.json").read_text())
     assert summary["iterations"] == 3 and summary["env_steps"] == 3 * PER_ITERATION
