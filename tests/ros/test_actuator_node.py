@@ -70,7 +70,11 @@ def start_actuator(graph, prefix: str, tmp_path, **params):
         torques_topic=f"/{prefix}/torques", target_timeout_s=0.05, stats_file=str(stats),
         **params,
     )  # fmt: skip
-    driver = Driver(graph, prefix)
+    graph.wait_for_topic(f"/{prefix}/torques", timeout_s=90.0)  # the node is up ...
+    graph.spin_for(1.0)
+    early_state_readers = graph.node.count_subscribers(f"/{prefix}/joint_states")
+    driver = Driver(graph, prefix)  # ... and subscribes once the Driver's links are matched
+    driver.early_state_readers = early_state_readers
     graph.wait_for_subscriber(f"/{prefix}/joint_states", timeout_s=90.0)
     graph.wait_for_subscriber(f"/{prefix}/targets")
     graph.wait_for_topic(f"/{prefix}/torques")
@@ -104,6 +108,13 @@ def test_tick_waits_for_its_targets_then_torques_are_the_model_output(pd_node):
         expected = pd.torques(targets[None], q[None], qd[None])[0]
         np.testing.assert_allclose(np.asarray(out.effort), expected, atol=1e-12)
         np.testing.assert_allclose(np.asarray(out.position), q)  # echo of the state answered
+
+
+def test_state_is_subscribed_only_once_torque_reader_and_target_writer_match(pd_node):
+    d, _, _ = pd_node
+    # Otherwise the sim could start while the first targets or torques can still be lost.
+    assert d.early_state_readers == 0
+    assert d.graph.node.count_subscribers("/pd/joint_states") == 1
 
 
 def test_missing_targets_time_out_into_the_default_pose_hold(pd_node):

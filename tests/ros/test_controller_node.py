@@ -87,7 +87,11 @@ def controller(graph, untrained_policy, tmp_path_factory):
         joint_targets_topic="/c/targets", hidden_topic="/c/hidden", publish_hidden=True,
         reset_event_topic="/c/reset_event", input_timeout_s=0.05, stats_file=str(stats),
     )  # fmt: skip
-    sim = FakeSim(graph)
+    graph.wait_for_topic("/c/targets", timeout_s=90.0)  # the node is up ...
+    graph.spin_for(1.0)
+    early_state_readers = graph.node.count_subscribers("/c/joint_states")
+    sim = FakeSim(graph)  # ... and subscribes to the state once FakeSim reads the targets
+    sim.early_state_readers = early_state_readers
     graph.wait_for_subscriber("/c/joint_states", timeout_s=90.0)
     graph.wait_for_subscriber("/c/odom")
     graph.wait_for_topic("/c/targets")
@@ -124,6 +128,13 @@ def test_targets_at_50_hz_of_sim_time_equal_the_offline_policy(controller, untra
     assert all(list(m.name) == NAMES for m in sim.targets)
     assert sim.graph.spin_until(lambda: len(sim.hidden) >= 10, 10.0)
     assert len(sim.hidden[-1].data) == 16  # the GRU state: 2 layers x 8 units
+
+
+def test_state_is_subscribed_only_once_a_targets_reader_is_matched(controller):
+    sim, _, _ = controller
+    # Otherwise the sim could start while the first targets can still be lost to discovery.
+    assert sim.early_state_readers == 0
+    assert sim.graph.node.count_subscribers("/c/joint_states") == 1
 
 
 @pytest.mark.parametrize(

@@ -13,6 +13,10 @@ with that tick; the node waits for them (target_timeout_s of wall time). Safe st
     ZERO TORQUE for that message, since no feedback law can be evaluated on it.
 Each cause is logged once per episode of trouble. Torques are always finite and within
 +-TORQUE_LIMIT_NM.
+
+Start-up: the joint state is subscribed only once min_torque_subscribers torque readers and (in
+lockstep) min_target_publishers target writers are matched, so the sim cannot send step 0
+before this node can answer it.
 """
 
 from __future__ import annotations
@@ -31,6 +35,7 @@ from anymal_sim import lockstep as L
 from anymal_sim.cdr import JointStateView, name_key
 from anymal_sim.ros_common import (
     CountedPublisher,
+    MatchGate,
     RawTemplate,
     StartupError,
     declare_params,
@@ -89,6 +94,8 @@ class ActuatorNetNode(Node):
                 "joint_states_topic": ("/joint_states", "sensor_msgs/JointState in"),
                 "joint_targets_topic": ("/joint_targets", "sensor_msgs/JointState in (position)"),
                 "torques_topic": ("/joint_torques", "sensor_msgs/JointState out (effort)"),
+                "min_torque_subscribers": (1, "state subscribed once this many torque readers"),
+                "min_target_publishers": (1, "... and (lockstep) this many target writers"),
                 "reset_event_topic": ("/anymal_sim/reset_event", "std_msgs/Header in"),
                 "torch_threads": (1, "torch intra-op threads (1: no spinning workers)"),
                 "qos_depth": (1000, "history depth of the 200 Hz topics"),
@@ -131,15 +138,31 @@ class ActuatorNetNode(Node):
         )
         self._known_names = (name_key(C.JOINT_NAMES), self._state_names.known)
         hot = reliable_qos(p.qos_depth)
-        self.create_subscription(JointState, p.joint_states_topic, self._on_state, hot, raw=True)
-        self.create_subscription(
+        targets_sub = self.create_subscription(
             JointState, p.joint_targets_topic, self._on_targets, hot, raw=True
         )
         self.create_subscription(Header, p.reset_event_topic, self._on_reset, latched_qos(10))
         self._watchdog = self.create_timer(
             p.target_timeout_s, self._on_watchdog, clock=steady_clock(), autostart=False
         )
+        # The state is subscribed only once both lockstep links are matched (see MatchGate):
+        # the sim, which counts our state reader, then cannot start before the first targets
+        # can reach us and our first torques can reach it.
+        torques = self.pub_torques
+        links = [
+            (f"{torques.topic} readers", torques.publisher.get_subscription_count,
+             p.min_torque_subscribers),
+            (f"{targets_sub.topic_name} writers", targets_sub.get_publisher_count,
+             p.min_target_publishers if self.lockstep else 0),
+        ]  # fmt: skip
+        self.input_gate = MatchGate(self, links, self._subscribe_state)
         log.info(f"ready: model {p.model}, {p.mode}")
+
+    def _subscribe_state(self) -> None:
+        p = self.p
+        self.create_subscription(
+            JointState, p.joint_states_topic, self._on_state, reliable_qos(p.qos_depth), raw=True
+        )
 
     def _check_model(self) -> None:
         """One call on the default pose: a model that cannot produce finite torques fails here."""

@@ -14,6 +14,8 @@ actuator_net:
     joint_states_topic: /joint_states
     joint_targets_topic: /joint_targets
     torques_topic: /joint_torques
+    min_torque_subscribers: 1    # state subscribed once this many torque readers match
+    min_target_publishers: 1     # ... and (lockstep) this many target writers
     reset_event_topic: /anymal_sim/reset_event
     torch_threads: 1
     qos_depth: 1000

@@ -133,10 +133,12 @@ class SlipTest:
             },
             "actuator_net": {
                 "model": a.actuator, "mode": a.mode, "stats_file": stats["actuator_net"],
+                "min_torque_subscribers": 2,  # the sim and the recorder
             },
             "rl2_controller": {
                 "policy_path": a.policy, "publish_hidden": not a.no_hidden,
                 "stats_file": stats["rl2_controller"],
+                "min_target_subscribers": 2,  # the actuator and the recorder
             },
             "anymal_sim": {
                 "mode": a.mode, "real_time_factor": a.rtf, "duration_s": s.duration_s,

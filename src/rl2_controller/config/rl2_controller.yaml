@@ -11,6 +11,7 @@ rl2_controller:
     cmd_limits: [1.0, 1.0, 1.0]  # the training command range
     absurd_cmd: 10.0
     joint_targets_topic: /joint_targets
+    min_target_subscribers: 1    # state subscribed once this many target readers match
     publish_hidden: false
     hidden_topic: ~/hidden_state
     reset_event_topic: /anymal_sim/reset_event

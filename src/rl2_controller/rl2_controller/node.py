@@ -11,6 +11,10 @@ Safe state: on an invalid or stale input, a missing odometry (input_timeout_s of
 a non-finite policy output, the tick publishes the DEFAULT POSE as targets (action 0; the
 actuator's PD holds it with damping) and the last action is zeroed. The policy resumes on the
 next valid tick. A missing, corrupt or incompatible policy stops the node at start-up (exit 2).
+
+Start-up: the state and odometry are subscribed only once min_target_subscribers readers of
+the targets are matched, so the sim (which waits for its state readers) cannot send step 0
+before the first targets can reach the actuator.
 """
 
 from __future__ import annotations
@@ -32,6 +36,7 @@ from anymal_sim import lockstep as L
 from anymal_sim.cdr import JointStateView, name_key, odometry_fields
 from anymal_sim.ros_common import (
     CountedPublisher,
+    MatchGate,
     RawTemplate,
     StartupError,
     declare_params,
@@ -133,6 +138,7 @@ class Rl2ControllerNode(Node):
                 "cmd_limits": ([1.0, 1.0, 1.0], "clip |vx|, |vy|, |wz| to the training range"),
                 "absurd_cmd": (10.0, "commands beyond this are invalid (-> zero command)"),
                 "joint_targets_topic": ("/joint_targets", "sensor_msgs/JointState out"),
+                "min_target_subscribers": (1, "state subscribed once this many target readers"),
                 "publish_hidden": (False, "publish the GRU state (analysis)"),
                 "hidden_topic": ("~/hidden_state", "std_msgs/Float32MultiArray out"),
                 "reset_event_topic": ("/anymal_sim/reset_event", "std_msgs/Header in"),
@@ -191,14 +197,19 @@ class Rl2ControllerNode(Node):
             {"position": "position"},
         )
         self.msg_hidden = Float32MultiArray()
-        self.create_subscription(JointState, p.joint_states_topic, self._on_state, hot, raw=True)
-        self.create_subscription(Odometry, p.odom_topic, self._on_odom, hot, raw=True)
         cmd_type = TwistStamped if p.cmd_vel_stamped else Twist
         self.create_subscription(cmd_type, p.cmd_vel_topic, self._on_cmd, latched_qos(64))
         self.create_subscription(Header, p.reset_event_topic, self._on_reset, latched_qos(10))
         self._watchdog = self.create_timer(
             p.input_timeout_s, self._on_watchdog, clock=steady_clock(), autostart=False
         )
+        # The state is subscribed only once the targets' readers are matched (see MatchGate):
+        # the sim, which counts our state readers, then cannot start before the targets of
+        # its first tick can be delivered.
+        targets = self.pub_targets
+        links = [(f"{targets.topic} readers", targets.publisher.get_subscription_count,
+                  p.min_target_subscribers)]  # fmt: skip
+        self.input_gate = MatchGate(self, links, self._subscribe_state)
         meta = self.policy.metadata
         log.info(
             f"ready: {meta.get('algo')} trained on {meta.get('train_friction')} with "
@@ -207,6 +218,11 @@ class Rl2ControllerNode(Node):
         )
         if self.policy.backend_note:
             log.warning(f"policy: TorchScript path used because the {self.policy.backend_note}")
+
+    def _subscribe_state(self) -> None:
+        p, hot = self.p, reliable_qos(self.p.qos_depth)
+        self.create_subscription(JointState, p.joint_states_topic, self._on_state, hot, raw=True)
+        self.create_subscription(Odometry, p.odom_topic, self._on_odom, hot, raw=True)
 
     def _warm_up(self) -> None:
         """A few forward passes so the first real tick is not slowed by torch's lazy init."""
