@@ -138,6 +138,11 @@ class BagRecorder:
             new.append(topic)
         return new
 
+    def unmatched(self) -> list[str]:
+        """Subscribed topics whose reader has not matched a writer yet (samples may be lost)."""
+        subs = [(t, s) for t, s in self._subs.items() if s is not None]
+        return [t for t, s in subs if s.get_publisher_count() < 1]
+
     def _callback(self, topic: str, conn: object, stamped: bool) -> Callable[[bytes], None]:
         write, counts = self.writer.write, self.counts
         if topic == "/clock":

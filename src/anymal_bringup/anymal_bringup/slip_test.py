@@ -143,6 +143,7 @@ class SlipTest:
             "anymal_sim": {
                 "mode": a.mode, "real_time_factor": a.rtf, "duration_s": s.duration_s,
                 "autostart": False, "min_state_subscribers": 3, "min_odom_subscribers": 2,
+                "min_other_subscribers": 1,
                 "stats_file": stats["anymal_sim"],
                 **({"terrain": a.terrain} if a.terrain else {}),
             },
@@ -209,7 +210,9 @@ class SlipTest:
             if not node.start_client.service_is_ready():
                 continue
             if all(node.count_subscribers(t) >= n for t, n in self.REQUIRED_SUBSCRIBERS.items()):
-                if "/clock" in node.recorder.topics and "/joint_torques" in node.recorder.topics:
+                rec = node.recorder
+                topics_in = "/clock" in rec.topics and "/joint_torques" in rec.topics
+                if topics_in and not rec.unmatched():
                     settle = time.monotonic() + 1.0
                     while time.monotonic() < settle:
                         spin_for(executor, 0.05)

@@ -57,6 +57,7 @@ class AnymalSimNode(Node):
                 "autostart": (True, "start when peers are up (else wait for ~/start)"),
                 "min_state_subscribers": (1, "start waits for this many matched state readers"),
                 "min_odom_subscribers": (0, "start waits for this many matched odom readers"),
+                "min_other_subscribers": (0, "... and clock, IMU and contact readers (recorder)"),
                 "start_timeout_s": (30.0, "autostart anyway after this wall time"),
                 "settle_s": (0.3, "wall time between 'peers up' and step 0 (DDS matching)"),
                 "lockstep_timeout_s": (2.0, "wall time to wait for the torques of a step"),
@@ -202,6 +203,10 @@ class AnymalSimNode(Node):
             self._torque_sub.get_publisher_count() >= 1
             and self.pub_joints.publisher.get_subscription_count() >= p.min_state_subscribers
             and self.pub_odom.publisher.get_subscription_count() >= p.min_odom_subscribers
+            and all(
+                pub.publisher.get_subscription_count() >= p.min_other_subscribers
+                for pub in (self.pub_clock, self.pub_imu, self.pub_contacts)
+            )
         )
 
     def _poll_start(self) -> None:

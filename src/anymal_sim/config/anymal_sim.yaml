@@ -8,6 +8,7 @@ anymal_sim:
     autostart: true              # false: wait for ~/start (the slip test starts it)
     min_state_subscribers: 1      # step 0 waits until this many /joint_states readers are matched
     min_odom_subscribers: 0
+    min_other_subscribers: 0      # ... and /clock, /imu, /contacts readers (a recorder)
     start_timeout_s: 30.0
     settle_s: 0.3
     lockstep_timeout_s: 2.0      # wall s; then the safe torque is applied for that step
