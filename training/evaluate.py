@@ -225,6 +225,8 @@ def ci95(values: np.ndarray) -> tuple[float, float]:
 def _equivalent(a: np.ndarray, b: np.ndarray) -> bool:
     if a.size < 2 or b.size < 2:
         return False
+    if np.ptp(a) == 0 and np.ptp(b) == 0:  # no spread: the t-test is undefined (p = nan)
+        return bool(a[0] == b[0])
     return bool(stats.ttest_ind(a, b, equal_var=False).pvalue >= 0.05)
 
 
@@ -285,7 +287,8 @@ def build_tables(results: list[dict[str, Any]], metric: str) -> tuple[str, list[
                 if a != "ppo" and "ppo" in summary:
                     ppo = summary["ppo"][0]
                     pct = 100.0 * (m - ppo) / abs(ppo) if ppo else float("nan")
-                    row_md.append(f"{pct:+.0f} %")
+                    # PPO at exactly 0 (e.g. no falls): a ratio is undefined, say so plainly.
+                    row_md.append(f"{pct:+.0f} %" if ppo else "0 %" if m == 0 else "–")
                     row_csv[f"{a}_vs_ppo_pct"] = pct
             lines.append("| " + " | ".join(row_md) + " |")
             rows.append(row_csv)

@@ -43,6 +43,15 @@ def test_best_is_bold_equivalent_is_starred_and_vs_ppo_is_relative():
     assert abs(rows[0]["ppo-rnn-concat_vs_ppo_pct"] - 100 * (21 - 11) / 11) < 1e-9
 
 
+def test_identical_zero_falls_are_starred_and_get_no_nan_ratio():
+    results = _res("ppo", "0.1", [1.0, 2.0]) + _res("ppo-rnn-concat", "0.1", [1.0, 2.0])
+    md, _ = build_tables(results, "fell")
+    line = next(ln for ln in md.splitlines() if ln.startswith("| 0.1"))
+    cells = [c.strip() for c in line.strip("|").split("|")]
+    assert cells[1].startswith("**0.00") and cells[2] == "0.00 ± 0.00*"
+    assert cells[3] == "0 %" and "nan" not in md
+
+
 def test_a_row_with_an_algorithm_on_one_seed_compares_episodes_for_every_algorithm():
     two_seeds = [
         {"algo": "ppo", "train": "mixed", "test": "boxes", "return": np.array(v),
