@@ -9,7 +9,8 @@ was trained that way). Returns are on the thesis scale.
 Tables (Markdown + CSV), one block per training condition, rows = test conditions:
 mean ± 95 % CI over seeds (t-distribution, n-1 dof); with a single seed the CI is over episodes
 and marked †. Bold = best mean of the row; '*' = not significantly different from the best
-(Welch's two-sided t-test, α = 0.05, on the per-seed means). "vs. PPO" = (algo − PPO) / |PPO|;
+(Welch's two-sided t-test, α = 0.05, on the per-seed means; identical spread-free values count
+as equivalent). "vs. PPO" = (algo − PPO) / |PPO|, "–" (or "0 %" if both are) where PPO is 0;
 on rough terrain those columns are the thesis's Table 4.9 (relative improvement over PPO).
 Every per-episode value is written to per_episode.json, so `--from-json` rebuilds the tables
 without simulating again.
