@@ -258,6 +258,10 @@ def test_shipped_campaign_names_match_the_shipped_runs_and_share_the_rl2_runs():
     long, fi01 = experiments["fi0.1_long"], experiments["fi0.1"]
     assert long.runs[0].steps == round(2.5 * fi01.runs[0].steps)  # the thesis's 250k vs 100k
     assert {s.base.name for s in long.runs} == {s.name for s in fi01.runs}
+    mixed_long = experiments["mixed_long"]
+    assert mixed_long.runs[0].steps == 2 * mixed.runs[0].steps == rr.runs[0].steps
+    assert mixed_long.test == mixed.test
+    assert {s.base.name for s in mixed_long.runs} == {s.name for s in mixed.runs}
 
 
 @pytest.mark.parametrize(

@@ -56,3 +56,19 @@ experiments:
     # together, so it comes last.
     seeds: [1, 2, 0]
     algos: [ppo-rnn-concat, ppo]
+  - name: mixed_long
+    thesis_table: "4.8"
+    train: "1.0"
+    terrain: mixed
+    # The mixed runs' learning curves were still rising at 14.1 M samples, and the thesis trained
+    # its rough-terrain policies ten times longer than its flat ones (our mixed budget is half our
+    # flat one). The same comparison at twice the budget, the flat RR one: 28.2 M samples =
+    # 862 iterations, ~80 min a run here. The mixed runs kept no final checkpoint, so these
+    # train from the start (a continued run equals one started with the larger budget).
+    continues: mixed
+    run_tag: long
+    steps: 28246016
+    max_minutes: 200.0
+    test: [mixed, boxes, pyramid_slope, pyramid_slope_inv, random_rough]
+    # PPO first: one finished pair (PPO vs Sensor, then vs Concat) says more than two unpaired runs.
+    algos: [ppo, ppo-sensor, ppo-rnn-concat]
