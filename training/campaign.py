@@ -29,7 +29,8 @@ An experiment can continue another one with a larger budget (`continues:`, e.g. 
 2.5x longer, as the thesis did): its runs resume the other experiment's finished runs, whose
 final checkpoint is kept for that purpose in results/campaign/<run>/final/, instead of training
 the first part again. The schedules depend on samples seen, not on the budget, so a continued run
-is the same as one started with the larger budget.
+is the same as one started with the larger budget. `keep_final: true` keeps an experiment's final
+checkpoints in the same place even before anything continues it.
 """
 
 from __future__ import annotations
@@ -144,6 +145,9 @@ class Experiment:
     runs: tuple[RunSpec, ...]
     test: tuple[str, ...]
     eval_envs: int
+    # Commit each finished run's last checkpoint (results/campaign/<run>/final/), so that a later
+    # experiment can continue it, or a later session evaluate it, without training it again.
+    keep_final: bool = False
 
 
 def load_campaign(path: Path = DEFAULT_CONFIG) -> list[Experiment]:
@@ -167,6 +171,7 @@ def load_campaign(path: Path = DEFAULT_CONFIG) -> list[Experiment]:
         "config",
         "continues",
         "run_tag",
+        "keep_final",
     }
     experiments: list[Experiment] = []
     for raw in data.get("experiments") or []:
@@ -202,7 +207,14 @@ def load_campaign(path: Path = DEFAULT_CONFIG) -> list[Experiment]:
             for algo in e["algos"]
         )
         experiments.append(
-            Experiment(e["name"], str(e.get("thesis_table", "")), runs, test, int(e["eval_envs"]))
+            Experiment(
+                e["name"],
+                str(e.get("thesis_table", "")),
+                runs,
+                test,
+                int(e["eval_envs"]),
+                bool(e.get("keep_final", False)),
+            )
         )
     return experiments
 
@@ -272,7 +284,10 @@ class Campaign:
         self.experiments = experiments
         self.runs_dir, self.results_dir, self.tables_dir = runs_dir, results_dir, tables_dir
         self.parked_dir = parked_dir or results_dir.parent / "in_progress"
+        # Finished runs whose last checkpoint is committed: those another experiment continues,
+        # and those of experiments that ask for it (`keep_final: true`).
         self.continued = {s.base.name for e in experiments for s in e.runs if s.base is not None}
+        self.continued |= {s.name for e in experiments if e.keep_final for s in e.runs}
 
     # ------------------------------------------------------------------ state of one run
     def summary_dir(self, spec: RunSpec) -> Path:

@@ -206,6 +206,21 @@ def test_parking_keeps_the_final_checkpoint_of_a_finished_run_that_is_continued(
     assert c.park_stopped() == []  # kept once
 
 
+def test_an_experiment_with_keep_final_commits_its_finished_runs_checkpoints(tmp_path):
+    cfg = {
+        "experiments": [{"name": "tiny", "train": "RR", "algos": ["ppo"], "seeds": [0],
+                         "steps": PER_ITERATION, "max_minutes": 10.0, "eval_envs": 2,
+                         "test": ["1.0"], "config": TINY_TRAIN, "keep_final": True}],
+    }  # fmt: skip
+    path = tmp_path / "campaign.yaml"
+    path.write_text(yaml.safe_dump(cfg))
+    c = Campaign(load_campaign(path), tmp_path / "runs", tmp_path / "results", tmp_path / "docs")
+    assert c.run() == ["ppo_rr_s0"]
+    final = tmp_path / "results" / "ppo_rr_s0" / "final"
+    assert (final / "checkpoints" / "last.pt").is_file() and (final / "progress.csv").is_file()
+    assert c.park_stopped() == []  # kept once, by the run itself
+
+
 @pytest.mark.parametrize(
     ("change", "message"),
     [

@@ -67,6 +67,9 @@ experiments:
     # train from the start (a continued run equals one started with the larger budget).
     continues: mixed
     run_tag: long
+    # Kept (~1 MB a run), so that a later experiment can go on towards the thesis's budget, and
+    # the policies can be evaluated again, without 80 min of training each.
+    keep_final: true
     steps: 28246016
     max_minutes: 200.0
     test: [mixed, boxes, pyramid_slope, pyramid_slope_inv, random_rough]
