@@ -286,8 +286,8 @@ class Campaign:
         self.parked_dir = parked_dir or results_dir.parent / "in_progress"
         # Finished runs whose last checkpoint is committed: those another experiment continues,
         # and those of experiments that ask for it (`keep_final: true`).
-        self.continued = {s.base.name for e in experiments for s in e.runs if s.base is not None}
-        self.continued |= {s.name for e in experiments if e.keep_final for s in e.runs}
+        self.keeps_final = {s.base.name for e in experiments for s in e.runs if s.base is not None}
+        self.keeps_final |= {s.name for e in experiments if e.keep_final for s in e.runs}
 
     # ------------------------------------------------------------------ state of one run
     def summary_dir(self, spec: RunSpec) -> Path:
@@ -368,12 +368,12 @@ class Campaign:
         return dst
 
     def park_stopped(self, only: list[str] | None = None) -> list[Path]:
-        """Park the plan's stopped runs; keep the final checkpoint of finished continued ones."""
+        """Park the plan's stopped runs; keep finished runs' final checkpoints."""
         out = []
         for _, spec, state in self.plan(only):
             if state in ("resume", "evaluate"):
                 d = self.park(spec)
-            elif state == "done" and spec.name in self.continued:
+            elif state == "done" and spec.name in self.keeps_final:
                 d = self.keep_final(spec)
             else:
                 d = None
@@ -576,7 +576,7 @@ class Campaign:
                     raise RuntimeError(f"{spec.name}: train.py ended before the budget was spent")
             self.summarize(spec, test, exp.eval_envs)
             shutil.rmtree(self.parked_dir / spec.name, ignore_errors=True)  # summary replaces it
-            if spec.name in self.continued:
+            if spec.name in self.keeps_final:
                 self.keep_final(spec)
             finished.append(spec.name)
         return finished
