@@ -294,7 +294,7 @@ class Campaign:
         return self.results_dir / spec.name
 
     def final_dir(self, spec: RunSpec) -> Path:
-        """Where a finished run that another experiment continues keeps its last checkpoint."""
+        """Where a finished run keeps its last checkpoint (continued or `keep_final` runs)."""
         return self.summary_dir(spec) / "final"
 
     def _episodes(self, spec: RunSpec, eval_envs: int) -> list[dict]:
@@ -747,7 +747,7 @@ def main(argv: list[str] | None = None) -> int:
         "--park",
         action="store_true",
         help="copy stopped runs to results/in_progress/ and the final checkpoints of continued"
-        " runs to results/campaign/<run>/final/ (to commit), and exit",
+        " and keep_final runs to results/campaign/<run>/final/ (to commit), and exit",
     )
     p.add_argument("--runs-dir", type=Path, default=REPO / "runs")
     p.add_argument("--results-dir", type=Path, default=REPO / "results" / "campaign")
