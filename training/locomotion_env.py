@@ -4,7 +4,9 @@ Composition, each piece defined once elsewhere:
   physics      anymal_sim.BatchWorld (mujoco.batch, C++ threads, no per-env Python loop)
   actuator     actuator_net (IdealPD runs inside MuJoCo; learned/SEA models every 5 ms substep)
   friction     terrain_manager.FrictionSampler (FI 0.0/0.1/0.5/1.0, RR, RI or a schedule)
-  observation  rl2_controller.observation.build_observation (48-D)
+  observation  rl2_controller.observation.build_observation (48-D, or 45-D "no_lin_vel")
+  privileged   `privileged_observation()` for the asymmetric critic, `estimator_targets()`
+               (true μ and base velocity) for the supervised ground estimator
   rewards      rl2_controller.rewards (Table 3.2 terms x dt)
   commands     training.commands.VelocityCommand
 Envs that terminate (base contact, divergence) or time out (20 s, or the base within 3 m of the
@@ -59,6 +61,11 @@ class EnvConfig:
     # Rough ground (None = flat plane) and the PPO-Sensor height scan (48 -> 235 dims).
     terrain: TerrainConfig | None = None
     height_scan: bool = False
+    # Observation variant of the actor (rl2_controller.observation.OBSERVATIONS).
+    observation: str = obs_lib.DEFAULT_OBSERVATION
+
+    def __post_init__(self) -> None:
+        obs_lib.check_observation(self.observation)
 
 
 class LocomotionEnv:
@@ -99,14 +106,19 @@ class LocomotionEnv:
         )
         self.commands = VelocityCommand(cfg.commands, n, self.rng)
         self.feet = rew.FeetAirTime(n)
-        self.obs_dim = obs_lib.SENSOR_OBS_DIM if cfg.height_scan else obs_lib.PROPRIO_OBS_DIM
+        self.obs_dim = obs_lib.obs_dim(cfg.observation, cfg.height_scan)
+        self.privileged_dim = obs_lib.privileged_dim(self.terrain is not None)
+        self.estimator_dim = len(obs_lib.ESTIMATOR_OUTPUTS)
         self.action_dim = C.NUM_JOINTS
         self.max_episode_steps = round(cfg.episode_length_s / C.POLICY_DT_S)
-        self._noise = obs_lib.noise_scale_vector(cfg.height_scan).astype(np.float32)
+        noise = obs_lib.noise_scale_vector(cfg.height_scan, cfg.observation)
+        self._noise = noise.astype(np.float32)
         self.episode_step = np.zeros(n, dtype=np.int64)
         self.last_action = np.zeros((n, C.NUM_JOINTS))
         self.last_joint_vel = np.zeros((n, C.NUM_JOINTS))
         self.push_time_left_s = np.zeros(n)
+        self.last_push_w = np.zeros((n, 2))  # privileged: the last kick and its age
+        self.time_since_push_s = np.full(n, obs_lib.LAST_PUSH_AGE_CAP_S)
         self.episode_return = np.zeros(n)
         self.episode_terms = {k: np.zeros(n) for k in cfg.reward_weights.as_dict()}
         self.episode_lin_err_sum = np.zeros(n)
@@ -210,6 +222,8 @@ class LocomotionEnv:
         self.last_action[ids] = 0.0
         self.last_joint_vel[ids] = self.world.joint_vel_rad_s[ids]
         self.push_time_left_s[ids] = self.rng.uniform(*self.cfg.push.interval_s, ids.size)
+        self.last_push_w[ids] = 0.0
+        self.time_since_push_s[ids] = obs_lib.LAST_PUSH_AGE_CAP_S
         self.episode_return[ids] = 0.0
         self.episode_lin_err_sum[ids] = 0.0
         for v in self.episode_terms.values():
@@ -329,6 +343,9 @@ class LocomotionEnv:
     def _apply_pushes(self, dt: float) -> None:
         if not self.cfg.push.enabled:
             return
+        self.time_since_push_s = np.minimum(
+            self.time_since_push_s + dt, obs_lib.LAST_PUSH_AGE_CAP_S
+        )
         self.push_time_left_s -= dt
         due = np.nonzero(self.push_time_left_s <= 0)[0]
         if due.size:
@@ -336,6 +353,8 @@ class LocomotionEnv:
             kick = np.zeros((due.size, 3))
             kick[:, 0:2] = self.rng.uniform(-v, v, (due.size, 2))
             self.world.add_base_velocity_w(due, kick)
+            self.last_push_w[due] = kick[:, 0:2]
+            self.time_since_push_s[due] = 0.0
             self.push_time_left_s[due] = self.rng.uniform(*self.cfg.push.interval_s, due.size)
 
     # ------------------------------------------------------------------------------ observation
@@ -353,7 +372,45 @@ class LocomotionEnv:
             w.joint_vel_rad_s,
             self.last_action,
             scan,
+            self.cfg.observation,
         )
         if self.cfg.observation_noise:
             obs += self._noise * self.rng.uniform(-1.0, 1.0, obs.shape).astype(np.float32)
         return obs
+
+    # ------------------------------------------------------------------------------ privileged
+    def privileged_observation(self) -> np.ndarray:
+        """(N, privileged_dim) float32 simulator truths for the critic, same state as the obs.
+
+        Layout: rl2_controller.observation.PRIVILEGED_TERMS (+ the noise-free height scan on
+        rough ground). Never given to the actor.
+        """
+        w = self.world
+        force = w.foot_contact_force_n
+        base_z = w.base_pos_w[:, 2]
+        if self.terrain is not None:
+            base_z = base_z - self.terrain.height_at(w.base_pos_w[:, 0], w.base_pos_w[:, 1])
+        parts = [
+            self.friction.static[:, None],
+            self.friction.dynamic[:, None],
+            force,
+            w.foot_slip_vel_m_s,
+            (force > C.CONTACT_FORCE_THRESHOLD_N).astype(np.float64),
+            base_z[:, None],
+            w.base_lin_vel_b,
+            w.base_ang_vel_b,
+            self.last_push_w,
+            self.time_since_push_s[:, None],
+        ]
+        if self.terrain is not None:
+            parts.append(height_scan(self.terrain, w.base_pos_w, yaw_from_quat(w.base_quat_wxyz)))
+        out = np.concatenate(parts, axis=1, dtype=np.float32)
+        assert out.shape[1] == self.privileged_dim
+        return out
+
+    def estimator_targets(self) -> np.ndarray:
+        """(N, 4) float32 what the ground estimator learns: MuJoCo's μ in force and the true
+        base linear velocity (base frame), in `ESTIMATOR_OUTPUTS` order.
+        """
+        mu = self.friction.coefficient[:, None]
+        return np.concatenate([mu, self.world.base_lin_vel_b], axis=1, dtype=np.float32)

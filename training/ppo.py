@@ -39,10 +39,15 @@ class PPOConfig:
     # GRU windows of the update through training/fused_gru.py (nn.GRU's math, compiled time
     # loop); False = nn.GRU. Same gradients to float32 rounding, 1.5-5x faster on CPU.
     fused_gru: bool = True
+    # Weight of the ground estimator's supervised loss, mean squared error of (μ, base
+    # velocity) (Ji et al. 2022's concurrent estimator); used only by models with an estimator.
+    estimator_loss_coef: float = 1.0
 
     def __post_init__(self) -> None:
         if self.schedule not in ("adaptive", "fixed"):
             raise ValueError(f"schedule must be 'adaptive' or 'fixed', got {self.schedule!r}")
+        if not (self.estimator_loss_coef >= 0.0 and math.isfinite(self.estimator_loss_coef)):
+            raise ValueError(f"estimator_loss_coef must be >= 0, got {self.estimator_loss_coef}")
 
 
 class PPO:
@@ -65,16 +70,26 @@ class PPO:
         self._sequence_gru = fused_gru if cfg.fused_gru and model.is_recurrent else None
 
     # ------------------------------------------------------------------ rollout
-    def act(self, obs: torch.Tensor) -> torch.Tensor:
-        """Sample actions (N, A) for normalized obs (N, D); remembers the transition."""
+    def act(
+        self,
+        obs: torch.Tensor,
+        privileged: torch.Tensor | None = None,
+        estimator_targets: torch.Tensor | None = None,
+    ) -> torch.Tensor:
+        """Sample actions (N, A) for normalized obs (N, D); remembers the transition.
+
+        `privileged` (normalized, N x P) feeds the asymmetric critic; `estimator_targets`
+        (N x K) are stored for the estimator's supervised loss.
+        """
         h = self.model.get_hidden_state()
         hidden = None if h is None else h.clone()  # the state fed into this step
-        mean, value = self.model.step(obs)
+        mean, value = self.model.step(obs, privileged)
         std = self.model.std.expand_as(mean)
         actions = mean + std * torch.randn_like(mean)
         self._t = {
             "obs": obs, "actions": actions, "mu": mean, "sigma": std, "values": value,
             "log_probs": _log_prob(actions, mean, std), "hidden": hidden,
+            "privileged": privileged, "estimator_targets": estimator_targets,
         }  # fmt: skip
         return actions
 
@@ -88,14 +103,17 @@ class PPO:
         dones = (terminated | truncated).float()
         self.storage.add(
             t["obs"], t["actions"], t["log_probs"], t["mu"], t["sigma"], t["values"],
-            rewards, dones, self._next_episode_starts, t["hidden"],
+            rewards, dones, self._next_episode_starts, t["hidden"], t["privileged"],
+            t["estimator_targets"],
         )  # fmt: skip
         self._next_episode_starts = dones
         if not self.carry_hidden:
             self.model.reset(dones.bool())
 
-    def compute_returns(self, last_obs: torch.Tensor) -> None:
-        last_values = self.model.peek_value(last_obs)
+    def compute_returns(
+        self, last_obs: torch.Tensor, last_privileged: torch.Tensor | None = None
+    ) -> None:
+        last_values = self.model.peek_value(last_obs, last_privileged)
         self.storage.compute_returns(last_values, self.cfg.gamma, self.cfg.lam)
 
     # ------------------------------------------------------------------ update
@@ -112,11 +130,14 @@ class PPO:
         """Epochs x mini-batches of gradient steps; returns mean losses and diagnostics."""
         c = self.cfg
         sums = {"value_loss": 0.0, "surrogate_loss": 0.0, "entropy": 0.0, "kl": 0.0}
+        if self.model.estimator is not None:
+            sums.update(estimator_loss=0.0, estimator_mu_abs_err=0.0, estimator_vel_abs_err=0.0)
         n = 0
         for batch in self._mini_batches():
-            mean, value = self.model.evaluate(
-                batch["obs"], batch.get("hidden"), batch.get("episode_starts"), self._sequence_gru
-            )
+            mean, value, estimate = self.model.evaluate(
+                batch["obs"], batch.get("hidden"), batch.get("episode_starts"),
+                self._sequence_gru, batch.get("privileged"),
+            )  # fmt: skip
             std = self.model.std.expand_as(mean)
             log_prob = _log_prob(batch["actions"], mean, std)
             entropy = _entropy(self.model.log_std).expand_as(log_prob)
@@ -136,6 +157,15 @@ class PPO:
             else:
                 value_loss = ((value - returns) ** 2).mean()
             loss = surrogate + c.value_loss_coef * value_loss - c.entropy_coef * entropy.mean()
+            if estimate is not None:
+                # Supervised ground estimator: MSE to the true (μ, base velocity).
+                error = estimate - batch["estimator_targets"]
+                estimator_loss = (error**2).mean()
+                loss = loss + c.estimator_loss_coef * estimator_loss
+                with torch.no_grad():
+                    sums["estimator_loss"] += estimator_loss.item()
+                    sums["estimator_mu_abs_err"] += error[..., 0].abs().mean().item()
+                    sums["estimator_vel_abs_err"] += error[..., 1:].abs().mean().item()
 
             self.optimizer.zero_grad(set_to_none=True)
             loss.backward()

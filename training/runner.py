@@ -69,6 +69,7 @@ LOG_FIELDS = (
     "episode_return", "episode_length_s", "fall_rate", "episodes", "lin_vel_error_m_s",
     "ang_vel_error_rad_s", "train_reward_per_step", "value_loss", "surrogate_loss",
     "entropy", "kl", "learning_rate", "action_std", "command_scale", "penalty_scale",
+    "estimator_loss", "estimator_mu_abs_err", "estimator_vel_abs_err",
 )  # fmt: skip
 
 
@@ -101,11 +102,16 @@ class Runner:
         torch.set_num_threads(r.torch_threads)
         torch.manual_seed(r.seed)
         self.env = LocomotionEnv(cfg.env, r.num_envs, actuator=actuator, seed=r.seed)
-        self.model = ActorCritic(self.env.obs_dim, self.env.action_dim, cfg.model, r.num_envs)
+        self.model = ActorCritic(
+            self.env.obs_dim, self.env.action_dim, cfg.model, r.num_envs,
+            privileged_dim=self.env.privileged_dim, estimator_dim=self.env.estimator_dim,
+        )  # fmt: skip
         hidden = self.model.hidden_shape(r.num_envs)
         storage = RolloutStorage(
             r.num_steps_per_env, r.num_envs, self.env.obs_dim, self.env.action_dim,
             (hidden[0], hidden[2]) if self.model.is_recurrent else None,
+            privileged_dim=self.model.privileged_dim,
+            estimator_dim=self.env.estimator_dim if self.model.estimator is not None else 0,
         )  # fmt: skip
         self.alg = PPO(self.model, storage, cfg.ppo)
         self.iteration, self.env_steps, self.wall_s = 0, 0, 0.0
@@ -125,8 +131,9 @@ class Runner:
     def metadata(self) -> dict[str, Any]:
         return policy_metadata(
             self.cfg.model, self.env.obs_dim, self.env.action_dim, self.cfg.env.friction,
-            self.actuator_name, iteration=self.iteration, env_steps=self.env_steps,
-            wall_clock_s=round(self.wall_s, 1), seed=self.cfg.runner.seed,
+            self.actuator_name, observation=self.cfg.env.observation, iteration=self.iteration,
+            env_steps=self.env_steps, wall_clock_s=round(self.wall_s, 1),
+            seed=self.cfg.runner.seed,
         )  # fmt: skip
 
     def save(self, path: str | Path | None = None) -> Path:
@@ -240,7 +247,9 @@ class Runner:
         with torch.inference_mode():
             for _ in range(r.num_steps_per_env):
                 model.normalizer.update(obs)
-                actions = self.alg.act(model.normalizer(obs))
+                actions = self.alg.act(
+                    model.normalizer(obs), self._privileged(), self._estimator_targets()
+                )
                 obs_np, rew, term, trunc, info = env.step(actions.numpy())
                 obs = torch.from_numpy(obs_np)
                 if self._shaped:
@@ -251,9 +260,23 @@ class Runner:
                     torch.from_numpy(rew).float(), torch.from_numpy(term), torch.from_numpy(trunc)
                 )
                 acc.add_step(rew, info)
-            self.alg.compute_returns(model.normalizer(obs))
+            self.alg.compute_returns(model.normalizer(obs), self._privileged(update=False))
         self._episode_stats = acc.summary(self._episode_stats)
         return obs
+
+    def _privileged(self, update: bool = True) -> torch.Tensor | None:
+        """Normalized privileged critic input of the current state (None: shared critic)."""
+        if not self.model.privileged_dim:
+            return None
+        p = torch.from_numpy(self.env.privileged_observation())
+        if update:
+            self.model.privileged_normalizer.update(p)
+        return self.model.privileged_normalizer(p)
+
+    def _estimator_targets(self) -> torch.Tensor | None:
+        if self.model.estimator is None:
+            return None
+        return torch.from_numpy(self.env.estimator_targets())
 
     def _update_curriculum(self) -> None:
         r = self.cfg.runner
@@ -287,6 +310,9 @@ class Runner:
         terms = sorted(f"term/{k}" for k in self.cfg.env.reward_weights.as_dict())
         fields = [*LOG_FIELDS, "episode_lin_vel_error_m_s", *terms]
         new = not path.exists()
+        if not new:  # a resumed run keeps the columns its file was started with
+            with path.open(newline="") as f:
+                fields = next(csv.reader(f), fields)
         with path.open("a", newline="") as f:
             w = csv.DictWriter(f, fieldnames=fields, extrasaction="ignore")
             if new:
@@ -402,6 +428,8 @@ def _ramp(start: float, ramp_env_steps: int, env_steps: int) -> float:
 def _tb_name(key: str) -> str:
     if key.startswith("term/"):
         return "reward/" + key[5:]
+    if key.startswith("estimator_"):
+        return "estimator/" + key[len("estimator_") :]
     group = "loss" if key in ("value_loss", "surrogate_loss", "entropy", "kl") else "train"
     return f"{group}/{key}"
 

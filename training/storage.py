@@ -23,6 +23,8 @@ class RolloutStorage:
         obs_dim: observation size (stored normalized, as the network saw it).
         action_dim: action size.
         hidden_shape: (layers, hidden) of the GRU state, or None for the MLP.
+        privileged_dim: size of the critic's privileged vector (0: none stored).
+        estimator_dim: size of the ground estimator's targets (0: none stored).
 
     """
 
@@ -33,6 +35,8 @@ class RolloutStorage:
         obs_dim: int,
         action_dim: int,
         hidden_shape: tuple[int, int] | None = None,
+        privileged_dim: int = 0,
+        estimator_dim: int = 0,
     ) -> None:
         T, N = num_steps, num_envs
         self.num_steps, self.num_envs = T, N
@@ -49,6 +53,9 @@ class RolloutStorage:
         self.advantages = torch.zeros(T, N)
         # (T, layers, N, hidden): state fed into step t
         self.hidden = torch.zeros(T, hidden_shape[0], N, hidden_shape[1]) if hidden_shape else None
+        # stored normalized, as the critic saw it / raw targets of the supervised estimator
+        self.privileged = torch.zeros(T, N, privileged_dim) if privileged_dim else None
+        self.estimator_targets = torch.zeros(T, N, estimator_dim) if estimator_dim else None
         self.step = 0
 
     def add(
@@ -63,6 +70,8 @@ class RolloutStorage:
         dones: torch.Tensor,
         episode_starts: torch.Tensor,
         hidden: torch.Tensor | None,
+        privileged: torch.Tensor | None = None,
+        estimator_targets: torch.Tensor | None = None,
     ) -> None:
         if self.step >= self.num_steps:
             raise RuntimeError("rollout storage is full; call clear() after the update")
@@ -78,6 +87,13 @@ class RolloutStorage:
         self.episode_starts[t] = episode_starts
         if self.hidden is not None and hidden is not None:
             self.hidden[t] = hidden
+        for store, value, name in ((self.privileged, privileged, "privileged"),
+                                   (self.estimator_targets, estimator_targets,
+                                    "estimator_targets")):  # fmt: skip
+            if store is not None:
+                if value is None:
+                    raise ValueError(f"this storage needs {name} with every transition")
+                store[t] = value
         self.step += 1
 
     def clear(self) -> None:
@@ -105,7 +121,9 @@ class RolloutStorage:
 
     # ------------------------------------------------------------------ mini-batches
     def _fields(self) -> dict[str, torch.Tensor]:
+        optional = {"privileged": self.privileged, "estimator_targets": self.estimator_targets}
         return {
+            **{k: v for k, v in optional.items() if v is not None},
             "obs": self.obs,
             "actions": self.actions,
             "log_probs": self.log_probs,

@@ -54,7 +54,7 @@ def test_sequence_forward_matches_step_by_step_rollout():
     obs = torch.randn(10, 3, OBS)
     h0 = m.get_hidden_state().clone()
     means = torch.stack([m.step(o)[0] for o in obs])
-    seq_mean, _ = m.evaluate(obs, h0)
+    seq_mean, _, _ = m.evaluate(obs, h0)
     torch.testing.assert_close(seq_mean, means)
 
 
@@ -70,7 +70,7 @@ def test_masked_sequence_forward_matches_rollout_with_resets():
         if t > 0:
             m.reset(starts[t].bool())
         means.append(m.step(obs[t])[0])
-    seq_mean, _ = m.evaluate(obs, h0, starts)
+    seq_mean, _, _ = m.evaluate(obs, h0, starts)
     torch.testing.assert_close(seq_mean, torch.stack(means))
 
 

@@ -258,7 +258,10 @@ def _ring_layouts(w: torch.Tensor, taps: tuple[int, ...]) -> list[torch.Tensor]:
 def _activate_(h: torch.Tensor, activation: str, tmp: torch.Tensor) -> None:
     """In-place activation (same functions as `ACTIVATIONS`)."""
     if activation == "tanh":
-        h.tanh_()
+        # numpy's tanh on the shared buffer: about 10x faster than torch's on this path
+        # (benchmarks/actuator_throughput.py; docs/PERFORMANCE.md), the same function to 1 ulp.
+        hn = h.numpy()
+        np.tanh(hn, out=hn)
     elif activation == "elu":
         torch.nn.functional.elu_(h)
     else:  # softsign: h / (1 + |h|)

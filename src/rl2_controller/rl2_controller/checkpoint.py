@@ -21,7 +21,12 @@ import torch
 
 from anymal_sim import constants as C
 from rl2_controller.networks import ActorCritic, ModelConfig
-from rl2_controller.observation import SENSOR_OBS_DIM, obs_layout
+from rl2_controller.observation import (
+    DEFAULT_OBSERVATION,
+    ESTIMATOR_OUTPUTS,
+    obs_layout,
+    proprio_dim,
+)
 
 FORMAT_VERSION = 1
 CHECKPOINT_KIND = "anymal_rl2.checkpoint"
@@ -54,9 +59,15 @@ def policy_metadata(
     action_dim: int,
     train_friction: str,
     actuator: str,
+    observation: str = DEFAULT_OBSERVATION,
     **extra: Any,
 ) -> dict[str, Any]:
-    """The metadata every checkpoint and export carries (JSON-able plain types)."""
+    """The metadata every checkpoint and export carries (JSON-able plain types).
+
+    `observation` names the observation variant; "estimator" lists the estimator's outputs
+    (None without one), so a deployment knows what the export's third output means.
+    """
+    with_scan = obs_dim > proprio_dim(observation)
     return {
         "format_version": FORMAT_VERSION,
         "algo": cfg.algo,
@@ -71,9 +82,12 @@ def policy_metadata(
         "train_friction": train_friction,
         "actuator": actuator,
         "code_version": code_version(),
+        "observation": observation,
         "obs_layout": [
-            [name, start, stop] for name, start, stop in obs_layout(obs_dim == SENSOR_OBS_DIM)
+            [name, start, stop] for name, start, stop in obs_layout(with_scan, observation)
         ],
+        "estimator": {"outputs": list(ESTIMATOR_OUTPUTS)} if cfg.estimator else None,
+        "critic": "asymmetric" if cfg.asymmetric_critic else "shared",
         "model_config": {
             f.name: (list(v) if isinstance(v := getattr(cfg, f.name), tuple) else v)
             for f in dataclasses.fields(cfg)
@@ -88,6 +102,7 @@ def model_config_from_metadata(metadata: dict[str, Any]) -> ModelConfig:
     if set(data) - known:
         raise CheckpointError(f"unknown model_config keys {sorted(set(data) - known)}")
     data["mlp_dims"] = tuple(data.get("mlp_dims", ModelConfig.mlp_dims))
+    data["critic_dims"] = tuple(data.get("critic_dims", ModelConfig.critic_dims))
     return ModelConfig(**data)
 
 

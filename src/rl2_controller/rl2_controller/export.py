@@ -4,6 +4,9 @@ The export is the deterministic actor only (mean action), with the observation n
 in, so the controller node feeds raw observations and never normalizes twice. The GRU state is
 an explicit input/output instead of a buffer: the node owns it (RL² carry-over, publishing it,
 resetting it on request). For the MLP, `h` is a dummy (1, B, 1) tensor passed through.
+A policy trained with the ground estimator returns a third output, the estimate (B, K) whose
+names are metadata["estimator"]["outputs"] (e.g. μ and the base velocity); the critic, which
+reads privileged simulator state, is never exported.
 """
 
 from __future__ import annotations
@@ -34,6 +37,18 @@ class _MlpActor(nn.Module):
         return self.mean_head(self.trunk(self.normalizer(obs))), h
 
 
+class _MlpEstimatorActor(_MlpActor):
+    def __init__(self, ac: ActorCritic) -> None:
+        super().__init__(ac)
+        self.estimator = copy.deepcopy(ac.estimator)
+
+    def forward(  # type: ignore[override]
+        self, obs: torch.Tensor, h: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        x = self.trunk(self.normalizer(obs))
+        return self.mean_head(x), h, self.estimator(x)
+
+
 class _GruActor(nn.Module):
     def __init__(self, ac: ActorCritic) -> None:
         super().__init__()
@@ -53,9 +68,27 @@ class _GruActor(nn.Module):
         return self.mean_head(self.trunk(feat)), h_new
 
 
+class _GruEstimatorActor(_GruActor):
+    def __init__(self, ac: ActorCritic) -> None:
+        super().__init__(ac)
+        self.estimator = copy.deepcopy(ac.estimator)
+
+    def forward(  # type: ignore[override]
+        self, obs: torch.Tensor, h: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        x = self.normalizer(obs)
+        out, h_new = self.memory(x.unsqueeze(0), h)
+        gru_out = out.squeeze(0)
+        feat = torch.cat([gru_out, x], dim=-1) if self.concat else gru_out
+        return self.mean_head(self.trunk(feat)), h_new, self.estimator(gru_out)
+
+
 def scripted_actor(ac: ActorCritic) -> torch.jit.ScriptModule:
     """TorchScript of the deterministic actor of `ac` (a detached copy, eval mode, float32)."""
-    module = _GruActor(ac) if ac.is_recurrent else _MlpActor(ac)
+    if ac.estimator is not None:
+        module = _GruEstimatorActor(ac) if ac.is_recurrent else _MlpEstimatorActor(ac)
+    else:
+        module = _GruActor(ac) if ac.is_recurrent else _MlpActor(ac)
     module = module.float().eval()
     for p in module.parameters():
         p.requires_grad_(False)

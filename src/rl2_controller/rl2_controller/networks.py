@@ -8,6 +8,15 @@ dimension (rsl_rl's "scalar" std), so exploration is a global knob the entropy b
   ppo-rnn-hidden  GRU(1 x 48); the MLP sees only the GRU output.
   ppo-rnn-concat  GRU(2 x 8); the MLP sees [GRU output, observation].
 
+Two additions for adaptation (docs/DECISIONS.md, "v2"):
+  asymmetric_critic  the value comes from its own MLP on [observation, privileged vector]
+                     (true friction, contact forces, slip, ...; rl2_controller.observation),
+                     so the critic judges the ground the blind actor has to infer.
+  estimator          a linear head trained with a supervised loss to predict the ground's μ
+                     and the base velocity: on the GRU output (recurrent) or the last trunk
+                     layer (PPO), so the memory is pushed to identify the ground.
+Exports hold the actor (and the estimator) only.
+
 Feed-forward and recurrent models share one interface (`is_recurrent`, `reset(dones)`,
 `get_hidden_state()`, `step`, `evaluate`), so the algorithm never branches on the model type.
 The observation normalizer is part of the module: it is saved and exported with the weights.
@@ -23,7 +32,7 @@ import torch
 from torch import nn
 
 from rl2_controller.normalizer import EmpiricalNormalizer, Identity
-from rl2_controller.observation import PROPRIO_OBS_DIM
+from rl2_controller.observation import HEIGHT_SCAN_POINTS, PRIVILEGED_DIM, PROPRIO_OBS_DIM
 
 ALGOS: tuple[str, ...] = ("ppo", "ppo-rnn-hidden", "ppo-rnn-concat")
 
@@ -46,6 +55,10 @@ class ModelConfig:
     obs_normalization: bool = True
     # PPO-Sensor: also normalize the 187 height-scan dims (False: pass them raw, as IsaacLab).
     normalize_height_scan: bool = False
+    # v2 (issue "adaptation that works"): privileged critic and supervised ground estimator.
+    asymmetric_critic: bool = False
+    critic_dims: tuple[int, ...] = (256, 128)
+    estimator: bool = False
 
     def __post_init__(self) -> None:
         if self.algo not in ALGOS:
@@ -93,21 +106,31 @@ class ActorCritic(nn.Module):
     """Gaussian policy and value function on one trunk.
 
     Args:
-        obs_dim: observation size (48 for the blind task).
+        obs_dim: observation size (48 or 45 for the blind task, +187 with the height scan).
         action_dim: action size (12).
         cfg: architecture.
         num_envs: batch size of the rollout hidden state kept inside the module.
+        privileged_dim: size of the critic's privileged vector (asymmetric critic only).
+        estimator_dim: number of estimator outputs (estimator only).
 
     """
 
-    def __init__(self, obs_dim: int, action_dim: int, cfg: ModelConfig, num_envs: int = 1) -> None:
+    def __init__(
+        self,
+        obs_dim: int,
+        action_dim: int,
+        cfg: ModelConfig,
+        num_envs: int = 1,
+        privileged_dim: int = 0,
+        estimator_dim: int = 0,
+    ) -> None:
         super().__init__()
         self.cfg, self.obs_dim, self.action_dim = cfg, obs_dim, action_dim
         self.is_recurrent = cfg.is_recurrent
         self.concat = cfg.algo == "ppo-rnn-concat"
         raw_from = None
         if obs_dim > PROPRIO_OBS_DIM and not cfg.normalize_height_scan:
-            raw_from = PROPRIO_OBS_DIM  # the height scan follows the 48 proprioceptive dims
+            raw_from = obs_dim - HEIGHT_SCAN_POINTS  # the scan follows the proprioceptive dims
         normalizer = EmpiricalNormalizer(obs_dim, raw_from=raw_from)
         self.normalizer = normalizer if cfg.obs_normalization else Identity()
         if self.is_recurrent:
@@ -116,14 +139,34 @@ class ActorCritic(nn.Module):
         else:
             self.memory = None
             mlp_in = obs_dim
-        self.mlp_in_dim = mlp_in
         self.trunk = _mlp(mlp_in, cfg.mlp_dims, cfg.activation)
         self.mean_head = nn.Linear(cfg.mlp_dims[-1], action_dim)
-        self.value_head = nn.Linear(cfg.mlp_dims[-1], 1)
         nn.init.orthogonal_(self.mean_head.weight, 0.01)  # near-zero first actions: stand still
         nn.init.zeros_(self.mean_head.bias)
-        nn.init.orthogonal_(self.value_head.weight, 1.0)
-        nn.init.zeros_(self.value_head.bias)
+        self.privileged_dim = privileged_dim if cfg.asymmetric_critic else 0
+        if cfg.asymmetric_critic:
+            if privileged_dim <= 0:
+                raise ValueError("an asymmetric critic needs privileged_dim > 0")
+            raw = PRIVILEGED_DIM if privileged_dim > PRIVILEGED_DIM else None
+            pnorm = EmpiricalNormalizer(privileged_dim, raw_from=raw)
+            self.privileged_normalizer = pnorm if cfg.obs_normalization else Identity()
+            self.critic: nn.Sequential | None = _mlp(
+                obs_dim + privileged_dim, cfg.critic_dims, cfg.activation
+            )
+            value_head = nn.Linear(cfg.critic_dims[-1], 1)
+            self.critic.append(value_head)
+            self.value_head: nn.Linear | None = None
+        else:
+            self.critic = None
+            value_head = self.value_head = nn.Linear(cfg.mlp_dims[-1], 1)
+        nn.init.orthogonal_(value_head.weight, 1.0)
+        nn.init.zeros_(value_head.bias)
+        self.estimator: nn.Linear | None = None
+        if cfg.estimator:
+            if estimator_dim <= 0:
+                raise ValueError("an estimator needs estimator_dim > 0")
+            in_dim = cfg.gru_hidden_size if self.is_recurrent else cfg.mlp_dims[-1]
+            self.estimator = nn.Linear(in_dim, estimator_dim)
         self.log_std = nn.Parameter(torch.full((action_dim,), math.log(cfg.init_noise_std)))
         self.hidden: torch.Tensor | None = None
         self.resize_hidden(num_envs)
@@ -159,26 +202,45 @@ class ActorCritic(nn.Module):
     def std(self) -> torch.Tensor:
         return self.log_std.exp()
 
-    def _heads(self, features: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    def _forward(
+        self, obs: torch.Tensor, gru_out: torch.Tensor | None, privileged: torch.Tensor | None
+    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor | None]:
+        """(mean, value, estimate | None) from normalized obs and the GRU output (if any)."""
+        if gru_out is None:
+            features = obs
+        else:
+            features = torch.cat([gru_out, obs], dim=-1) if self.concat else gru_out
         x = self.trunk(features)
-        return self.mean_head(x), self.value_head(x).squeeze(-1)
+        if self.critic is None:
+            value = self.value_head(x).squeeze(-1)
+        else:
+            if privileged is None:
+                raise ValueError("the asymmetric critic needs the privileged observation")
+            value = self.critic(torch.cat([obs, privileged], dim=-1)).squeeze(-1)
+        estimate = None
+        if self.estimator is not None:
+            estimate = self.estimator(x if gru_out is None else gru_out)
+        return self.mean_head(x), value, estimate
 
-    def _mlp_input(self, gru_out: torch.Tensor, obs: torch.Tensor) -> torch.Tensor:
-        return torch.cat([gru_out, obs], dim=-1) if self.concat else gru_out
-
-    def step(self, obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        """Rollout step on normalized obs (N, D): (mean (N, A), value (N,)); advances the state."""
+    def step(
+        self, obs: torch.Tensor, privileged: torch.Tensor | None = None
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        """Rollout step on normalized obs (N, D) (and normalized privileged (N, P) for the
+        asymmetric critic): (mean (N, A), value (N,)); advances the state.
+        """
         if self.memory is None:
-            return self._heads(obs)
+            return self._forward(obs, None, privileged)[:2]
         out, self.hidden = self.memory(obs.unsqueeze(0), self.hidden)
-        return self._heads(self._mlp_input(out.squeeze(0), obs))
+        return self._forward(obs, out.squeeze(0), privileged)[:2]
 
-    def peek_value(self, obs: torch.Tensor) -> torch.Tensor:
+    def peek_value(
+        self, obs: torch.Tensor, privileged: torch.Tensor | None = None
+    ) -> torch.Tensor:
         """Value (N,) of normalized obs from the current state without advancing it."""
         if self.memory is None:
-            return self._heads(obs)[1]
+            return self._forward(obs, None, privileged)[1]
         out, _ = self.memory(obs.unsqueeze(0), self.hidden)
-        return self._heads(self._mlp_input(out.squeeze(0), obs))[1]
+        return self._forward(obs, out.squeeze(0), privileged)[1]
 
     def evaluate(
         self,
@@ -186,7 +248,8 @@ class ActorCritic(nn.Module):
         hidden: torch.Tensor | None = None,
         episode_starts: torch.Tensor | None = None,
         sequence_gru: SequenceGRU | None = None,
-    ) -> tuple[torch.Tensor, torch.Tensor]:
+        privileged: torch.Tensor | None = None,
+    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor | None]:
         """Update-time forward pass (with gradients).
 
         Args:
@@ -197,13 +260,16 @@ class ActorCritic(nn.Module):
             sequence_gru: optional faster implementation of the same GRU over the window,
                 called as `sequence_gru(self.memory, obs, hidden, episode_starts)` (training
                 passes its compiled one); None = nn.GRU.
+            privileged: normalized privileged inputs with the leading dims of `obs`
+                (asymmetric critic only).
 
         Returns:
-            mean (..., A) and value (...) with the leading dims of `obs`.
+            mean (..., A), value (...) and the estimate (..., K) or None, with the leading
+            dims of `obs`.
 
         """
         if self.memory is None:
-            return self._heads(obs)
+            return self._forward(obs, None, privileged)
         if sequence_gru is not None:
             out = sequence_gru(self.memory, obs, hidden, episode_starts)
         elif episode_starts is None:
@@ -216,10 +282,4 @@ class ActorCritic(nn.Module):
                 o, h = self.memory(obs[t : t + 1], h)
                 outs.append(o)
             out = torch.cat(outs, 0)
-        return self._heads(self._mlp_input(out, obs))
-
-
-def build_actor_critic(
-    cfg: ModelConfig, obs_dim: int, action_dim: int, num_envs: int = 1
-) -> ActorCritic:
-    return ActorCritic(obs_dim, action_dim, cfg, num_envs)
+        return self._forward(obs, out, privileged)

@@ -62,6 +62,10 @@ class NumpyActor:
             self.trunk.append((sd.pop(f"trunk.{i}.weight"), sd.pop(f"trunk.{i}.bias")))
             i += 2  # Linear, activation, Linear, ...
         self.head = (sd.pop("mean_head.weight"), sd.pop("mean_head.bias"))
+        self.estimator = None  # linear ground estimator on the GRU output / last trunk layer
+        if "estimator.weight" in sd:
+            self.estimator = (sd.pop("estimator.weight"), sd.pop("estimator.bias"))
+        self.last_estimate: np.ndarray | None = None  # of the latest call, if an estimator
         if sd:
             raise ValueError(f"unexpected weights {sorted(sd)}")
 
@@ -83,8 +87,12 @@ class NumpyActor:
                 n = np.tanh(gi[2 * n_h :] + r * gh[2 * n_h :])
                 h_new[i] = (1.0 - z) * n + z * h[i]
                 feat = h_new[i]
+            gru_out = feat
             if self.concat:
                 feat = np.concatenate([feat, x])
         for w, b in self.trunk:
             feat = self._act(w @ feat + b)
+        if self.estimator is not None:
+            source = gru_out if self.gru else feat
+            self.last_estimate = self.estimator[0] @ source + self.estimator[1]
         return self.head[0] @ feat + self.head[1], h_new

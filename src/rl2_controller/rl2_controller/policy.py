@@ -24,7 +24,12 @@ from rl2_controller.checkpoint import FORMAT_VERSION, policy_metadata
 from rl2_controller.export import METADATA_FILE, POLICY_FILE, export_policy
 from rl2_controller.networks import ActorCritic, default_model
 from rl2_controller.numpy_actor import NumpyActor
-from rl2_controller.observation import PROPRIO_OBS_DIM
+from rl2_controller.observation import (
+    DEFAULT_OBSERVATION,
+    ESTIMATOR_OUTPUTS,
+    check_observation,
+    proprio_dim,
+)
 
 BACKENDS = ("auto", "numpy", "torchscript")
 NUMPY_TOLERANCE = 1e-4  # max |numpy - TorchScript| over actions and GRU states (float32 noise)
@@ -61,8 +66,20 @@ def _check_metadata(meta: Any, where: Path) -> dict[str, Any]:
         raise PolicyLoadError(
             f"{where}: joint order {meta['joint_names']} differs from {list(C.JOINT_NAMES)}"
         )
-    if meta["obs_dim"] != PROPRIO_OBS_DIM:
-        raise PolicyLoadError(f"{where}: obs_dim {meta['obs_dim']} != {PROPRIO_OBS_DIM}")
+    observation = meta.setdefault("observation", DEFAULT_OBSERVATION)  # older exports: 48-D
+    try:
+        expected = proprio_dim(check_observation(observation))
+    except ValueError as exc:
+        raise PolicyLoadError(f"{where}: {exc}") from exc
+    if meta["obs_dim"] != expected:  # the blind deployment has no height scan
+        raise PolicyLoadError(
+            f"{where}: obs_dim {meta['obs_dim']} != {expected} of observation {observation!r}"
+        )
+    estimator = meta.setdefault("estimator", None)
+    if estimator is not None and not (
+        isinstance(estimator, dict) and isinstance(estimator.get("outputs"), list)
+    ):
+        raise PolicyLoadError(f"{where}: estimator must be null or {{'outputs': [names]}}")
     if meta["action_dim"] != C.NUM_JOINTS:
         raise PolicyLoadError(f"{where}: action_dim {meta['action_dim']} != {C.NUM_JOINTS}")
     return meta
@@ -82,6 +99,9 @@ class DeployedPolicy:
         self._h_shape = (gru["layers"], 1, gru["hidden_size"]) if gru else (1, 1, 1)
         self._is_recurrent = gru is not None
         self._h = torch.zeros(self._h_shape)
+        est = metadata.get("estimator")
+        self.estimator_outputs: tuple[str, ...] = tuple(est["outputs"]) if est else ()
+        self._estimate: np.ndarray | None = None
         self._requested_backend = backend
         self._numpy: NumpyActor | None = None
         self._h_np = np.zeros((self._h_shape[0], self._h_shape[2]))
@@ -121,13 +141,20 @@ class DeployedPolicy:
     def _self_test(self) -> None:
         """One forward pass on zeros, so a shape mismatch fails at load, not at 50 Hz."""
         try:
-            a, h = self.module(
-                torch.zeros(1, self.metadata["obs_dim"]), torch.zeros(self._h_shape)
-            )
+            out = self.module(torch.zeros(1, self.metadata["obs_dim"]), torch.zeros(self._h_shape))
         except Exception as exc:
             raise PolicyLoadError(f"policy does not run on its declared shapes: {exc}") from exc
+        k = len(self.estimator_outputs)
+        if len(out) != (3 if k else 2):
+            raise PolicyLoadError(
+                f"policy returns {len(out)} outputs; its metadata declares "
+                f"{'an estimator (3 outputs)' if k else 'no estimator (2 outputs)'}"
+            )
+        a, h = out[0], out[1]
         if tuple(a.shape) != (1, self.metadata["action_dim"]) or tuple(h.shape) != self._h_shape:
             raise PolicyLoadError(f"policy returned shapes {tuple(a.shape)}, {tuple(h.shape)}")
+        if k and tuple(out[2].shape) != (1, k):
+            raise PolicyLoadError(f"estimate has shape {tuple(out[2].shape)}, expected (1, {k})")
 
     def _select_numpy(self) -> None:
         """Use the numpy actor if it matches TorchScript on a 32-step sequence from zero state."""
@@ -142,9 +169,14 @@ class DeployedPolicy:
             with torch.inference_mode():
                 for _ in range(32):
                     obs = rng.normal(0.0, 2.0, self.metadata["obs_dim"])
-                    a_ts, h_ts = self.module(torch.from_numpy(obs).float().unsqueeze(0), h_ts)
+                    out = self.module(torch.from_numpy(obs).float().unsqueeze(0), h_ts)
+                    a_ts, h_ts = out[0], out[1]
                     a_np, h_np = actor(obs, h_np)
                     worst = max(worst, float(np.abs(a_np - a_ts.numpy()[0]).max()))
+                    if len(out) == 3:
+                        assert actor.last_estimate is not None, "numpy actor lacks the estimator"
+                        diff = np.abs(actor.last_estimate - out[2].numpy()[0]).max()
+                        worst = max(worst, float(diff))
                     if self._is_recurrent:
                         worst = max(worst, float(np.abs(h_np - h_ts.numpy()[:, 0]).max()))
             if worst <= NUMPY_TOLERANCE:
@@ -159,6 +191,7 @@ class DeployedPolicy:
         """Zero the GRU state (no-op for the MLP)."""
         self._h.zero_()
         self._h_np[:] = 0.0
+        self._estimate = None
 
     def act(self, obs: np.ndarray) -> np.ndarray:
         """Raw action (12,) float64 for one observation (obs_dim,), deterministic mean."""
@@ -167,11 +200,21 @@ class DeployedPolicy:
             raise ValueError(f"obs must have {self.metadata['obs_dim']} values, got {x.shape[0]}")
         if self._numpy is not None:
             action, self._h_np = self._numpy(x, self._h_np)
+            self._estimate = self._numpy.last_estimate
             return action
         with torch.inference_mode():
-            action, h = self.module(torch.from_numpy(x.astype(np.float32)).unsqueeze(0), self._h)
-        self._h = h.clone()
-        return action.squeeze(0).numpy().astype(np.float64)
+            out = self.module(torch.from_numpy(x.astype(np.float32)).unsqueeze(0), self._h)
+        self._h = out[1].clone()
+        if len(out) == 3:
+            self._estimate = out[2].squeeze(0).numpy().astype(np.float64)
+        return out[0].squeeze(0).numpy().astype(np.float64)
+
+    @property
+    def ground_estimate(self) -> dict[str, float] | None:
+        """The estimator's outputs of the latest `act` by name (e.g. "mu"), or None."""
+        if not self.estimator_outputs or self._estimate is None:
+            return None
+        return {k: float(v) for k, v in zip(self.estimator_outputs, self._estimate, strict=True)}
 
     @property
     def hidden_state(self) -> np.ndarray | None:
@@ -184,14 +227,19 @@ class DeployedPolicy:
 
 
 def export_untrained_policy(
-    out_dir: str | Path, algo: str = "ppo-rnn-concat", seed: int = 0
+    out_dir: str | Path,
+    algo: str = "ppo-rnn-concat",
+    seed: int = 0,
+    observation: str = DEFAULT_OBSERVATION,
+    estimator: bool = False,
 ) -> Path:
     """Write policy.pt + policy.json of a randomly initialised network (for node tests)."""
     torch.manual_seed(seed)
-    cfg = default_model(algo)
-    model = ActorCritic(PROPRIO_OBS_DIM, C.NUM_JOINTS, cfg)
+    cfg = default_model(algo, estimator=estimator)
+    dim = proprio_dim(observation)
+    model = ActorCritic(dim, C.NUM_JOINTS, cfg, estimator_dim=len(ESTIMATOR_OUTPUTS))
     meta = policy_metadata(
-        cfg, PROPRIO_OBS_DIM, C.NUM_JOINTS, train_friction="none", actuator="none",
-        trained=False, seed=seed,
+        cfg, dim, C.NUM_JOINTS, train_friction="none", actuator="none",
+        observation=observation, trained=False, seed=seed,
     )  # fmt: skip
     return export_policy(model, meta, out_dir)
