@@ -54,7 +54,7 @@ import yaml
 
 from rl2_controller.checkpoint import code_version, load_checkpoint
 from training import evaluate
-from training.train import FRICTIONS, TERRAINS
+from training.train import ACTUATORS, FRICTIONS, TERRAINS
 
 REPO = Path(__file__).resolve().parent.parent
 DEFAULT_CONFIG = REPO / "training" / "configs" / "campaign.yaml"
@@ -92,6 +92,8 @@ class RunSpec:
     tag: str = ""  # run-name part of an experiment that trains a condition again (e.g. "long")
     # The finished run of a shorter experiment that this one goes on from (`continues:`).
     base: RunSpec | None = field(default=None, compare=False, hash=False)
+    # What the policy trains with; the v1 experiments used the ideal PD (train.ACTUATORS).
+    actuator: str = "ideal_pd"
 
     @property
     def name(self) -> str:
@@ -122,6 +124,8 @@ class RunSpec:
             str(self.max_minutes),
             "--out",
             str(run_dir),
+            "--actuator",
+            self.actuator,
             "--no-progress",
         ]
         if self.terrain != "flat":
@@ -172,6 +176,7 @@ def load_campaign(path: Path = DEFAULT_CONFIG) -> list[Experiment]:
         "continues",
         "run_tag",
         "keep_final",
+        "actuator",
     }
     experiments: list[Experiment] = []
     for raw in data.get("experiments") or []:
@@ -190,6 +195,9 @@ def load_campaign(path: Path = DEFAULT_CONFIG) -> list[Experiment]:
         for algo in e["algos"]:
             if algo.removesuffix(RESET_SUFFIX) not in evaluate.ALGO_LABEL:
                 raise ValueError(f"{path}: {e['name']}: unknown algorithm {algo!r}")
+        actuator = str(e.get("actuator", "ideal_pd"))
+        if actuator not in ACTUATORS:
+            raise ValueError(f"{path}: {e['name']}: actuator {actuator!r} not in {ACTUATORS}")
         bases = _bases(path, e, experiments, train, terrain)
         runs = tuple(
             RunSpec(
@@ -202,6 +210,7 @@ def load_campaign(path: Path = DEFAULT_CONFIG) -> list[Experiment]:
                 e.get("config") or {},
                 str(e.get("run_tag", "")),
                 bases.get((algo, int(seed))),
+                actuator,
             )
             for seed in e["seeds"]
             for algo in e["algos"]
@@ -421,7 +430,7 @@ class Campaign:
             data["metadata"]["seed"],
             data["metadata"]["actuator"],
         )
-        wanted = (spec.algo, spec.train_label, spec.seed, "ideal_pd")
+        wanted = (spec.algo, spec.train_label, spec.seed, spec.actuator)
         if found != wanted:
             raise RuntimeError(
                 f"{ckpt} holds (algo, train, seed, actuator) = {found}, the campaign expects "

@@ -179,7 +179,7 @@ def evaluate_run(
         while done_count.min() < episodes_per_env:
             if scan == "flat":
                 obs = flat_ground_scan(env, obs)
-            mean, _ = model.step(model.normalizer(torch.from_numpy(obs)))
+            mean, _ = model.act_inference(model.normalizer(torch.from_numpy(obs)))
             obs, _, term, trunc, info = env.step(mean.numpy())
             ended = term | trunc
             if not carry:

@@ -42,12 +42,18 @@ class PPOConfig:
     # Weight of the ground estimator's supervised loss, mean squared error of (μ, base
     # velocity) (Ji et al. 2022's concurrent estimator); used only by models with an estimator.
     estimator_loss_coef: float = 1.0
+    # Per-output weights of that MSE, in ESTIMATOR_OUTPUTS order (μ, v_x, v_y, v_z). μ counts
+    # 10x: under RR its variance (~0.06) is about a tenth of the commanded velocity's, so equal
+    # weights would let the velocity error decide what the memory keeps.
+    estimator_loss_weights: tuple[float, ...] = (10.0, 1.0, 1.0, 1.0)
 
     def __post_init__(self) -> None:
         if self.schedule not in ("adaptive", "fixed"):
             raise ValueError(f"schedule must be 'adaptive' or 'fixed', got {self.schedule!r}")
         if not (self.estimator_loss_coef >= 0.0 and math.isfinite(self.estimator_loss_coef)):
             raise ValueError(f"estimator_loss_coef must be >= 0, got {self.estimator_loss_coef}")
+        if not all(w >= 0.0 and math.isfinite(w) for w in self.estimator_loss_weights):
+            raise ValueError(f"estimator_loss_weights must be >= 0: {self.estimator_loss_weights}")
 
 
 class PPO:
@@ -160,7 +166,8 @@ class PPO:
             if estimate is not None:
                 # Supervised ground estimator: MSE to the true (μ, base velocity).
                 error = estimate - batch["estimator_targets"]
-                estimator_loss = (error**2).mean()
+                weights = torch.as_tensor(c.estimator_loss_weights, dtype=error.dtype)
+                estimator_loss = (weights * error**2).mean()
                 loss = loss + c.estimator_loss_coef * estimator_loss
                 with torch.no_grad():
                     sums["estimator_loss"] += estimator_loss.item()

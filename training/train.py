@@ -20,6 +20,7 @@ import yaml
 
 from rl2_controller.checkpoint import load_checkpoint
 from rl2_controller.networks import ALGOS, default_model
+from rl2_controller.observation import OBSERVATIONS
 from training.config import from_dict, load_yaml, to_dict
 from training.runner import Runner, TrainConfig
 
@@ -98,7 +99,20 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument(
         "--out", default=None, help="run directory (default runs/<algo>_<friction>_s<seed>)"
     )
-    p.add_argument("--actuator", choices=ACTUATORS, default="ideal_pd")
+    p.add_argument(
+        "--actuator",
+        choices=ACTUATORS,
+        default="learned",
+        help="joint-target-to-torque model: the thesis's learned actuator net (default) or an "
+        "ideal PD (Kp 80, Kd 2; the v1 campaign's runs)",
+    )
+    p.add_argument(
+        "--observation",
+        choices=tuple(OBSERVATIONS),
+        default=None,
+        help="actor observation: with_lin_vel (48-D, thesis) or no_lin_vel (45-D, no base "
+        "linear velocity)",
+    )
     p.add_argument("--no-progress", action="store_true")
     return p.parse_args(argv)
 
@@ -113,6 +127,8 @@ def _cli_overrides(a: argparse.Namespace) -> dict[str, Any]:
     env: dict[str, Any] = {}
     if a.friction is not None:
         env["friction"] = a.friction
+    if a.observation is not None:
+        env["observation"] = a.observation
     if a.terrain is not None and a.terrain != "flat":
         env["terrain"] = {"kind": a.terrain}
     if a.algo == "ppo-sensor":

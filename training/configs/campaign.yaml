@@ -75,3 +75,28 @@ experiments:
     test: [mixed, boxes, pyramid_slope, pyramid_slope_inv, random_rough]
     # PPO first: one finished pair (PPO vs Sensor, then vs Concat) says more than two unpaired runs.
     algos: [ppo, ppo-sensor, ppo-rnn-concat]
+  # ---- v2 (issue "adaptation that works"): does memory beat a memoryless policy once the critic
+  # sees the ground and a supervised estimator pushes the memory to identify it? Both algorithms
+  # get the same asymmetric critic, estimator head and learned actuator net, the thesis reward
+  # and the shipped policy's budget. Concat first: its seed 0 is the candidate default policy.
+  - name: v2_rr
+    thesis_table: "4.6"
+    train: RR
+    actuator: learned
+    run_tag: v2
+    keep_final: true
+    max_minutes: 240.0  # the actuator net costs ~1/3 of the env's throughput on 2 cores
+    config:
+      model: {asymmetric_critic: true, estimator: true}
+    algos: [ppo-rnn-concat, ppo]
+  - name: v2_rr_45d
+    thesis_table: "4.6"
+    train: RR
+    actuator: learned
+    run_tag: v2_45d
+    keep_final: true
+    max_minutes: 240.0
+    config:
+      model: {asymmetric_critic: true, estimator: true}
+      env: {observation: no_lin_vel}
+    algos: [ppo-rnn-concat, ppo]

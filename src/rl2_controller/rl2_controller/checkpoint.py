@@ -165,7 +165,14 @@ def model_from_checkpoint(data: dict[str, Any], num_envs: int = 1) -> ActorCriti
     """Rebuild the ActorCritic of a loaded checkpoint (weights and normalizer)."""
     meta = data["metadata"]
     cfg = model_config_from_metadata(meta)
-    model = ActorCritic(meta["obs_dim"], meta["action_dim"], cfg, num_envs)
+    weights = data["model"]
+    critic_in = weights.get("critic.0.weight")  # asymmetric critic: [obs, privileged] -> ...
+    estimator = weights.get("estimator.bias")
+    model = ActorCritic(
+        meta["obs_dim"], meta["action_dim"], cfg, num_envs,
+        privileged_dim=0 if critic_in is None else int(critic_in.shape[1]) - meta["obs_dim"],
+        estimator_dim=0 if estimator is None else int(estimator.shape[0]),
+    )  # fmt: skip
     try:
         model.load_state_dict(data["model"])
     except RuntimeError as exc:

@@ -202,14 +202,15 @@ class ActorCritic(nn.Module):
     def std(self) -> torch.Tensor:
         return self.log_std.exp()
 
+    def _features(self, gru_out: torch.Tensor, obs: torch.Tensor) -> torch.Tensor:
+        """The trunk's input: Concat sees [GRU output, observation], Hidden the GRU output."""
+        return torch.cat([gru_out, obs], dim=-1) if self.concat else gru_out
+
     def _forward(
         self, obs: torch.Tensor, gru_out: torch.Tensor | None, privileged: torch.Tensor | None
     ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor | None]:
         """(mean, value, estimate | None) from normalized obs and the GRU output (if any)."""
-        if gru_out is None:
-            features = obs
-        else:
-            features = torch.cat([gru_out, obs], dim=-1) if self.concat else gru_out
+        features = obs if gru_out is None else self._features(gru_out, obs)
         x = self.trunk(features)
         if self.critic is None:
             value = self.value_head(x).squeeze(-1)
@@ -232,6 +233,21 @@ class ActorCritic(nn.Module):
             return self._forward(obs, None, privileged)[:2]
         out, self.hidden = self.memory(obs.unsqueeze(0), self.hidden)
         return self._forward(obs, out.squeeze(0), privileged)[:2]
+
+    def act_inference(self, obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor | None]:
+        """Deterministic actor step on normalized obs (N, D): (mean (N, A), estimate (N, K) or
+        None); advances the state. Needs no privileged input (evaluation, deployment).
+        """
+        gru_out = None
+        if self.memory is not None:
+            out, self.hidden = self.memory(obs.unsqueeze(0), self.hidden)
+            gru_out = out.squeeze(0)
+        features = obs if gru_out is None else self._features(gru_out, obs)
+        x = self.trunk(features)
+        estimate = None
+        if self.estimator is not None:
+            estimate = self.estimator(x if gru_out is None else gru_out)
+        return self.mean_head(x), estimate
 
     def peek_value(
         self, obs: torch.Tensor, privileged: torch.Tensor | None = None
