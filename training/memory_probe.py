@@ -10,6 +10,10 @@ of the robots and scored on the other half:
   GRU state           the recurrent state after that observation (recurrent policies only);
   GRU state + obs.    both, which is what the Concat policy's MLP reads.
 
+A policy trained with the ground estimator (v2) also gets the estimator's own μ̂ scored
+directly (no probe fitted: "estimator"), and the median time it takes to identify a friction
+change (|μ̂ − μ| < 0.1 held for 0.5 s, `anymal_bringup.adaptation`).
+
 If the GRU state predicts μ much better than the observation, the memory has identified the
 ground; the error binned by time since the last friction change says how fast. Two probes:
 ridge regression (what a linear read-out finds) and a small MLP (what any read-out finds).
@@ -29,6 +33,7 @@ from typing import Any
 import numpy as np
 import torch
 
+from anymal_bringup.adaptation import MU_HOLD_S, MU_TOLERANCE, time_until_held_below
 from anymal_sim import constants as C
 from rl2_controller.policy import DeployedPolicy
 from terrain_manager.friction import DEFAULT_RI_INTERVAL_S
@@ -68,8 +73,13 @@ def rollout(
     module = policy.module
     gru = meta["gru"]
     h = torch.zeros((gru["layers"], num_envs, gru["hidden_size"]) if gru else (1, num_envs, 1))
+    estimator = "mu" in (meta.get("estimator") or {}).get("outputs", [])
     env = LocomotionEnv(
-        EnvConfig(friction="RI", friction_ri_interval_s=ri_interval_s),
+        EnvConfig(
+            friction="RI",
+            friction_ri_interval_s=ri_interval_s,
+            observation=meta.get("observation", "with_lin_vel"),
+        ),
         num_envs,
         make_actuator(meta["actuator"], num_envs),
         seed=seed,
@@ -77,13 +87,19 @@ def rollout(
     obs = env.reset()
     since_change_s = np.zeros(num_envs)
     rec: dict[str, list] = {"obs": [], "history": [], "gru": [], "mu": [], "since_change_s": []}
+    if estimator:
+        rec["estimate"] = []
+    mu_index = meta["estimator"]["outputs"].index("mu") if estimator else 0
     window = (HISTORY_FRAMES - 1) * HISTORY_STRIDE + 1
     past = [obs.copy()] * window  # the newest last; the trial's first frame stands in before t = 0
     steps = int(round(duration_s / C.POLICY_DT_S))
     with torch.inference_mode():
         for k in range(steps):
-            action, h_next = module(torch.from_numpy(obs).float(), h)
+            out = module(torch.from_numpy(obs).float(), h)
+            action, h_next = out[0], out[1]
             if k % stride == 0:
+                if estimator:
+                    rec["estimate"].append(out[2][:, mu_index].numpy().astype(np.float64))
                 rec["obs"].append(obs.copy())
                 rec["history"].append(np.concatenate(past[::-HISTORY_STRIDE], axis=1))
                 rec["gru"].append(h_next.permute(1, 0, 2).reshape(num_envs, -1).numpy().copy())
@@ -104,6 +120,7 @@ def rollout(
         "seed": meta.get("seed"),
         "train_friction": meta["train_friction"],
         "recurrent": gru is not None,
+        "sample_dt_s": stride * C.POLICY_DT_S,
         **{k: np.stack(v, axis=1) for k, v in rec.items()},  # (envs, samples, ...)
     }
 
@@ -216,6 +233,35 @@ def probe(data: dict[str, Any], mlp_iterations: int = 2000) -> dict[str, Any]:
                 "abs_error": round(float(np.abs(pred - y_test).mean()), 4),
                 "abs_error_by_since_change": _binned_abs_error(y_test, pred, bins),
             }
+    if "estimate" in data:
+        pred = data["estimate"][test].reshape(-1)
+        out["probes"]["estimator/direct"] = {
+            "r2": round(r_squared(y_test, pred), 4),
+            "abs_error": round(float(np.abs(pred - y_test).mean()), 4),
+            "abs_error_by_since_change": _binned_abs_error(y_test, pred, bins),
+        }
+        times = identification_times_s(data)
+        out["identification"] = {
+            "changes": len(times),
+            "identified": sum(t is not None for t in times),
+            "median_s": None if not any(t is not None for t in times)
+            else round(float(np.median([t for t in times if t is not None])), 3),
+        }  # fmt: skip
+    return out
+
+
+def identification_times_s(data: dict[str, Any]) -> list[float | None]:
+    """Per friction change (or reset) of every robot: time until |μ̂ − μ| < 0.1 holds 0.5 s."""
+    dt = data["sample_dt_s"]
+    out: list[float | None] = []
+    for mu, since, est in zip(data["mu"], data["since_change_s"], data["estimate"]):
+        t = np.arange(mu.size) * dt
+        starts = np.nonzero(since == 0.0)[0]
+        starts = starts[starts > 0]  # the trial's start is not a change
+        for i, k in enumerate(starts):
+            stop = t[starts[i + 1]] if i + 1 < len(starts) else t[-1] + dt
+            err = np.abs(est - mu[k])
+            out.append(time_until_held_below(t, err, t[k], stop, MU_TOLERANCE, MU_HOLD_S))
     return out
 
 
@@ -242,14 +288,21 @@ def table(results: list[dict[str, Any]]) -> str:
     mean |μ error| binned by time since the last friction change.
     """
     summary = [
-        "| policy | " + " | ".join(FEATURE_SETS) + " |",
-        "|---|" + "---|" * len(FEATURE_SETS),
+        "| policy | " + " | ".join(FEATURE_SETS) + " | estimator μ̂ | identified in |",
+        "|---|" + "---|" * (len(FEATURE_SETS) + 2),
     ]
     for r in results:
         cells = []
         for f in FEATURE_SETS:
             mlp, ridge = r["probes"].get(f"{f}/mlp"), r["probes"].get(f"{f}/ridge")
             cells.append("–" if mlp is None else f"{mlp['r2']:.2f} ({ridge['r2']:.2f})")
+        est, ident = r["probes"].get("estimator/direct"), r.get("identification")
+        cells.append("–" if est is None else f"{est['r2']:.2f}")
+        if ident is None:
+            cells.append("–")
+        else:
+            median = "not identified" if ident["median_s"] is None else f"{ident['median_s']} s"
+            cells.append(f"{median} ({ident['identified']}/{ident['changes']})")
         summary.append(f"| {policy_label(r)} | " + " | ".join(cells) + " |")
     edges = SINCE_CHANGE_BINS_S
     heads = [
