@@ -369,9 +369,14 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--window", type=float, default=ADAPT_WINDOW_S)
     ap.add_argument("--json", type=Path, help="also write the summary JSON here")
     ap.add_argument("--plot", type=Path, help="also write the PNG plot here")
+    ap.add_argument("--video", action="store_true", help="also write <bag dir>/slip_test.mp4")
     a = ap.parse_args(argv)
     try:
         data = read_bag(a.bag)
+        if a.video:
+            from anymal_bringup.video import require_video_topics
+
+            require_video_topics(data)
         summary = summarize(data, a.threshold, a.window)
     except (OSError, ValueError) as exc:
         print(f"anymal_analyze: {a.bag}: {exc}", file=sys.stderr)
@@ -383,6 +388,10 @@ def main(argv: list[str] | None = None) -> int:
         from anymal_bringup.plot import plot_run
 
         plot_run(data, summary, a.plot)
+    if a.video:
+        from anymal_bringup.video import render_bag_video
+
+        print(f"video: {render_bag_video(a.bag, data=data)}")
     return 0
 
 

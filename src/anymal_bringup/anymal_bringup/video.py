@@ -1,0 +1,202 @@
+"""`anymal_analyze BAG --video`: an H.264 video of a recorded run, made from the bag alone.
+
+Each frame is the recorded state at that instant of sim time (joint states + odometry pose)
+placed into a render-only MuJoCo model with kinematics only (`anymal_sim.render`): nothing is
+re-simulated, so the video shows exactly what the bag holds, and any bag with these two topics
+can be rendered. The ground is tinted by the friction in force (ice blue at mu = 0, grey-brown
+at mu >= 1) and a text overlay gives the sim time, mu, the command and the measured velocity.
+Frames are sampled on the sim-time grid at `fps` (25 by default: one frame every 8 physics
+steps), so the video plays at real time whatever the run's real-time factor was.
+
+Needs the `video` extra (imageio-ffmpeg, which ships an ffmpeg binary) and a headless GL
+backend (MUJOCO_GL=egl by default).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from PIL import Image, ImageDraw, ImageFont
+from rosbags.highlevel import AnyReader
+from rosbags.typesys import Stores, get_typestore
+
+from anymal_bringup import analyze as A
+from anymal_sim import lockstep as L
+
+VIDEO_FPS: int = 25
+VIDEO_NAME: str = "slip_test.mp4"
+VIDEO_CODEC: str = "libx264"
+# x264 settings: "veryfast" keeps encoding well below the rendering time; crf 23 is x264's
+# default quality (about 0.5 MB for 30 s at 480 x 272).
+X264_OUTPUT_PARAMS: tuple[str, ...] = ("-preset", "veryfast", "-crf", "23")
+OVERLAY_FONT_PX: int = 13
+
+
+def require_video_topics(data: A.BagData) -> None:
+    """Raise a one-line ValueError unless the bag has what a video is made from."""
+    missing = [
+        A.TOPICS[k] for k, arr in (("joint_states", data.q), ("odom", data.pos_w)) if not len(arr)
+    ]
+    if missing:
+        raise ValueError(
+            f"--video needs {A.TOPICS['joint_states']} and {A.TOPICS['odom']}; "
+            f"the bag has no {' and no '.join(missing)}"
+        )
+
+
+def read_odom_orientation(bag: str | Path) -> tuple[np.ndarray, np.ndarray]:
+    """(stamps ns, (N, 4) base quaternions w, x, y, z) of the bag's odometry, in time order.
+
+    `analyze.read_bag` keeps only the odometry position and twist; the video needs the pose.
+    """
+    stamps, quats = [], []
+    with AnyReader([Path(bag)], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as reader:
+        conns = [c for c in reader.connections if c.topic == A.TOPICS["odom"]]
+        for conn, _t, raw in reader.messages(connections=conns):
+            msg = A._deserialize(reader, raw, conn.msgtype)
+            o = msg.pose.pose.orientation
+            stamps.append(A._ns(msg.header.stamp))
+            quats.append((o.w, o.x, o.y, o.z))
+    order = np.argsort(np.asarray(stamps, dtype=np.int64), kind="stable")
+    return np.asarray(stamps, dtype=np.int64)[order], np.asarray(quats).reshape(-1, 4)[order]
+
+
+def frame_times_ns(start_ns: int, end_ns: int, fps: int = VIDEO_FPS) -> np.ndarray:
+    """Sim times of the frames: start, start + 1/fps, ... up to and including end."""
+    period_ns = round(1e9 / fps)
+    return np.arange(start_ns, end_ns + 1, period_ns, dtype=np.int64)
+
+
+def _latest(stamps_ns: np.ndarray, t_ns: np.ndarray) -> np.ndarray:
+    """Index of the latest sample at or before each time (the first sample before any)."""
+    i = np.searchsorted(stamps_ns, t_ns + L.GRID_TOLERANCE_NS, side="right") - 1
+    return np.clip(i, 0, stamps_ns.size - 1)
+
+
+def _friction_at(data: A.BagData, t_ns: int) -> tuple[float, float, float]:
+    """(static, dynamic, mujoco mu) in force at t (NaN before the first known value)."""
+    row = A._queue_value([(r[0], r[1:]) for r in data.friction], t_ns, (np.nan,) * 3)
+    return tuple(float(v) for v in row)
+
+
+def overlay_text(frame: np.ndarray, lines: list[str]) -> np.ndarray:
+    """Draw `lines` top-left on a dark translucent box (returns a new uint8 frame)."""
+    img = Image.fromarray(frame).convert("RGBA")
+    layer = Image.new("RGBA", img.size, (0, 0, 0, 0))
+    draw = ImageDraw.Draw(layer)
+    font = ImageFont.load_default(size=OVERLAY_FONT_PX)
+    line_h = OVERLAY_FONT_PX + 3
+    width = max(draw.textlength(s, font=font) for s in lines)
+    draw.rectangle((4, 4, 12 + width, 8 + line_h * len(lines)), fill=(0, 0, 0, 150))
+    for j, text in enumerate(lines):
+        draw.text((8, 6 + j * line_h), text, font=font, fill=(255, 255, 255, 255))
+    return np.asarray(Image.alpha_composite(img, layer).convert("RGB"))
+
+
+@dataclass
+class FramePlan:
+    """What each frame shows: state indices and the overlay inputs, one row per frame."""
+
+    t_ns: np.ndarray
+    state_i: np.ndarray
+    odom_i: np.ndarray
+
+
+def plan_frames(data: A.BagData, odom_ns: np.ndarray, fps: int = VIDEO_FPS) -> FramePlan:
+    """Frame times over the span covered by both joint states and odometry."""
+    start = int(max(data.state_ns[0], odom_ns[0]))
+    end = int(min(data.state_ns[-1], odom_ns[-1]))
+    t = frame_times_ns(start, end, fps)
+    return FramePlan(t, _latest(data.state_ns, t), _latest(odom_ns, t))
+
+
+def iter_frames(
+    data: A.BagData,
+    odom_ns: np.ndarray,
+    quat_wxyz: np.ndarray,
+    fps: int = VIDEO_FPS,
+    width: int | None = None,
+    height: int | None = None,
+) -> Iterator[np.ndarray]:
+    """Yield the video's RGB frames (H, W, 3) in order."""
+    from anymal_sim.render import FRAME_HEIGHT_PX, FRAME_WIDTH_PX, FrameRenderer
+
+    plan = plan_frames(data, odom_ns, fps)
+    renderer = FrameRenderer(width or FRAME_WIDTH_PX, height or FRAME_HEIGHT_PX)
+    try:
+        for t_ns, si, oi in zip(plan.t_ns, plan.state_i, plan.odom_i):
+            renderer.set_state(data.pos_w[oi], quat_wxyz[oi], data.q[si])
+            static, dynamic, mu = _friction_at(data, int(t_ns))
+            cmd = np.asarray(A._queue_value(data.cmd, int(t_ns), np.zeros(3)))
+            v, w = data.lin_vel_b[oi], data.ang_vel_b[oi]
+            lines = [
+                f"t {t_ns * 1e-9:6.2f} s   mu {mu:.2f} (static {static:.2f}, dyn {dynamic:.2f})",
+                f"cmd   vx {cmd[0]:+.2f}  vy {cmd[1]:+.2f}  wz {cmd[2]:+.2f}",
+                f"meas  vx {v[0]:+.2f}  vy {v[1]:+.2f}  wz {w[2]:+.2f}",
+            ]
+            yield overlay_text(renderer.render(mu), lines)
+    finally:
+        renderer.close()
+
+
+def render_bag_video(
+    bag: str | Path,
+    out: str | Path | None = None,
+    data: A.BagData | None = None,
+    fps: int = VIDEO_FPS,
+    width: int | None = None,
+    height: int | None = None,
+) -> Path:
+    """Write the video of `bag` (default `<bag dir>/slip_test.mp4`, next to the bag) and return
+    its path. `data` skips re-reading the topics `analyze.read_bag` already loaded.
+    """
+    try:
+        import imageio_ffmpeg
+    except ImportError as exc:
+        raise RuntimeError(
+            "--video needs imageio-ffmpeg: pip install 'anymal-rl2[video]'"
+        ) from exc
+    bag = Path(bag)
+    data = data if data is not None else A.read_bag(bag)
+    require_video_topics(data)
+    odom_ns, quat = read_odom_orientation(bag)
+    out = Path(out) if out is not None else bag.parent / VIDEO_NAME
+    frames = iter_frames(data, odom_ns, quat, fps, width, height)
+    first = next(frames)
+    writer = imageio_ffmpeg.write_frames(
+        str(out), (first.shape[1], first.shape[0]), fps=fps, codec=VIDEO_CODEC, quality=None,
+        output_params=list(X264_OUTPUT_PARAMS), ffmpeg_log_level="error",
+    )  # fmt: skip
+    writer.send(None)
+    try:
+        writer.send(np.ascontiguousarray(first))
+        for frame in frames:
+            writer.send(np.ascontiguousarray(frame))
+    finally:
+        writer.close()
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    """`python -m anymal_bringup.video BAG [OUT]`: the same as `anymal_analyze BAG --video`."""
+    import argparse
+    import sys
+
+    ap = argparse.ArgumentParser(prog="anymal_video", description=__doc__.splitlines()[0])
+    ap.add_argument("bag", type=Path)
+    ap.add_argument("out", type=Path, nargs="?")
+    ap.add_argument("--fps", type=int, default=VIDEO_FPS)
+    a = ap.parse_args(argv)
+    try:
+        print(render_bag_video(a.bag, a.out, fps=a.fps))
+    except (OSError, ValueError, RuntimeError) as exc:
+        print(f"anymal_video: {a.bag}: {exc}", file=sys.stderr)
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
