@@ -25,5 +25,10 @@ setup(
         "MuJoCo model of ANYmal C, batched world stepping, sensors and the simulator node."
     ),
     license="BSD-3-Clause",
-    entry_points={"console_scripts": ["anymal_sim_node = anymal_sim.node:main"]},
+    entry_points={
+        "console_scripts": [
+            "anymal_sim_node = anymal_sim.node:main",
+            "anymal_state_publisher = anymal_sim.state_publisher:main",
+        ]
+    },
 )

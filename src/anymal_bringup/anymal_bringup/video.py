@@ -14,6 +14,7 @@ backend (MUJOCO_GL=egl by default).
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -29,9 +30,9 @@ from anymal_sim import lockstep as L
 VIDEO_FPS: int = 25
 VIDEO_NAME: str = "slip_test.mp4"
 VIDEO_CODEC: str = "libx264"
-# x264 settings: "veryfast" keeps encoding well below the rendering time; crf 23 is x264's
-# default quality (about 0.5 MB for 30 s at 480 x 272).
-X264_OUTPUT_PARAMS: tuple[str, ...] = ("-preset", "veryfast", "-crf", "23")
+# x264 settings: "ultrafast" keeps the encoder's CPU (it runs beside the renderer on the same
+# cores) far below the rendering time; crf 23 is x264's default quality.
+X264_OUTPUT_PARAMS: tuple[str, ...] = ("-preset", "ultrafast", "-crf", "23")
 OVERLAY_FONT_PX: int = 13
 
 
@@ -83,17 +84,24 @@ def _friction_at(data: A.BagData, t_ns: int) -> tuple[float, float, float]:
 
 
 def overlay_text(frame: np.ndarray, lines: list[str]) -> np.ndarray:
-    """Draw `lines` top-left on a dark translucent box (returns a new uint8 frame)."""
-    img = Image.fromarray(frame).convert("RGBA")
-    layer = Image.new("RGBA", img.size, (0, 0, 0, 0))
-    draw = ImageDraw.Draw(layer)
-    font = ImageFont.load_default(size=OVERLAY_FONT_PX)
+    """Draw `lines` top-left on a darkened box (in place on a copy; returns uint8 RGB)."""
+    font = _font()
     line_h = OVERLAY_FONT_PX + 3
-    width = max(draw.textlength(s, font=font) for s in lines)
-    draw.rectangle((4, 4, 12 + width, 8 + line_h * len(lines)), fill=(0, 0, 0, 150))
+    width = int(max(font.getlength(s) for s in lines)) + 10
+    height = 6 + line_h * len(lines)
+    out = np.array(frame, dtype=np.uint8)
+    box = out[4 : 4 + height, 4 : 4 + width]
+    box[:] = box // 3  # darken under the text instead of alpha compositing the whole frame
+    img = Image.fromarray(out)
+    draw = ImageDraw.Draw(img)
     for j, text in enumerate(lines):
-        draw.text((8, 6 + j * line_h), text, font=font, fill=(255, 255, 255, 255))
-    return np.asarray(Image.alpha_composite(img, layer).convert("RGB"))
+        draw.text((9, 6 + j * line_h), text, font=font, fill=(255, 255, 255))
+    return np.asarray(img)
+
+
+@functools.cache
+def _font() -> ImageFont.FreeTypeFont:
+    return ImageFont.load_default(size=OVERLAY_FONT_PX)
 
 
 @dataclass

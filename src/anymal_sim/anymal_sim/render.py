@@ -20,8 +20,8 @@ from anymal_sim.model import HeightField, build_spec
 
 TRACK_CAMERA: str = "track"
 GROUND_MATERIAL: str = "ground_grid"
-# Default frame size: multiples of 16 (H.264 macroblocks); 480 x 272 renders in ~35 ms on one
-# loaded CPU core with Mesa's software GL (shadows and reflections off; docs/VISUALIZATION.md).
+# Default frame size: multiples of 16 (H.264 macroblocks); 480 x 272 renders in ~20 ms on a
+# loaded 2-core machine with Mesa's software GL (no MSAA, shadows or reflections; 90 ms with).
 FRAME_WIDTH_PX: int = 480
 FRAME_HEIGHT_PX: int = 272
 # Ground tint by friction: mu = 0 is ice blue, mu >= 1 is dry asphalt grey-brown.
@@ -51,6 +51,8 @@ def build_render_spec(terrain: HeightField | None = None) -> mujoco.MjSpec:
     spec.visual.global_.offwidth = 1920
     spec.visual.global_.offheight = 1080
     spec.visual.headlight.ambient = [0.35, 0.35, 0.35]
+    # No multisampling: 4x MSAA (MuJoCo's default) makes a software-GL frame 4x slower.
+    spec.visual.quality.offsamples = 0
     spec.add_texture(
         name="grid",
         type=mujoco.mjtTexture.mjTEXTURE_2D,
@@ -68,6 +70,8 @@ def build_render_spec(terrain: HeightField | None = None) -> mujoco.MjSpec:
     ground.material = GROUND_MATERIAL
     ground.rgba = [*DRY_RGB, 1.0]  # a non-default geom rgba overrides the material's: tint it
     world = spec.worldbody
+    for light in world.lights:  # the physics scene's spot light: one light is enough and each
+        light.active = False  # costs per pixel in software GL (~30 % of a frame)
     world.add_light(
         name="sun", type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL, dir=[0.3, -0.4, -1.0],
         diffuse=[0.6, 0.6, 0.6], castshadow=False,
