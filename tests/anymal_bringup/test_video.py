@@ -148,3 +148,47 @@ def test_video_on_a_bag_without_states_is_a_one_line_error(tmp_path, capsys):
     assert analyze.main([str(bag), "--video"]) == 1
     err = capsys.readouterr().err.strip()
     assert "\n" not in err and "--video needs /joint_states and /odom" in err, err
+
+
+def test_tf_bag_replays_the_robot_with_mujocos_foot_positions(tmp_path):
+    import mujoco
+    from rosbags.highlevel import AnyReader
+
+    from anymal_bringup.tf_bag import write_tf_bag
+
+    bag = tmp_path / "bag"
+    write_walk_bag(bag, duration_s=0.2)
+    out = write_tf_bag(bag)
+    tfs, description = {}, None
+    with AnyReader([out], default_typestore=TS) as reader:
+        for conn, _t, raw in reader.messages():
+            msg = reader.deserialize(raw, conn.msgtype)
+            if conn.topic == "/robot_description":
+                description = msg.data
+                continue
+            for t in msg.transforms:  # the last transform of each frame: the state at 0.2 s
+                tr, r = t.transform.translation, t.transform.rotation
+                tfs[t.child_frame_id] = (t.header.frame_id, (tr.x, tr.y, tr.z),
+                                         (r.w, r.x, r.y, r.z))  # fmt: skip
+    assert description is not None and "<robot" in description
+
+    def world(frame):
+        if frame == "odom":
+            return np.zeros(3), np.array([1.0, 0, 0, 0])
+        parent, xyz, quat = tfs[frame]
+        p, q = world(parent)
+        rotated, out_q = np.zeros(3), np.zeros(4)
+        mujoco.mju_rotVecQuat(rotated, np.array(xyz), q)
+        mujoco.mju_mulQuat(out_q, q, np.array(quat))
+        return p + rotated, out_q
+
+    data = analyze.read_bag(bag)
+    model = build_model()
+    d = mujoco.MjData(model)
+    d.qpos[0:3], d.qpos[3:7] = data.pos_w[-1], (1, 0, 0, 0)
+    for name, value in zip(C.JOINT_NAMES, data.q[-1]):
+        d.qpos[model.jnt_qposadr[model.joint(name).id]] = value
+    mujoco.mj_kinematics(model, d)
+    for foot in C.FOOT_NAMES:
+        err = np.linalg.norm(world(foot)[0] - d.site_xpos[model.site(foot).id])
+        assert err < 1e-3, (foot, err)
