@@ -51,6 +51,7 @@ class BagData:
     tau: np.ndarray = field(default_factory=lambda: np.zeros((0, 12)))
     odom_ns: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
     pos_w: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    quat_wxyz: np.ndarray = field(default_factory=lambda: np.zeros((0, 4)))  # odometry pose
     lin_vel_b: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
     ang_vel_b: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
     contacts: np.ndarray = field(default_factory=lambda: np.zeros((0, 12)))
@@ -108,6 +109,8 @@ def read_bag(path: str | Path) -> BagData:
     if odom:
         data.odom_ns = np.array([_ns(m.header.stamp) for m in odom], dtype=np.int64)
         data.pos_w = np.array([[p.x, p.y, p.z] for p in (m.pose.pose.position for m in odom)])
+        data.quat_wxyz = np.array([[o.w, o.x, o.y, o.z] for o in
+                                   (m.pose.pose.orientation for m in odom)])  # fmt: skip
         tw = [m.twist.twist for m in odom]
         data.lin_vel_b = np.array([[t.linear.x, t.linear.y, t.linear.z] for t in tw])
         data.ang_vel_b = np.array([[t.angular.x, t.angular.y, t.angular.z] for t in tw])
@@ -312,6 +315,9 @@ def summarize(
             }
         )
     total_return = float(steps.reward.sum())
+    from anymal_bringup.gait import gait_summary
+
+    gait = gait_summary(data, [(s["start_s"], s["end_s"]) for s in segments])
     return {
         "sim_s": end_s,
         "policy_steps": int(steps.t_s.size),
@@ -325,6 +331,7 @@ def summarize(
         "final_base_pos_w": [float(v) for v in data.pos_w[-1]],
         "adaptation": {"threshold_m_s": threshold_m_s, "window_s": window_s},
         "segments": segments,
+        "gait": gait,
         "recorded": dict(sorted(data.counts.items())),
     }
 
@@ -358,6 +365,10 @@ def format_summary(summary: dict[str, object]) -> str:
         f"{summary['mean_tracking_error_m_s']:.3f} m/s, {summary['falls']} falls, "
         f"foot slip {summary['foot_slip_m'] or 0:.2f} m"
     )
+    if summary.get("gait"):
+        from anymal_bringup.gait import format_gait
+
+        lines += ["", format_gait(summary["gait"], summary["segments"])]
     return "\n".join(lines)
 
 

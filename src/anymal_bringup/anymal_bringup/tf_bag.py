@@ -27,7 +27,7 @@ from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 
 from anymal_bringup import analyze as A
-from anymal_bringup.video import read_odom_orientation, require_video_topics
+from anymal_bringup.video import odom_orientation, require_video_topics
 from anymal_sim import constants as C
 from anymal_sim import urdf
 
@@ -55,7 +55,7 @@ def write_tf_bag(
     bag = Path(bag)
     data = data if data is not None else A.read_bag(bag)
     require_video_topics(data)  # the same two topics: joint states and odometry
-    odom_ns, quat = read_odom_orientation(bag)
+    odom_ns, quat = odom_orientation(bag, data)
     out = Path(out) if out is not None else bag.parent / TF_BAG_NAME
     ts = get_typestore(Stores.ROS2_JAZZY)
     T = ts.types

@@ -51,7 +51,7 @@ def require_video_topics(data: A.BagData) -> None:
 def read_odom_orientation(bag: str | Path) -> tuple[np.ndarray, np.ndarray]:
     """(stamps ns, (N, 4) base quaternions w, x, y, z) of the bag's odometry, in time order.
 
-    `analyze.read_bag` keeps only the odometry position and twist; the video needs the pose.
+    For BagData from a `read_bag` that does not keep the pose (`odom_orientation` falls back).
     """
     stamps, quats = [], []
     with AnyReader([Path(bag)], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as reader:
@@ -63,6 +63,13 @@ def read_odom_orientation(bag: str | Path) -> tuple[np.ndarray, np.ndarray]:
             quats.append((o.w, o.x, o.y, o.z))
     order = np.argsort(np.asarray(stamps, dtype=np.int64), kind="stable")
     return np.asarray(stamps, dtype=np.int64)[order], np.asarray(quats).reshape(-1, 4)[order]
+
+
+def odom_orientation(bag: str | Path, data: A.BagData) -> tuple[np.ndarray, np.ndarray]:
+    """The odometry stamps and quaternions: from `data` when it has them, else from the bag."""
+    if len(data.quat_wxyz) and len(data.quat_wxyz) == len(data.odom_ns):
+        return data.odom_ns, data.quat_wxyz
+    return read_odom_orientation(bag)
 
 
 def frame_times_ns(start_ns: int, end_ns: int, fps: int = VIDEO_FPS) -> np.ndarray:
@@ -170,7 +177,7 @@ def render_bag_video(
     bag = Path(bag)
     data = data if data is not None else A.read_bag(bag)
     require_video_topics(data)
-    odom_ns, quat = read_odom_orientation(bag)
+    odom_ns, quat = odom_orientation(bag, data)
     out = Path(out) if out is not None else bag.parent / VIDEO_NAME
     frames = iter_frames(data, odom_ns, quat, fps, width, height)
     first = next(frames)

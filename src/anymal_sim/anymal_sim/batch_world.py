@@ -40,6 +40,19 @@ def yaw_from_quat(q_wxyz: np.ndarray) -> np.ndarray:
     return np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
 
 
+def contact_point_slip_xy(
+    v_centre_w: np.ndarray, omega_w: np.ndarray, radius_m: float
+) -> np.ndarray:
+    """(..., 2) world xy velocity of the lowest point of a sphere (its contact on flat ground).
+
+    v_contact = v_centre + omega x (p_contact - p_centre), p_contact - p_centre = (0, 0, -r):
+    a sphere rolling without slipping (v_centre = omega x (0, 0, r)) reads 0.
+    """
+    v, w = np.asarray(v_centre_w), np.asarray(omega_w)
+    # omega x (0, 0, -r) = (-r * wy, r * wx, 0)
+    return np.stack([v[..., 0] - radius_m * w[..., 1], v[..., 1] + radius_m * w[..., 0]], -1)
+
+
 # Above this |qvel| (rad/s or m/s, any DoF) a world counts as diverged: 130x the 7.5 rad/s joint
 # speed limit, far beyond what a tumbling robot reaches.
 MAX_PLAUSIBLE_SPEED = 1000.0
@@ -80,11 +93,14 @@ class BatchWorld:
         self._ctrl = self._batch.bind("ctrl")
         self._time = self._batch.bind("time")
         self._sensordata = self._batch.bind("sensordata")
+        self._cvel = self._batch.bind("cvel")  # (N, nbody, 6): angular (world), then linear
         self._friction = self._batch.expand("geom_friction")
         # The batch holds its own copy of the model: per-world parameters go through expand().
         self._gainprm = self._batch.expand("actuator_gainprm")
         self._biasprm = self._batch.expand("actuator_biasprm")
         self._ground_geom = m.geom(C.GROUND_GEOM).id
+        self._foot_bodies = np.array([m.geom_bodyid[m.geom(f).id] for f in C.FOOT_NAMES])
+        self._foot_radius_m = float(m.geom(C.FOOT_NAMES[0]).size[0])
         self._sensor_slices = {
             m.sensor(i).name: slice(int(m.sensor_adr[i]), int(m.sensor_adr[i] + m.sensor_dim[i]))
             for i in range(m.nsensor)
@@ -272,6 +288,19 @@ class BatchWorld:
     def foot_slip_vel_m_s(self) -> np.ndarray:
         """(N, 4) tangential (xy) speed of each foot while it touches the ground, else 0."""
         speed = np.linalg.norm(self.foot_vel_w[:, :, 0:2], axis=2)
+        return np.where(self.foot_contact_force_n > C.CONTACT_FORCE_THRESHOLD_N, speed, 0.0)
+
+    @property
+    def foot_contact_slip_vel_m_s(self) -> np.ndarray:
+        """(N, 4) xy speed of each foot's contact point while it touches the ground, else 0.
+
+        Unlike `foot_slip_vel_m_s` (the foot centre's speed, which counts a foot rolling with
+        its shank as slip), this is v_centre + omega_shank x (p_contact - p_centre) with the
+        contact point r below the centre: exact on flat ground, approximate on slopes.
+        """
+        omega = self._cvel[:, self._foot_bodies, 0:3]
+        slip = contact_point_slip_xy(self.foot_vel_w, omega, self._foot_radius_m)
+        speed = np.linalg.norm(slip, axis=2)
         return np.where(self.foot_contact_force_n > C.CONTACT_FORCE_THRESHOLD_N, speed, 0.0)
 
     @property
