@@ -195,6 +195,31 @@ def render_bag_video(
     return out
 
 
+def render_strip(
+    bag: str | Path, out: str | Path, times_s: list[float], tile_px: tuple[int, int] = (320, 180)
+) -> Path:
+    """A PNG strip of frames at `times_s` (rendered at 3x and downscaled: anti-aliased)."""
+    data = A.read_bag(bag)
+    require_video_topics(data)
+    odom_ns, quat = odom_orientation(bag, data)
+    from anymal_sim.render import FrameRenderer
+
+    w, h = tile_px
+    renderer = FrameRenderer(3 * w, 3 * h)
+    tiles = []
+    for t_s in times_s:
+        t_ns = np.array([L.seconds_to_ns(t_s)])
+        si, oi = _latest(data.state_ns, t_ns)[0], _latest(odom_ns, t_ns)[0]
+        renderer.set_state(data.pos_w[oi], quat[oi], data.q[si])
+        _s, _d, mu = _friction_at(data, int(t_ns[0]))
+        img = Image.fromarray(renderer.render(mu)).resize((w, h), Image.LANCZOS)
+        tiles.append(overlay_text(np.asarray(img), [f"t {t_s:.1f} s  mu {mu:.2f}"]))
+    renderer.close()
+    out = Path(out)
+    Image.fromarray(np.concatenate(tiles, axis=1)).save(out, optimize=True)
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     """`python -m anymal_bringup.video BAG [OUT]`: the same as `anymal_analyze BAG --video`."""
     import argparse
@@ -204,8 +229,15 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("bag", type=Path)
     ap.add_argument("out", type=Path, nargs="?")
     ap.add_argument("--fps", type=int, default=VIDEO_FPS)
+    ap.add_argument(
+        "--strip", type=float, nargs="+", metavar="T_S",
+        help="write a PNG strip of frames at these sim times to OUT instead",
+    )  # fmt: skip
     a = ap.parse_args(argv)
     try:
+        if a.strip:
+            print(render_strip(a.bag, a.out or a.bag.parent / "strip.png", a.strip))
+            return 0
         print(render_bag_video(a.bag, a.out, fps=a.fps))
     except (OSError, ValueError, RuntimeError) as exc:
         print(f"anymal_video: {a.bag}: {exc}", file=sys.stderr)

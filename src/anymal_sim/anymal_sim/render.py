@@ -28,8 +28,9 @@ FRAME_HEIGHT_PX: int = 272
 ICE_RGB: tuple[float, float, float] = (0.62, 0.82, 1.0)
 DRY_RGB: tuple[float, float, float] = (0.62, 0.52, 0.42)
 # Tracking camera offset from the robot's centre of mass (m, world frame): left side, a little
-# ahead, looking back at the robot and slightly down, so the legs of a forward walk are visible.
-CAMERA_OFFSET_M: tuple[float, float, float] = (0.9, 2.6, 0.7)
+# ahead, looking back at the robot and 25 deg down (the horizon at the top edge: no sky, which
+# MuJoCo draws black without a skybox), so the legs of a forward walk are visible.
+CAMERA_OFFSET_M: tuple[float, float, float] = (0.5, 1.9, 0.9)
 
 
 def _look_at_quat(offset: np.ndarray) -> np.ndarray:
