@@ -192,3 +192,13 @@ def test_tf_bag_replays_the_robot_with_mujocos_foot_positions(tmp_path):
     for foot in C.FOOT_NAMES:
         err = np.linalg.norm(world(foot)[0] - d.site_xpos[model.site(foot).id])
         assert err < 1e-3, (foot, err)
+
+
+def test_after_run_reports_a_failed_render_instead_of_raising(tmp_path):
+    from anymal_bringup.video import after_run
+
+    bag = tmp_path / "bag"
+    write_walk_bag(bag, topics=())
+    result = after_run(bag, video=True, tf=True)
+    assert set(result) == {"video_error", "tf_bag_error"}
+    assert "--video needs /joint_states" in result["tf_bag_error"]

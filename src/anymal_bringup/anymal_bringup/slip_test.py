@@ -331,6 +331,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     ap.add_argument("--no-hidden", action="store_true", help="do not record the GRU state")
     ap.add_argument("--no-plot", action="store_true")
     ap.add_argument("--video", action="store_true", help="render slip_test.mp4 after the run")
+    ap.add_argument("--tf", action="store_true", help="write tf_bag/ (URDF, /tf) after the run")
     ap.add_argument("--sim2sim", action="store_true", help="also run the training env; compare")
     ap.add_argument("--startup-timeout", type=float, default=180.0, help="wall s")
     ap.add_argument("--max-wall", type=float, default=1800.0, help="wall s for the run itself")
@@ -356,10 +357,10 @@ def main(argv: list[str] | None = None) -> int:
         from anymal_bringup.sim2sim import compare_with_env
 
         result["sim2sim"] = compare_with_env(scenario, a.policy, a.actuator, summary)
-    if summary and a.video:  # after the bag is closed: rendering never slows the lockstep run
-        from anymal_bringup.video import render_bag_video
+    if summary and (a.video or a.tf):  # after the bag is closed: never slows the lockstep run
+        from anymal_bringup.video import after_run
 
-        result["video"] = str(render_bag_video(out / "bag"))
+        result.update(after_run(out / "bag", video=a.video, tf=a.tf))
     (out / "summary.json").write_text(json.dumps(result, indent=1, default=str))
     if summary:
         print(format_summary(summary))

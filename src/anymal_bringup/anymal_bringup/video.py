@@ -15,6 +15,7 @@ backend (MUJOCO_GL=egl by default).
 from __future__ import annotations
 
 import functools
+import sys
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -195,6 +196,25 @@ def render_bag_video(
     return out
 
 
+def after_run(bag: Path, video: bool = True, tf: bool = False) -> dict[str, str]:
+    """`anymal_slip_test --video/--tf`: the outputs' paths, or why one failed (one line each);
+    a failed render must not lose the run's summary.
+    """
+    result: dict[str, str] = {}
+    jobs = {"video": render_bag_video} if video else {}
+    if tf:
+        from anymal_bringup.tf_bag import write_tf_bag
+
+        jobs["tf_bag"] = write_tf_bag
+    for key, job in jobs.items():
+        try:
+            result[key] = str(job(bag))
+        except Exception as exc:  # no GL backend, no ffmpeg, a bag without states, ...
+            result[f"{key}_error"] = f"{type(exc).__name__}: {exc}".splitlines()[0]
+            print(f"[slip_test] {key} failed: {result[f'{key}_error']}", file=sys.stderr)
+    return result
+
+
 def render_strip(
     bag: str | Path, out: str | Path, times_s: list[float], tile_px: tuple[int, int] = (320, 180)
 ) -> Path:
@@ -223,7 +243,6 @@ def render_strip(
 def main(argv: list[str] | None = None) -> int:
     """`python -m anymal_bringup.video BAG [OUT]`: the same as `anymal_analyze BAG --video`."""
     import argparse
-    import sys
 
     ap = argparse.ArgumentParser(prog="anymal_video", description=__doc__.splitlines()[0])
     ap.add_argument("bag", type=Path)
