@@ -79,10 +79,10 @@ def _require_gl_and_ffmpeg():
     ffmpeg = pytest.importorskip(
         "imageio_ffmpeg", reason="the 'video' extra (imageio-ffmpeg) is not installed"
     )
-    import mujoco
+    from anymal_sim.render import FrameRenderer
 
     try:
-        mujoco.Renderer(build_model(), 16, 16).close()
+        FrameRenderer(16, 16).close()
     except Exception as exc:  # no EGL/OSMesa/GLFW context on this machine
         pytest.skip(f"no OpenGL backend for MuJoCo offscreen rendering: {exc}")
     return ffmpeg

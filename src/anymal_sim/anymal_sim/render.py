@@ -5,7 +5,8 @@ visual elements are added here to a copy of the same MjSpec at load time, so the
 training never pay for them and their dynamics cannot change (tests/anymal_bringup/test_video.py
 compares every dynamics array of the two models). A frame is a pure function of a state: qpos
 is written into the render model and `mj_forward` places bodies and the tracking camera; nothing
-is simulated. MuJoCo picks the GL backend from MUJOCO_GL (default here: egl, headless).
+is simulated. The GL backend is MUJOCO_GL's; EGL (headless) when it is unset and there is no
+display.
 """
 
 from __future__ import annotations
@@ -108,6 +109,24 @@ def friction_rgb(mu: float) -> np.ndarray:
     return (1 - a) * np.asarray(ICE_RGB) + a * np.asarray(DRY_RGB)
 
 
+def _prefer_headless_gl() -> None:
+    """Use EGL when the user chose no MUJOCO_GL and there is no display.
+
+    MuJoCo picks its GL backend from MUJOCO_GL when `mujoco` is first imported (GLFW if unset,
+    which needs a display), long before a renderer is made; so the choice is switched here.
+    """
+    from mujoco.rendering.classic import gl_context
+
+    if os.environ.get("MUJOCO_GL") or os.environ.get("DISPLAY"):
+        return
+    try:
+        from mujoco.egl import GLContext
+    except (ImportError, OSError, AttributeError):
+        return
+    gl_context.GLContext = GLContext
+    os.environ["MUJOCO_GL"] = "egl"
+
+
 class FrameRenderer:
     """Render (H, W, 3) uint8 frames of robot states from the tracking camera.
 
@@ -124,7 +143,7 @@ class FrameRenderer:
         height: int = FRAME_HEIGHT_PX,
         terrain: HeightField | None = None,
     ) -> None:
-        os.environ.setdefault("MUJOCO_GL", "egl")
+        _prefer_headless_gl()
         self.model = build_render_model(terrain)
         self.data = mujoco.MjData(self.model)
         self.renderer = mujoco.Renderer(self.model, height, width)
