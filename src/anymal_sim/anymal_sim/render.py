@@ -47,14 +47,25 @@ def _look_at_quat(offset: np.ndarray) -> np.ndarray:
     return quat
 
 
-def build_render_spec(terrain: HeightField | None = None) -> mujoco.MjSpec:
-    """The physics scene plus a checker floor, a directional light and a tracking camera."""
+def build_render_spec(
+    terrain: HeightField | None = None,
+    width: int = FRAME_WIDTH_PX,
+    height: int = FRAME_HEIGHT_PX,
+) -> mujoco.MjSpec:
+    """The physics scene plus a checker floor, a directional light and a tracking camera.
+
+    The offscreen buffer is exactly the frame size: software GL clears the whole buffer every
+    frame, and a 1920 x 1080 buffer cost ~10 ms per frame whatever the frame size.
+    """
     spec = build_spec(terrain=terrain)
-    spec.visual.global_.offwidth = 1920
-    spec.visual.global_.offheight = 1080
+    spec.visual.global_.offwidth = width
+    spec.visual.global_.offheight = height
     spec.visual.headlight.ambient = [0.35, 0.35, 0.35]
-    # No multisampling: 4x MSAA (MuJoCo's default) makes a software-GL frame 4x slower.
+    # No multisampling: 4x MSAA (MuJoCo's default) makes a software-GL frame 4x slower. Coarser
+    # cylinders/spheres (16 slices, 8 stacks; default 28, 16) save ~10 % of a frame's CPU.
     spec.visual.quality.offsamples = 0
+    spec.visual.quality.numslices = 16
+    spec.visual.quality.numstacks = 8
     spec.add_texture(
         name="grid",
         type=mujoco.mjtTexture.mjTEXTURE_2D,
@@ -90,9 +101,13 @@ def build_render_spec(terrain: HeightField | None = None) -> mujoco.MjSpec:
     return spec
 
 
-def build_render_model(terrain: HeightField | None = None) -> mujoco.MjModel:
+def build_render_model(
+    terrain: HeightField | None = None,
+    width: int = FRAME_WIDTH_PX,
+    height: int = FRAME_HEIGHT_PX,
+) -> mujoco.MjModel:
     """Compile the render-only scene (same bodies, joints and geoms as the physics model)."""
-    spec = build_render_spec(terrain)
+    spec = build_render_spec(terrain, width, height)
     model = spec.compile()
     if terrain is not None:
         h = np.asarray(terrain.heights_m, dtype=np.float64)
@@ -144,7 +159,7 @@ class FrameRenderer:
         terrain: HeightField | None = None,
     ) -> None:
         _prefer_headless_gl()
-        self.model = build_render_model(terrain)
+        self.model = build_render_model(terrain, width, height)
         self.data = mujoco.MjData(self.model)
         self.renderer = mujoco.Renderer(self.model, height, width)
         m = self.model
