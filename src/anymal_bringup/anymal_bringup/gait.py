@@ -194,7 +194,10 @@ def gait_summary(
     """{"nominal": ..., "segments": [metrics per (start_s, end_s)]}; None without states."""
     if data.state_ns.size == 0 or data.odom_ns.size == 0:
         return None
-    series = series if series is not None else replay(data)
+    try:  # a gait problem must not cost the run its summary
+        series = series if series is not None else replay(data)
+    except (ValueError, IndexError) as exc:
+        return {"error": f"{type(exc).__name__}: {exc}"}
     return {
         "nominal": nominal_stance(),
         "segments": [segment_metrics(series, a, b) for a, b in segments],
@@ -205,6 +208,8 @@ def format_gait(gait: dict[str, object] | None, segments: list[dict]) -> str:
     """One line per segment: height, knee angles, clearance, duty, stride rate, slip."""
     if not gait:
         return "gait: no joint states or odometry"
+    if "error" in gait:
+        return f"gait: not computed ({gait['error']})"
     nom = gait["nominal"]
     head = (f"{'segment [s]':>15} {'h m':>5} {'kneeF':>6} {'kneeH':>6} {'clr cm':>6} "
             f"{'duty':>5} {'str Hz':>6} {'slip c/ctr m/s':>15}")  # fmt: skip

@@ -66,7 +66,7 @@ def plot_run(data: BagData, summary: dict, path: str | Path) -> Path:
     path = Path(path)
     fig.savefig(path, dpi=110)
     plt.close(fig)
-    if summary.get("gait"):  # the gait figure next to it: <name>_gait.png
+    if summary.get("gait") and "error" not in summary["gait"]:  # also <name>_gait.png
         from anymal_bringup.gait import plot_gait, replay
 
         plot_gait(replay(data), summary["gait"], summary, path.with_name(f"{path.stem}_gait.png"))
