@@ -500,6 +500,8 @@ def main(argv: list[str] | None = None) -> list[dict[str, Any]]:
                         "under the base (does the policy use the terrain's shape?)")  # fmt: skip
     p.add_argument("--from-json", nargs="+", type=Path, default=[],
                    help="rebuild tables from per_episode.json, no simulation")  # fmt: skip
+    p.add_argument("--video", type=int, default=0, metavar="N",
+                   help="also render N robots per run and condition to <out>/videos/")  # fmt: skip
     a = p.parse_args(argv)
     if not a.runs and not a.from_json:
         p.error("give run directories or --from-json files")
@@ -512,6 +514,10 @@ def main(argv: list[str] | None = None) -> list[dict[str, Any]]:
     )
     text = write_tables(results, a.out, table_legend(a.envs, a.episodes_per_env, a.seed))
     print(text)
+    if a.video:  # rendering lives in anymal_bringup.eval_video (issue #39)
+        from anymal_bringup.eval_video import render_eval_videos
+
+        render_eval_videos(a.runs, a.conditions, a.video, a.out, a.seed)
     if a.plot:
         dirs = [r for r in a.runs if r.is_dir() and (r / "progress.csv").exists()]
         if dirs:

@@ -35,6 +35,7 @@ VIDEO_CODEC: str = "libx264"
 # cores) far below the rendering time; crf 23 is x264's default quality.
 X264_OUTPUT_PARAMS: tuple[str, ...] = ("-preset", "ultrafast", "-crf", "23")
 OVERLAY_FONT_PX: int = 13
+NO_FFMPEG = "--video needs imageio-ffmpeg: pip install 'anymal-rl2[video]'"
 
 
 def require_video_topics(data: A.BagData) -> None:
@@ -158,29 +159,13 @@ def iter_frames(
         renderer.close()
 
 
-def render_bag_video(
-    bag: str | Path,
-    out: str | Path | None = None,
-    data: A.BagData | None = None,
-    fps: int = VIDEO_FPS,
-    width: int | None = None,
-    height: int | None = None,
-) -> Path:
-    """Write the video of `bag` (default `<bag dir>/slip_test.mp4`, next to the bag) and return
-    its path. `data` skips re-reading the topics `analyze.read_bag` already loaded.
-    """
+def write_mp4(frames: Iterator[np.ndarray], out: str | Path, fps: int = VIDEO_FPS) -> Path:
+    """Encode RGB frames (all the same size) to an H.264 MP4 at `fps`; return its path."""
     try:
         import imageio_ffmpeg
     except ImportError as exc:
-        raise RuntimeError(
-            "--video needs imageio-ffmpeg: pip install 'anymal-rl2[video]'"
-        ) from exc
-    bag = Path(bag)
-    data = data if data is not None else A.read_bag(bag)
-    require_video_topics(data)
-    odom_ns, quat = odom_orientation(bag, data)
-    out = Path(out) if out is not None else bag.parent / VIDEO_NAME
-    frames = iter_frames(data, odom_ns, quat, fps, width, height)
+        raise RuntimeError(NO_FFMPEG) from exc
+    frames = iter(frames)
     first = next(frames)
     writer = imageio_ffmpeg.write_frames(
         str(out), (first.shape[1], first.shape[0]), fps=fps, codec=VIDEO_CODEC, quality=None,
@@ -193,7 +178,30 @@ def render_bag_video(
             writer.send(np.ascontiguousarray(frame))
     finally:
         writer.close()
-    return out
+    return Path(out)
+
+
+def render_bag_video(
+    bag: str | Path,
+    out: str | Path | None = None,
+    data: A.BagData | None = None,
+    fps: int = VIDEO_FPS,
+    width: int | None = None,
+    height: int | None = None,
+) -> Path:
+    """Write the video of `bag` (default `<bag dir>/slip_test.mp4`, next to the bag) and return
+    its path. `data` skips re-reading the topics `analyze.read_bag` already loaded.
+    """
+    import importlib.util
+
+    if importlib.util.find_spec("imageio_ffmpeg") is None:  # fail before reading the bag
+        raise RuntimeError(NO_FFMPEG)
+    bag = Path(bag)
+    data = data if data is not None else A.read_bag(bag)
+    require_video_topics(data)
+    odom_ns, quat = odom_orientation(bag, data)
+    out = Path(out) if out is not None else bag.parent / VIDEO_NAME
+    return write_mp4(iter_frames(data, odom_ns, quat, fps, width, height), out, fps)
 
 
 def after_run(bag: Path, video: bool = True, tf: bool = False) -> dict[str, str]:
