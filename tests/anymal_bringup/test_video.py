@@ -103,8 +103,21 @@ def test_render_model_has_the_physics_models_dynamics():
         "jnt_type", "jnt_axis", "jnt_range", "jnt_pos", "dof_damping", "dof_armature",
         "dof_frictionloss", "actuator_gainprm", "actuator_biasprm", "actuator_forcerange",
     )  # fmt: skip
+    ground = phys.geom(C.GROUND_GEOM).id
     for name in arrays:
-        np.testing.assert_array_equal(getattr(phys, name), getattr(vis, name), err_msg=name)
+        a, b = getattr(phys, name).copy(), getattr(vis, name).copy()
+        if name == "geom_size":  # a plane's size is drawn only: it collides as infinite
+            assert phys.geom_type[ground] == mujoco.mjtGeom.mjGEOM_PLANE
+            a[ground] = b[ground] = 0
+        np.testing.assert_array_equal(a, b, err_msg=name)
+    # The proof: the same state stepped in both models stays bit-identical (falls, lands, rests).
+    d_phys, d_vis = mujoco.MjData(phys), mujoco.MjData(vis)
+    for _ in range(300):
+        mujoco.mj_step(phys, d_phys)
+        mujoco.mj_step(vis, d_vis)
+    assert d_phys.ncon > 0
+    np.testing.assert_array_equal(d_phys.qpos, d_vis.qpos)
+    np.testing.assert_array_equal(d_phys.qvel, d_vis.qvel)
     assert (
         phys.ncam == 0 and vis.camera(TRACK_CAMERA).mode == mujoco.mjtCamLight.mjCAMLIGHT_TRACKCOM
     )

@@ -25,6 +25,7 @@ GROUND_MATERIAL: str = "ground_grid"
 # loaded 2-core machine with Mesa's software GL (no MSAA, shadows or reflections; 90 ms with).
 FRAME_WIDTH_PX: int = 480
 FRAME_HEIGHT_PX: int = 272
+GROUND_HALF_SIZE_M: float = 100.0
 # Ground tint by friction: mu = 0 is ice blue, mu >= 1 is dry asphalt grey-brown.
 ICE_RGB: tuple[float, float, float] = (0.62, 0.82, 1.0)
 DRY_RGB: tuple[float, float, float] = (0.62, 0.52, 0.42)
@@ -80,6 +81,10 @@ def build_render_spec(
     material = spec.add_material(name=GROUND_MATERIAL, texrepeat=[1.0, 1.0], texuniform=True)
     material.textures[mujoco.mjtTextureRole.mjTEXROLE_RGB] = "grid"
     ground = spec.geom(C.GROUND_GEOM)
+    if ground.type == mujoco.mjtGeom.mjGEOM_PLANE:
+        # A plane's size is only drawn (it collides as an infinite plane either way): a finite
+        # 200 m square of 20 x 20 quads costs ~40 % less per frame than MuJoCo's infinite one.
+        ground.size = [GROUND_HALF_SIZE_M, GROUND_HALF_SIZE_M, GROUND_HALF_SIZE_M / 10]
     ground.material = GROUND_MATERIAL
     ground.rgba = [*DRY_RGB, 1.0]  # a non-default geom rgba overrides the material's: tint it
     world = spec.worldbody
