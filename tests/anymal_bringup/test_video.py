@@ -213,5 +213,6 @@ def test_after_run_reports_a_failed_render_instead_of_raising(tmp_path):
     bag = tmp_path / "bag"
     write_walk_bag(bag, topics=())
     result = after_run(bag, video=True, tf=True)
-    assert set(result) == {"video_error", "tf_bag_error"}
+    assert {k for k in result if k.endswith("error")} == {"video_error", "tf_bag_error"}
+    assert "video" not in result and result["video_wall_s"] >= 0
     assert "--video needs /joint_states" in result["tf_bag_error"]

@@ -279,7 +279,7 @@ class SlipTest:
         result["published"] = dict(sorted(published.items()))
         result["node_stats"] = stats
         try:
-            data = read_bag(self.bag_path)
+            data = self.data = read_bag(self.bag_path)  # kept for --video / --tf
         except Exception as exc:  # an empty or missing bag after a failed start
             result["error"] = f"cannot read the bag: {exc}"
             return result
@@ -351,7 +351,8 @@ def main(argv: list[str] | None = None) -> int:
     if (out / "bag").exists():
         print(f"anymal_slip_test: {out / 'bag'} exists; choose another --out", file=sys.stderr)
         return 2
-    result = SlipTest(scenario, out, a).run()
+    test = SlipTest(scenario, out, a)
+    result = test.run()
     summary = result.get("summary")
     if summary and a.sim2sim:
         from anymal_bringup.sim2sim import compare_with_env
@@ -360,7 +361,7 @@ def main(argv: list[str] | None = None) -> int:
     if summary and (a.video or a.tf):  # after the bag is closed: never slows the lockstep run
         from anymal_bringup.video import after_run
 
-        result.update(after_run(out / "bag", video=a.video, tf=a.tf))
+        result.update(after_run(out / "bag", a.video, a.tf, getattr(test, "data", None)))
     (out / "summary.json").write_text(json.dumps(result, indent=1, default=str))
     if summary:
         print(format_summary(summary))

@@ -204,22 +204,29 @@ def render_bag_video(
     return write_mp4(iter_frames(data, odom_ns, quat, fps, width, height), out, fps)
 
 
-def after_run(bag: Path, video: bool = True, tf: bool = False) -> dict[str, str]:
-    """`anymal_slip_test --video/--tf`: the outputs' paths, or why one failed (one line each);
-    a failed render must not lose the run's summary.
+def after_run(
+    bag: Path, video: bool = True, tf: bool = False, data: A.BagData | None = None
+) -> dict[str, object]:
+    """`anymal_slip_test --video/--tf`: the outputs' paths and wall times, or why one failed
+    (one line each); a failed render must not lose the run's summary. `data`: the bag as the
+    slip test already read it (saves reading it again).
     """
-    result: dict[str, str] = {}
+    import time
+
+    result: dict[str, object] = {}
     jobs = {"video": render_bag_video} if video else {}
     if tf:
         from anymal_bringup.tf_bag import write_tf_bag
 
         jobs["tf_bag"] = write_tf_bag
     for key, job in jobs.items():
+        t0 = time.perf_counter()
         try:
-            result[key] = str(job(bag))
+            result[key] = str(job(bag, data=data))
         except Exception as exc:  # no GL backend, no ffmpeg, a bag without states, ...
             result[f"{key}_error"] = f"{type(exc).__name__}: {exc}".splitlines()[0]
             print(f"[slip_test] {key} failed: {result[f'{key}_error']}", file=sys.stderr)
+        result[f"{key}_wall_s"] = round(time.perf_counter() - t0, 3)
     return result
 
 
