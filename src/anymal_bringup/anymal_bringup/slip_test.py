@@ -279,7 +279,7 @@ class SlipTest:
         result["published"] = dict(sorted(published.items()))
         result["node_stats"] = stats
         try:
-            data = read_bag(self.bag_path)
+            data = self.data = read_bag(self.bag_path)  # kept for --video / --tf
         except Exception as exc:  # an empty or missing bag after a failed start
             result["error"] = f"cannot read the bag: {exc}"
             return result
@@ -330,6 +330,8 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     ap.add_argument("--domain-id", type=int, default=None)
     ap.add_argument("--no-hidden", action="store_true", help="do not record the GRU state")
     ap.add_argument("--no-plot", action="store_true")
+    ap.add_argument("--video", action="store_true", help="render slip_test.mp4 after the run")
+    ap.add_argument("--tf", action="store_true", help="write tf_bag/ (URDF, /tf) after the run")
     ap.add_argument("--sim2sim", action="store_true", help="also run the training env; compare")
     ap.add_argument("--startup-timeout", type=float, default=180.0, help="wall s")
     ap.add_argument("--max-wall", type=float, default=1800.0, help="wall s for the run itself")
@@ -349,12 +351,17 @@ def main(argv: list[str] | None = None) -> int:
     if (out / "bag").exists():
         print(f"anymal_slip_test: {out / 'bag'} exists; choose another --out", file=sys.stderr)
         return 2
-    result = SlipTest(scenario, out, a).run()
+    test = SlipTest(scenario, out, a)
+    result = test.run()
     summary = result.get("summary")
     if summary and a.sim2sim:
         from anymal_bringup.sim2sim import compare_with_env
 
         result["sim2sim"] = compare_with_env(scenario, a.policy, a.actuator, summary)
+    if summary and (a.video or a.tf):  # after the bag is closed: never slows the lockstep run
+        from anymal_bringup.video import after_run
+
+        result.update(after_run(out / "bag", a.video, a.tf, getattr(test, "data", None)))
     (out / "summary.json").write_text(json.dumps(result, indent=1, default=str))
     if summary:
         print(format_summary(summary))
