@@ -38,6 +38,7 @@ from __future__ import annotations
 import argparse
 import csv
 import json
+import math
 import shutil
 import signal
 import subprocess
@@ -54,6 +55,13 @@ import yaml
 
 from rl2_controller.checkpoint import code_version, load_checkpoint
 from training import evaluate
+from training.config import (
+    ConfigError,
+    check_range,
+    non_negative_int,
+    one_line,
+    positive_float,
+)
 from training.train import FRICTIONS, TERRAINS
 
 REPO = Path(__file__).resolve().parent.parent
@@ -151,11 +159,39 @@ class Experiment:
 
 
 def load_campaign(path: Path = DEFAULT_CONFIG) -> list[Experiment]:
-    """Experiments in priority order; runs seed-major within each (every algo of seed 0 first)."""
-    data = yaml.safe_load(path.read_text()) or {}
+    """Experiments in priority order; runs seed-major within each (every algo of seed 0 first).
+
+    A file that is not a campaign (bad YAML, a missing key, a value of the wrong type or out of
+    range) is a ConfigError naming the experiment, key and value, never a traceback.
+    """
+    try:
+        data = yaml.safe_load(path.read_text()) or {}
+    except OSError as exc:
+        raise ConfigError(f"cannot read {path}: {exc.strerror or exc}") from exc
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"malformed YAML in {path}: {one_line(exc)}") from exc
+    if not isinstance(data, dict) or not isinstance(data.get("experiments") or [], list):
+        raise ConfigError(f"{path}: a campaign is a mapping of defaults and a list of experiments")
+    try:
+        experiments = _experiments(path, data)
+    except KeyError as exc:
+        raise ConfigError(f"{path}: an experiment lacks the key {exc}") from exc
+    except (TypeError, ValueError) as exc:
+        if isinstance(exc, ConfigError):
+            raise
+        raise ConfigError(f"{path}: {exc}") from exc
+    for exp in experiments:
+        for spec in exp.runs:
+            check_range(f"{path}: {exp.name}: steps", spec.steps, 0)
+            check_range(f"{path}: {exp.name}: max_minutes", spec.max_minutes, 0)
+        check_range(f"{path}: {exp.name}: eval_envs", exp.eval_envs, 0)
+    return experiments
+
+
+def _experiments(path: Path, data: dict) -> list[Experiment]:
     unknown = set(data) - {"defaults", "experiments"}
     if unknown:
-        raise ValueError(f"{path}: unknown top-level keys {sorted(unknown)}")
+        raise ConfigError(f"{path}: unknown top-level keys {sorted(unknown)}")
     defaults = data.get("defaults") or {}
     known = {
         "name",
@@ -177,19 +213,19 @@ def load_campaign(path: Path = DEFAULT_CONFIG) -> list[Experiment]:
     for raw in data.get("experiments") or []:
         e = {**defaults, **raw}
         if set(e) - known:
-            raise ValueError(f"{path}: experiment {e.get('name')}: unknown keys {set(e) - known}")
+            raise ConfigError(f"{path}: experiment {e.get('name')}: unknown keys {set(e) - known}")
         train, terrain = str(e["train"]), str(e.get("terrain", "flat"))
         if train not in FRICTIONS:
-            raise ValueError(f"{path}: {e['name']}: train {train!r} not in {FRICTIONS}")
+            raise ConfigError(f"{path}: {e['name']}: train {train!r} not in {FRICTIONS}")
         if terrain not in TERRAINS:
-            raise ValueError(f"{path}: {e['name']}: terrain {terrain!r} not in {TERRAINS}")
+            raise ConfigError(f"{path}: {e['name']}: terrain {terrain!r} not in {TERRAINS}")
         test = tuple(str(t) for t in e["test"])
         bad = [t for t in test if t not in evaluate.CONDITIONS]
         if bad:
-            raise ValueError(f"{path}: {e['name']}: unknown test conditions {bad}")
+            raise ConfigError(f"{path}: {e['name']}: unknown test conditions {bad}")
         for algo in e["algos"]:
             if algo.removesuffix(RESET_SUFFIX) not in evaluate.ALGO_LABEL:
-                raise ValueError(f"{path}: {e['name']}: unknown algorithm {algo!r}")
+                raise ConfigError(f"{path}: {e['name']}: unknown algorithm {algo!r}")
         bases = _bases(path, e, experiments, train, terrain)
         runs = tuple(
             RunSpec(
@@ -198,7 +234,7 @@ def load_campaign(path: Path = DEFAULT_CONFIG) -> list[Experiment]:
                 terrain,
                 int(seed),
                 int(e["steps"]),
-                float(e["max_minutes"]),
+                _finite(float(e["max_minutes"]), "max_minutes"),
                 e.get("config") or {},
                 str(e.get("run_tag", "")),
                 bases.get((algo, int(seed))),
@@ -219,6 +255,12 @@ def load_campaign(path: Path = DEFAULT_CONFIG) -> list[Experiment]:
     return experiments
 
 
+def _finite(value: float, key: str) -> float:
+    if not math.isfinite(value):
+        raise ConfigError(f"{key}={value!r}: expected a finite number")
+    return value
+
+
 def _bases(
     path: Path, e: dict, earlier: list[Experiment], train: str, terrain: str
 ) -> dict[tuple[str, int], RunSpec]:
@@ -228,18 +270,18 @@ def _bases(
     name = e["name"]
     base = next((x for x in earlier if x.name == e["continues"]), None)
     if base is None:
-        raise ValueError(f"{path}: {name}: continues {e['continues']!r}, no earlier experiment")
+        raise ConfigError(f"{path}: {name}: continues {e['continues']!r}, no earlier experiment")
     first = base.runs[0]
     if (first.train, first.terrain) != (train, terrain):
-        raise ValueError(f"{path}: {name}: must train on what {base.name} trains on")
+        raise ConfigError(f"{path}: {name}: must train on what {base.name} trains on")
     if not e.get("run_tag"):
         raise ValueError(
             f"{path}: {name}: needs a run_tag to name its runs apart from {base.name}'s"
         )
     if int(e["steps"]) <= first.steps:
-        raise ValueError(f"{path}: {name}: steps must exceed {base.name}'s {first.steps}")
+        raise ConfigError(f"{path}: {name}: steps must exceed {base.name}'s {first.steps}")
     if (e.get("config") or {}) != first.config:
-        raise ValueError(f"{path}: {name}: config must equal {base.name}'s, which it resumes")
+        raise ConfigError(f"{path}: {name}: config must equal {base.name}'s, which it resumes")
     return {(s.algo, s.seed): s for s in base.runs}
 
 
@@ -731,13 +773,13 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--only", nargs="+", default=None, help="experiment names")
     p.add_argument(
         "--max-runs",
-        type=int,
+        type=non_negative_int,
         default=None,
         help="train at most N runs (0: only evaluate finished ones)",
     )
     p.add_argument(
         "--stop-after-minutes",
-        type=float,
+        type=positive_float,
         default=None,
         help="stop (checkpointing) the training run in progress after this long",
     )
@@ -780,7 +822,7 @@ def main(argv: list[str] | None = None) -> int:
         print("[campaign] interrupted; the run in progress saved a checkpoint", file=sys.stderr)
         return 130
     except (RuntimeError, ValueError, OSError) as exc:
-        print(f"[campaign] error: {exc}", file=sys.stderr)
+        print(f"[campaign] error: {one_line(exc)}", file=sys.stderr)
         return 1
     finally:
         signal.signal(signal.SIGTERM, old_handler)

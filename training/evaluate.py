@@ -42,7 +42,7 @@ from rl2_controller.checkpoint import load_checkpoint, model_from_checkpoint
 from rl2_controller.observation import PROPRIO_OBS_DIM
 from terrain_manager.friction import FrictionSchedule, ScheduleEntry
 from terrain_manager.height_scan import height_scan
-from training.config import from_dict
+from training.config import from_dict, positive_int, run_cli
 from training.locomotion_env import EnvConfig, LocomotionEnv
 from training.train import FRICTIONS, TERRAINS, make_actuator
 
@@ -490,8 +490,8 @@ def main(argv: list[str] | None = None) -> list[dict[str, Any]]:
     p.add_argument("runs", nargs="*", type=Path, help="run directories or checkpoint files")
     p.add_argument("--conditions", nargs="+", default=list(FRICTIONS), type=condition_arg,
                    help=f"{' | '.join(CONDITIONS)} | mu<value> (a constant μ)")  # fmt: skip
-    p.add_argument("--envs", type=int, default=32, help="robots per condition (K)")
-    p.add_argument("--episodes-per-env", type=int, default=1)
+    p.add_argument("--envs", type=positive_int, default=32, help="robots per condition (K)")
+    p.add_argument("--episodes-per-env", type=positive_int, default=1)
     p.add_argument("--seed", type=int, default=EVAL_SEED, help="evaluation seed (fixed)")
     p.add_argument("--out", type=Path, default=Path("results"))
     p.add_argument("--plot", action="store_true", help="learning curves (PNG) from progress.csv")
@@ -524,7 +524,7 @@ def main(argv: list[str] | None = None) -> list[dict[str, Any]]:
 def add_study_args(p: argparse.ArgumentParser, default_out: Path) -> None:
     """Arguments of the evaluation studies that cache per-episode results in <out>."""
     p.add_argument("runs", nargs="*", type=Path, help="run directories or checkpoint files")
-    p.add_argument("--envs", type=int, default=128, help="robots per run and condition")
+    p.add_argument("--envs", type=positive_int, default=128, help="robots per run and condition")
     p.add_argument("--seed", type=int, default=EVAL_SEED, help="evaluation seed (fixed)")
     p.add_argument("--out", type=Path, default=default_out)
     p.add_argument("--tables", action="store_true", help="only rebuild outputs from the cache")
@@ -578,4 +578,4 @@ def _write_csv(path: Path, rows: list[dict]) -> None:
 
 
 if __name__ == "__main__":
-    main()
+    run_cli(main, "evaluate.py")

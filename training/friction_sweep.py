@@ -32,6 +32,7 @@ import yaml
 from rl2_controller.checkpoint import load_checkpoint
 from terrain_manager.friction import FIXED_CONDITIONS
 from training.campaign import THESIS_TABLES
+from training.config import run_cli
 from training.evaluate import (
     ALGO_LABEL,
     ALGO_ORDER,
@@ -212,4 +213,4 @@ def main(argv: list[str] | None = None) -> list[dict[str, Any]]:
 
 
 if __name__ == "__main__":
-    main()
+    run_cli(main, "friction_sweep.py")

@@ -19,6 +19,7 @@ from typing import Any
 import torch
 
 from rl2_controller.checkpoint import load_checkpoint
+from training.config import positive_int, run_cli
 from training.evaluate import EVAL_SEED, evaluate_run
 from training.train import FRICTIONS
 
@@ -58,7 +59,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     p.add_argument("run", type=Path, help="run directory or checkpoint file")
     p.add_argument("--conditions", nargs="+", default=list(FRICTIONS), choices=FRICTIONS)
-    p.add_argument("--envs", type=int, default=32)
+    p.add_argument("--envs", type=positive_int, default=32)
     p.add_argument("--seed", type=int, default=EVAL_SEED)
     p.add_argument("--out", type=Path, default=None, help="write the JSON here too")
     a = p.parse_args(argv)
@@ -84,4 +85,4 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
 
 
 if __name__ == "__main__":
-    main()
+    run_cli(main, "hardware_gap.py")

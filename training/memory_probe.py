@@ -32,6 +32,7 @@ import torch
 from anymal_sim import constants as C
 from rl2_controller.policy import DeployedPolicy
 from terrain_manager.friction import DEFAULT_RI_INTERVAL_S
+from training.config import positive_float, positive_int, run_cli
 from training.locomotion_env import EnvConfig, LocomotionEnv
 from training.train import make_actuator
 
@@ -287,10 +288,10 @@ def _fmt(v: float | None) -> str:
 def main(argv: list[str] | None = None) -> list[dict[str, Any]]:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     p.add_argument("policies", nargs="+", type=Path, help="exported policy directories")
-    p.add_argument("--num-envs", type=int, default=128)
-    p.add_argument("--seconds", type=float, default=40.0, help="sim time per robot")
-    p.add_argument("--stride", type=int, default=2, help="record every N-th control step")
-    p.add_argument("--mlp-iterations", type=int, default=2000)
+    p.add_argument("--num-envs", type=positive_int, default=128)
+    p.add_argument("--seconds", type=positive_float, default=40.0, help="sim time per robot")
+    p.add_argument("--stride", type=positive_int, default=2, help="record every N-th control step")
+    p.add_argument("--mlp-iterations", type=positive_int, default=2000)
     p.add_argument("--seed", type=int, default=PROBE_SEED)
     p.add_argument("--out", type=Path, default=None, help="write probe.json and table.md here")
     a = p.parse_args(argv)
@@ -326,4 +327,4 @@ def main(argv: list[str] | None = None) -> list[dict[str, Any]]:
 
 
 if __name__ == "__main__":
-    main()
+    run_cli(main, "memory_probe.py")

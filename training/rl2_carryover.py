@@ -29,6 +29,7 @@ from typing import Any
 import numpy as np
 
 from rl2_controller.checkpoint import load_checkpoint
+from training.config import positive_int, run_cli
 from training.evaluate import (
     ALGO_LABEL,
     ALGO_ORDER,
@@ -153,7 +154,9 @@ def main(argv: list[str] | None = None) -> list[dict[str, Any]]:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     add_study_args(p, Path("docs/results/rl2_carryover"))
     p.add_argument("--grounds", nargs="+", type=condition_arg, default=list(DEFAULT_GROUNDS))
-    p.add_argument("--episodes", type=int, default=DEFAULT_EPISODES, help="per robot (>= 2)")
+    p.add_argument(
+        "--episodes", type=positive_int, default=DEFAULT_EPISODES, help="per robot (>= 2)"
+    )
     a = p.parse_args(argv)
     if a.episodes < 2:
         p.error("--episodes must be >= 2: the carry-over acts from the second episode on")
@@ -165,4 +168,4 @@ def main(argv: list[str] | None = None) -> list[dict[str, Any]]:
 
 
 if __name__ == "__main__":
-    main()
+    run_cli(main, "rl2_carryover.py")

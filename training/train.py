@@ -20,7 +20,17 @@ import yaml
 
 from rl2_controller.checkpoint import load_checkpoint
 from rl2_controller.networks import ALGOS, default_model
-from training.config import from_dict, load_yaml, to_dict
+from training.config import (
+    ConfigError,
+    check_range,
+    from_dict,
+    load_yaml,
+    non_negative_int,
+    positive_float,
+    positive_int,
+    run_cli,
+    to_dict,
+)
 from training.runner import Runner, TrainConfig
 
 CONFIG_DIR = Path(__file__).resolve().parent / "configs"
@@ -28,6 +38,54 @@ FRICTIONS = ("0.0", "0.1", "0.5", "1.0", "RR", "RI")
 ACTUATORS = ("ideal_pd", "learned")  # what a policy can be trained with
 EVAL_ACTUATORS = (*ACTUATORS, "sea")  # sea = the ground-truth drive model ("hardware mode")
 TERRAINS = ("flat", "mixed", "boxes", "random_rough", "pyramid_slope", "pyramid_slope_inv")
+
+# Settings that only make sense in a range: (low, high, low excluded). A zero or negative budget,
+# clip range or learning rate does not fail where it is read, it trains nothing or garbage.
+RANGES: dict[str, tuple[float, float, bool]] = {
+    "runner.num_envs": (0, float("inf"), True),
+    "runner.num_steps_per_env": (0, float("inf"), True),
+    "runner.max_env_steps": (0, float("inf"), True),
+    "runner.max_minutes": (0, float("inf"), True),
+    "runner.save_interval_minutes": (0, float("inf"), False),  # 0: save every iteration
+    "runner.torch_threads": (0, float("inf"), True),
+    "runner.update_threads": (0, float("inf"), True),
+    "runner.command_scale_ramp_env_steps": (0, float("inf"), False),
+    "runner.penalty_scale_ramp_env_steps": (0, float("inf"), False),
+    "ppo.num_learning_epochs": (0, float("inf"), True),
+    "ppo.num_mini_batches": (0, float("inf"), True),
+    "ppo.clip_param": (0, float("inf"), True),
+    "ppo.gamma": (0, 1, True),
+    "ppo.lam": (0, 1, False),
+    "ppo.value_loss_coef": (0, float("inf"), False),
+    "ppo.entropy_coef": (0, float("inf"), False),
+    "ppo.learning_rate": (0, float("inf"), True),
+    "ppo.desired_kl": (0, float("inf"), True),
+    "ppo.max_grad_norm": (0, float("inf"), True),
+    "model.gru_layers": (0, float("inf"), True),
+    "model.gru_hidden_size": (0, float("inf"), True),
+    "model.seq_len": (0, float("inf"), True),
+    "model.init_noise_std": (0, float("inf"), True),
+    "env.episode_length_s": (0, float("inf"), True),
+    "env.action_clip": (0, float("inf"), True),
+}
+
+
+def validate(cfg: TrainConfig) -> TrainConfig:
+    """`cfg` if every ranged setting is in range and the friction condition exists, else
+    ConfigError naming the key, the value and the allowed range.
+    """
+    from terrain_manager.friction import normalize_condition
+
+    for key, (low, high, low_open) in RANGES.items():
+        group, name = key.split(".")
+        check_range(key, getattr(getattr(cfg, group), name), low, high, low_open)
+    if any(d <= 0 for d in cfg.model.mlp_dims):
+        raise ConfigError(f"model.mlp_dims={list(cfg.model.mlp_dims)}: expected sizes > 0")
+    try:
+        normalize_condition(cfg.env.friction)
+    except ValueError as exc:
+        raise ConfigError(f"env.friction={cfg.env.friction!r}: {exc}") from exc
+    return cfg
 
 
 def deep_merge(base: dict[str, Any], override: dict[str, Any]) -> dict[str, Any]:
@@ -49,8 +107,8 @@ def build_config(
                   load_yaml(config_file) if config_file else {}, overrides or {}):  # fmt: skip
         data = deep_merge(data, layer)
     if data["model"]["algo"] != algo:
-        raise ValueError(f"config sets model.algo={data['model']['algo']} but --algo is {algo}")
-    return from_dict(TrainConfig, data)
+        raise ConfigError(f"config sets model.algo={data['model']['algo']} but --algo is {algo}")
+    return validate(from_dict(TrainConfig, data))
 
 
 def model_algo(algo: str) -> str:
@@ -89,10 +147,12 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--friction", choices=FRICTIONS, default=None, help="training condition")
     p.add_argument("--terrain", choices=TERRAINS, default=None, help="ground (default flat)")
     p.add_argument("--seed", type=int, default=None)
-    p.add_argument("--num-envs", type=int, default=None)
-    p.add_argument("--steps", type=int, default=None, help="total env steps (samples)")
-    p.add_argument("--max-minutes", type=float, default=None, help="wall-clock budget")
-    p.add_argument("--iterations", type=int, default=None, help="stop after this many (smoke)")
+    p.add_argument("--num-envs", type=positive_int, default=None)
+    p.add_argument("--steps", type=positive_int, default=None, help="total env steps (samples)")
+    p.add_argument("--max-minutes", type=positive_float, default=None, help="wall-clock budget")
+    p.add_argument(
+        "--iterations", type=non_negative_int, default=None, help="stop after this many (smoke)"
+    )
     p.add_argument("--config", default=None, help="YAML overrides (unknown keys are errors)")
     p.add_argument("--resume", default=None, help="checkpoint file or run directory")
     p.add_argument(
@@ -135,7 +195,7 @@ def main(argv: list[str] | None = None) -> Runner:
         saved = data["train_config"]
         budget = {k: v for k, v in _cli_overrides(a).get("runner", {}).items()
                   if k in ("max_env_steps", "max_minutes")}  # fmt: skip
-        cfg = from_dict(TrainConfig, deep_merge(saved, {"runner": budget}))
+        cfg = validate(from_dict(TrainConfig, deep_merge(saved, {"runner": budget})))
         actuator_name = data["metadata"]["actuator"]
         out = Path(a.out) if a.out else resume_path.parent.parent
     else:
@@ -153,4 +213,4 @@ def main(argv: list[str] | None = None) -> Runner:
 
 
 if __name__ == "__main__":
-    main()
+    run_cli(main, "train.py")

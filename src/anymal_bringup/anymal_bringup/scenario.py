@@ -45,12 +45,22 @@ class Scenario:
     )
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "duration_s", float(self.duration_s))
-        if not self.duration_s > 0:
-            raise ValueError(f"duration_s must be > 0, got {self.duration_s}")
-        rows = [tuple(float(v) for v in row) for row in self.cmd_vel]
+        try:
+            object.__setattr__(self, "duration_s", float(self.duration_s))
+        except (TypeError, ValueError):
+            raise ValueError(f"duration_s must be a number > 0, got {self.duration_s!r}") from None
+        if not 0 < self.duration_s < np.inf:
+            raise ValueError(f"duration_s must be a finite number > 0, got {self.duration_s}")
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int):
+            raise ValueError(f"seed must be an integer, got {self.seed!r}")
+        try:
+            rows = [tuple(float(v) for v in row) for row in self.cmd_vel]
+        except (TypeError, ValueError):
+            rows = []
         if not rows or any(len(r) != 4 for r in rows):
-            raise ValueError("cmd_vel must be a non-empty list of [time_s, vx, vy, wz]")
+            raise ValueError(
+                f"cmd_vel must be a non-empty list of [time_s, vx, vy, wz], got {self.cmd_vel!r}"
+            )
         times = [r[0] for r in rows]
         if times[0] != 0.0 or any(b <= a for a, b in zip(times, times[1:])):
             raise ValueError(f"cmd_vel times must start at 0 and increase, got {times}")
@@ -65,19 +75,31 @@ class Scenario:
 
     @staticmethod
     def from_yaml(path: str | Path) -> Scenario:
-        data = yaml.safe_load(Path(path).read_text()) or {}
+        """Read a scenario file; anything that is not a valid scenario is a one-line ValueError."""
+        try:
+            data = yaml.safe_load(Path(path).read_text()) or {}
+        except OSError as exc:
+            raise ValueError(f"{path}: cannot read the scenario: {exc.strerror or exc}") from exc
+        except yaml.YAMLError as exc:
+            raise ValueError(f"{path}: malformed YAML: {' '.join(str(exc).split())}") from exc
         if not isinstance(data, dict):
             raise ValueError(f"{path}: a scenario is a mapping")
         unknown = set(data) - {"duration_s", "friction", "seed", "cmd_vel"}
         if unknown:
             raise ValueError(f"{path}: unknown scenario keys {sorted(unknown)}")
         if "cmd_vel" in data:
-            data["cmd_vel"] = tuple(tuple(r) for r in data["cmd_vel"])
+            rows = data["cmd_vel"]
+            if not isinstance(rows, list) or not all(isinstance(r, list) for r in rows):
+                raise ValueError(f"{path}: cmd_vel must be a list of [time_s, vx, vy, wz]")
+            data["cmd_vel"] = tuple(tuple(r) for r in rows)
         if "friction" in data:
             friction = str(data["friction"])
             relative = Path(path).parent / friction
             data["friction"] = str(relative) if relative.is_file() else friction
-        return Scenario(**data)
+        try:
+            return Scenario(**data)
+        except ValueError as exc:
+            raise ValueError(f"{path}: {exc}") from exc
 
     def with_overrides(self, **changes: object) -> Scenario:
         return replace(self, **{k: v for k, v in changes.items() if v is not None})

@@ -343,8 +343,12 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
 
 def main(argv: list[str] | None = None) -> int:
     a = parse_args(argv)
-    scenario = Scenario.from_yaml(a.scenario) if a.scenario else Scenario()
-    scenario = scenario.with_overrides(duration_s=a.duration, friction=a.friction, seed=a.seed)
+    try:  # a bad scenario file or override is the user's error: one line, no traceback
+        scenario = Scenario.from_yaml(a.scenario) if a.scenario else Scenario()
+        scenario = scenario.with_overrides(duration_s=a.duration, friction=a.friction, seed=a.seed)
+    except ValueError as exc:
+        print(f"anymal_slip_test: error: {' '.join(str(exc).split())}", file=sys.stderr)
+        return 2
     out = a.out or REPO_ROOT / "bags" / datetime.now().strftime("%Y%m%d_%H%M%S")
     if (out / "bag").exists():
         print(f"anymal_slip_test: {out / 'bag'} exists; choose another --out", file=sys.stderr)
