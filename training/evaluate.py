@@ -38,12 +38,12 @@ import numpy as np
 import torch
 from scipy import stats
 
-from rl2_controller.checkpoint import load_checkpoint, model_from_checkpoint
 from rl2_controller.observation import PROPRIO_OBS_DIM
 from terrain_manager.friction import FrictionSchedule, ScheduleEntry
 from terrain_manager.height_scan import height_scan
 from training.config import from_dict, positive_int, run_cli
 from training.locomotion_env import EnvConfig, LocomotionEnv
+from training.policy_source import PolicySource, load_policy, policy_file
 from training.train import FRICTIONS, TERRAINS, make_actuator
 
 # Table 4.8's rows: the rough test terrains.
@@ -142,10 +142,11 @@ def condition_env_config(train_env: dict[str, Any], condition: str) -> EnvConfig
 
 
 EVAL_SEED = 10_000
+RUNS_HELP = "run directories, checkpoint files, policy directories or exported policy.pt files"
 
 
 def evaluate_run(
-    checkpoint: Path,
+    checkpoint: Path | PolicySource,
     condition: str,
     num_envs: int,
     episodes_per_env: int = 1,
@@ -154,45 +155,45 @@ def evaluate_run(
     scan: str = "terrain",
     with_episode_index: bool = False,
 ) -> dict[str, np.ndarray]:
-    """Per-episode returns, tracking errors and falls of one checkpoint on one condition.
+    """Per-episode returns, tracking errors and falls of one policy on one condition.
 
+    `checkpoint`: a run directory, checkpoint file, shipped policy directory or exported .pt
+    (training.policy_source), or an already loaded PolicySource.
     `actuator` overrides the one the run was trained with (e.g. "sea" for hardware mode).
     `scan="flat"` replaces a PPO-Sensor policy's height scan by `flat_ground_scan`.
     `with_episode_index` adds "robot" and "episode_index" (0 = the robot's first episode).
     """
-    data = load_checkpoint(checkpoint)
-    meta = data["metadata"]
-    env_cfg = condition_env_config(data["train_config"]["env"], condition)
+    source = checkpoint if isinstance(checkpoint, PolicySource) else load_policy(checkpoint)
+    meta = source.metadata
+    env_cfg = condition_env_config(source.train_config["env"], condition)
     if scan not in SCAN_MODES:
         raise ValueError(f"scan must be one of {SCAN_MODES}, got {scan!r}")
     if scan == "flat" and not env_cfg.height_scan:
-        raise ValueError(f"{checkpoint}: scan='flat' needs a policy trained with the height scan")
-    drive = make_actuator(actuator or meta["actuator"], num_envs)
+        raise ValueError(f"{source.path}: scan='flat' needs a policy trained with the height scan")
+    drive = make_actuator(actuator or source.actuator, num_envs)
     env = LocomotionEnv(env_cfg, num_envs, drive, seed=seed)
-    model = model_from_checkpoint(data, num_envs).eval()
+    actor = source.actor(num_envs)
     carry = meta["rl2_carry_hidden"]
     done_count = np.zeros(num_envs, dtype=int)
     out: dict[str, list] = {"return": [], "lin_vel_error_m_s": [], "fell": []}
     robot, episode_index = [], []
     obs = env.reset()  # hidden state starts at zero: the start of the trial
-    with torch.inference_mode():
-        while done_count.min() < episodes_per_env:
-            if scan == "flat":
-                obs = flat_ground_scan(env, obs)
-            mean, _ = model.step(model.normalizer(torch.from_numpy(obs)))
-            obs, _, term, trunc, info = env.step(mean.numpy())
-            ended = term | trunc
-            if not carry:
-                model.reset(torch.from_numpy(ended))
-            ep = info.get("episode")
-            if ep is not None:
-                keep = done_count[ep["env_ids"]] < episodes_per_env
-                out["return"] += list(ep["return"][keep])
-                out["lin_vel_error_m_s"] += list(ep["lin_vel_error_m_s"][keep])
-                out["fell"] += list(ep["fell"][keep].astype(float))
-                robot += list(ep["env_ids"][keep])
-                episode_index += list(done_count[ep["env_ids"][keep]])
-            done_count += ended
+    while done_count.min() < episodes_per_env:
+        if scan == "flat":
+            obs = flat_ground_scan(env, obs)
+        obs, _, term, trunc, info = env.step(actor.act(obs))
+        ended = term | trunc
+        if not carry:
+            actor.reset(ended)
+        ep = info.get("episode")
+        if ep is not None:
+            keep = done_count[ep["env_ids"]] < episodes_per_env
+            out["return"] += list(ep["return"][keep])
+            out["lin_vel_error_m_s"] += list(ep["lin_vel_error_m_s"][keep])
+            out["fell"] += list(ep["fell"][keep].astype(float))
+            robot += list(ep["env_ids"][keep])
+            episode_index += list(done_count[ep["env_ids"][keep]])
+        done_count += ended
     result = {k: np.asarray(v, dtype=float) for k, v in out.items()}
     if with_episode_index:
         result["robot"] = np.asarray(robot, dtype=int)
@@ -404,7 +405,7 @@ def plot_learning_curves(
     """Learning curves of `metric` vs env steps (or wall_s) per (algo, train); see plot_curves."""
     groups = defaultdict(list)
     for d in run_dirs:
-        data = load_checkpoint(checkpoint_of(d))
+        data = load_policy(d).info
         name = algo_name(data)
         label = f"{ALGO_LABEL.get(name, name)} (train {train_label(data)})"
         groups[label].append(learning_curve(d / "progress.csv", metric, x_key))
@@ -412,7 +413,10 @@ def plot_learning_curves(
 
 
 def checkpoint_of(run: Path) -> Path:
-    """A run directory's last checkpoint (a checkpoint file is taken as it is)."""
+    """A run directory's last checkpoint (a checkpoint file is taken as it is).
+
+    The campaign's view of a run; the evaluation tools read any policy via load_policy.
+    """
     return run if run.is_file() else run / "checkpoints" / "last.pt"
 
 
@@ -428,14 +432,12 @@ def evaluate_runs(
     """Per-episode results of every run on every condition (condition i uses seed + i)."""
     results = []
     for run in runs:
-        data = load_checkpoint(checkpoint_of(run))
-        algo, train = algo_name(data), train_label(data)
+        source = load_policy(run)
+        algo, train = algo_name(source.info), train_label(source.info)
         if scan == "flat":
             algo = f"{algo}-flat-scan"
         for i, cond in enumerate(conditions):
-            r = evaluate_run(
-                checkpoint_of(run), cond, num_envs, episodes_per_env, seed + i, scan=scan
-            )
+            r = evaluate_run(source, cond, num_envs, episodes_per_env, seed + i, scan=scan)
             results.append({"run": str(run), "algo": algo, "train": train, "test": cond, **r})
             if log:
                 print(
@@ -487,7 +489,7 @@ def table_legend(num_envs: int | str, episodes_per_env: int | str, seed: int | s
 
 def main(argv: list[str] | None = None) -> list[dict[str, Any]]:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
-    p.add_argument("runs", nargs="*", type=Path, help="run directories or checkpoint files")
+    p.add_argument("runs", nargs="*", type=Path, help=RUNS_HELP)
     p.add_argument("--conditions", nargs="+", default=list(FRICTIONS), type=condition_arg,
                    help=f"{' | '.join(CONDITIONS)} | mu<value> (a constant μ)")  # fmt: skip
     p.add_argument("--envs", type=positive_int, default=32, help="robots per condition (K)")
@@ -523,7 +525,7 @@ def main(argv: list[str] | None = None) -> list[dict[str, Any]]:
 
 def add_study_args(p: argparse.ArgumentParser, default_out: Path) -> None:
     """Arguments of the evaluation studies that cache per-episode results in <out>."""
-    p.add_argument("runs", nargs="*", type=Path, help="run directories or checkpoint files")
+    p.add_argument("runs", nargs="*", type=Path, help=RUNS_HELP)
     p.add_argument("--envs", type=positive_int, default=128, help="robots per run and condition")
     p.add_argument("--seed", type=int, default=EVAL_SEED, help="evaluation seed (fixed)")
     p.add_argument("--out", type=Path, default=default_out)
@@ -542,9 +544,9 @@ def run_or_load_study(
     """
     if not a.runs and not a.tables:
         p.error("give run directories, or --tables to rebuild from the cache")
-    missing = [str(r) for r in a.runs if not checkpoint_of(r).exists()]
+    missing = [str(r) for r in a.runs if policy_file(r) is None]
     if missing:
-        p.error(f"no checkpoint for {missing}")
+        p.error(f"no checkpoint or exported policy for {missing}")
     torch.set_num_threads(1)
     cache = a.out / "per_episode.json"
     if a.tables:

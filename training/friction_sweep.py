@@ -29,7 +29,6 @@ from typing import Any
 import numpy as np
 import yaml
 
-from rl2_controller.checkpoint import load_checkpoint
 from terrain_manager.friction import FIXED_CONDITIONS
 from training.campaign import THESIS_TABLES
 from training.config import run_cli
@@ -40,7 +39,6 @@ from training.evaluate import (
     add_study_args,
     algo_name,
     build_tables,
-    checkpoint_of,
     ci95,
     constant_mu,
     evaluate_run,
@@ -51,6 +49,7 @@ from training.evaluate import (
     table_legend,
     train_label,
 )
+from training.policy_source import load_policy
 
 DEFAULT_MU_GRID = (0.0, 0.02, 0.04, 0.06, 0.08, 0.1, 0.2, 0.3, 0.6, 1.0)
 THESIS_TABLE_OF_TRAIN = {"0.1": "4.3", "RR": "4.6", "RI": "4.7"}
@@ -74,13 +73,13 @@ def sweep(
                          "use the same --envs or another --out")  # fmt: skip
     done = {(r["run"], r["test"]) for r in results}
     for run in runs:
-        data = load_checkpoint(checkpoint_of(run))
-        algo, train = algo_name(data), train_label(data)
+        source = load_policy(run)
+        algo, train = algo_name(source.info), train_label(source.info)
         for mu in mus:
             test = mu_condition(mu)
             if (str(run), test) in done:
                 continue
-            r = evaluate_run(checkpoint_of(run), test, num_envs, 1, seed)
+            r = evaluate_run(source, test, num_envs, 1, seed)
             results.append({"run": str(run), "algo": algo, "train": train, "test": test, **r})
             ret, fell = r["return"].mean(), r["fell"].mean()
             print(f"{run} μ {mu:<5g} return {ret:6.2f}  falls {fell:.2f}", flush=True)

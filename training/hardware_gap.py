@@ -18,9 +18,9 @@ from typing import Any
 
 import torch
 
-from rl2_controller.checkpoint import load_checkpoint
 from training.config import positive_int, run_cli
 from training.evaluate import EVAL_SEED, evaluate_run
+from training.policy_source import load_policy
 from training.train import FRICTIONS
 
 HARDWARE = "sea"
@@ -29,13 +29,17 @@ HARDWARE = "sea"
 def hardware_gap(
     checkpoint: Path, conditions: list[str], num_envs: int, seed: int = EVAL_SEED
 ) -> dict[str, Any]:
-    """Per condition: return, tracking error and falls with the training actuator and the SEA."""
-    trained_with = load_checkpoint(checkpoint)["metadata"]["actuator"]
+    """Per condition: return, tracking error and falls with the training actuator and the SEA.
+
+    `checkpoint`: a run directory, checkpoint, shipped policy directory or exported .pt.
+    """
+    source = load_policy(checkpoint)
+    trained_with = source.actuator
     rows = {}
     for i, cond in enumerate(conditions):
         row = {}
         for drive in (trained_with, HARDWARE):
-            r = evaluate_run(checkpoint, cond, num_envs, 1, seed + i, actuator=drive)
+            r = evaluate_run(source, cond, num_envs, 1, seed + i, actuator=drive)
             row[drive] = {k: round(float(v.mean()), 4) for k, v in r.items()}
         sim, hw = row[trained_with]["return"], row[HARDWARE]["return"]
         row["return_loss_pct"] = round(100.0 * (sim - hw) / abs(sim), 2) if sim else None
@@ -57,15 +61,16 @@ def hardware_gap(
 
 def main(argv: list[str] | None = None) -> dict[str, Any]:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
-    p.add_argument("run", type=Path, help="run directory or checkpoint file")
+    p.add_argument(
+        "run", type=Path, help="run directory, checkpoint, policy directory or exported policy.pt"
+    )
     p.add_argument("--conditions", nargs="+", default=list(FRICTIONS), choices=FRICTIONS)
     p.add_argument("--envs", type=positive_int, default=32)
     p.add_argument("--seed", type=int, default=EVAL_SEED)
     p.add_argument("--out", type=Path, default=None, help="write the JSON here too")
     a = p.parse_args(argv)
     torch.set_num_threads(1)
-    ckpt = a.run if a.run.is_file() else a.run / "checkpoints" / "last.pt"
-    result = hardware_gap(ckpt, a.conditions, a.envs, a.seed)
+    result = hardware_gap(a.run, a.conditions, a.envs, a.seed)
     sim, hw = result["trained_with"], result["hardware"]
     print(f"{'FI':>4} | return {sim:>9} | return {hw:>4} | loss | err {sim} | err {hw}")
     for cond, row in result["conditions"].items():

@@ -30,10 +30,10 @@ import numpy as np
 import torch
 
 from anymal_sim import constants as C
-from rl2_controller.policy import DeployedPolicy
 from terrain_manager.friction import DEFAULT_RI_INTERVAL_S
 from training.config import positive_float, positive_int, run_cli
 from training.locomotion_env import EnvConfig, LocomotionEnv
+from training.policy_source import load_policy
 from training.train import make_actuator
 
 PROBE_SEED = 20_000
@@ -64,15 +64,14 @@ def rollout(
         raise ValueError("the probe needs at least 2 robots (one half fits, the other scores)")
     if duration_s <= 0 or stride < 1:
         raise ValueError(f"duration_s must be > 0 and stride >= 1, got {duration_s}, {stride}")
-    policy = DeployedPolicy.load(policy_dir, backend="torchscript")
-    meta = policy.metadata
-    module = policy.module
+    source = load_policy(policy_dir)  # a policy directory, export, run directory or checkpoint
+    meta = source.metadata
+    actor = source.actor(num_envs)
     gru = meta["gru"]
-    h = torch.zeros((gru["layers"], num_envs, gru["hidden_size"]) if gru else (1, num_envs, 1))
     env = LocomotionEnv(
         EnvConfig(friction="RI", friction_ri_interval_s=ri_interval_s),
         num_envs,
-        make_actuator(meta["actuator"], num_envs),
+        make_actuator(source.actuator, num_envs),
         seed=seed,
     )
     obs = env.reset()
@@ -81,24 +80,23 @@ def rollout(
     window = (HISTORY_FRAMES - 1) * HISTORY_STRIDE + 1
     past = [obs.copy()] * window  # the newest last; the trial's first frame stands in before t = 0
     steps = int(round(duration_s / C.POLICY_DT_S))
-    with torch.inference_mode():
-        for k in range(steps):
-            action, h_next = module(torch.from_numpy(obs).float(), h)
-            if k % stride == 0:
-                rec["obs"].append(obs.copy())
-                rec["history"].append(np.concatenate(past[::-HISTORY_STRIDE], axis=1))
-                rec["gru"].append(h_next.permute(1, 0, 2).reshape(num_envs, -1).numpy().copy())
-                rec["mu"].append(env.friction.coefficient.copy())
-                rec["since_change_s"].append(since_change_s.copy())
-            mu_before = env.friction.coefficient.copy()
-            obs, _, term, trunc, _ = env.step(action.numpy().astype(np.float64))
-            ended = term | trunc
-            h = h_next
-            past = [*past[1:], obs.copy()]
-            if not meta["rl2_carry_hidden"] and gru:
-                h[:, torch.from_numpy(ended)] = 0.0
-            changed = ended | (env.friction.coefficient != mu_before)
-            since_change_s = np.where(changed, 0.0, since_change_s + C.POLICY_DT_S)
+    for k in range(steps):
+        action = actor.act(obs)
+        if k % stride == 0:
+            h_next = actor.hidden if gru else torch.zeros(1, num_envs, 1)
+            rec["obs"].append(obs.copy())
+            rec["history"].append(np.concatenate(past[::-HISTORY_STRIDE], axis=1))
+            rec["gru"].append(h_next.permute(1, 0, 2).reshape(num_envs, -1).numpy().copy())
+            rec["mu"].append(env.friction.coefficient.copy())
+            rec["since_change_s"].append(since_change_s.copy())
+        mu_before = env.friction.coefficient.copy()
+        obs, _, term, trunc, _ = env.step(action.astype(np.float64))
+        ended = term | trunc
+        past = [*past[1:], obs.copy()]
+        if not meta["rl2_carry_hidden"]:
+            actor.reset(ended)
+        changed = ended | (env.friction.coefficient != mu_before)
+        since_change_s = np.where(changed, 0.0, since_change_s + C.POLICY_DT_S)
     return {
         "policy": str(policy_dir),
         "algo": meta["algo"],
@@ -287,7 +285,10 @@ def _fmt(v: float | None) -> str:
 
 def main(argv: list[str] | None = None) -> list[dict[str, Any]]:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
-    p.add_argument("policies", nargs="+", type=Path, help="exported policy directories")
+    p.add_argument(
+        "policies", nargs="+", type=Path,
+        help="policy directories, exported policy.pt files, run directories or checkpoints",
+    )  # fmt: skip
     p.add_argument("--num-envs", type=positive_int, default=128)
     p.add_argument("--seconds", type=positive_float, default=40.0, help="sim time per robot")
     p.add_argument("--stride", type=positive_int, default=2, help="record every N-th control step")

@@ -28,20 +28,19 @@ from typing import Any
 
 import numpy as np
 
-from rl2_controller.checkpoint import load_checkpoint
 from training.config import positive_int, run_cli
 from training.evaluate import (
     ALGO_LABEL,
     ALGO_ORDER,
     add_study_args,
     algo_name,
-    checkpoint_of,
     ci95,
     condition_arg,
     condition_sort_key,
     evaluate_run,
     run_or_load_study,
 )
+from training.policy_source import load_policy
 
 DEFAULT_GROUNDS = ("0.1", "1.0", "RR")
 DEFAULT_EPISODES = 3
@@ -69,12 +68,12 @@ def run_all(
         raise ValueError(f"{cache} was made with other --envs/--episodes: use another --out")
     done = {(i["run"], i["test"]) for i in items}
     for run in runs:
-        data = load_checkpoint(checkpoint_of(run))
-        algo = algo_name(data)
+        source = load_policy(run)
+        algo = algo_name(source.info)
         for ground in grounds:
             if (str(run), ground) in done:
                 continue
-            r = evaluate_run(checkpoint_of(run), ground, num_envs, episodes, seed,
+            r = evaluate_run(source, ground, num_envs, episodes, seed,
                              with_episode_index=True)  # fmt: skip
             item = {"run": str(run), "algo": algo, "test": ground, "episodes": episodes}
             item.update({k: [round(float(x), 4) for x in v] for k, v in r.items()})

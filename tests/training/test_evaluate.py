@@ -204,3 +204,67 @@ def test_learning_curve_plot_draws_every_seed_and_a_ci_band_only_from_three_seed
         plot_curves({"PPO": seeds(n)}, tmp_path / f"{n}.png")
         assert (calls["plot"], calls["fill_between"]) == (lines, bands), n
         assert (tmp_path / f"{n}.png").stat().st_size > 0
+
+
+def test_an_export_acts_like_its_checkpoint_with_the_gru_carried(tiny_run):
+    """The exported TorchScript (normalizer baked in) and the checkpoint's training module give
+    the same actions for the same observations, step after step, with a partial GRU reset.
+    """
+    from training.policy_source import load_policy
+
+    ckpt, export = load_policy(tiny_run), load_policy(tiny_run / "policy")
+    assert ckpt.checkpoint is not None and export.module is not None
+    a, b = ckpt.actor(3), export.actor(3)
+    rng = np.random.default_rng(0)
+    for t in range(32):
+        obs = rng.normal(0.0, 2.0, (3, 48)).astype(np.float32)
+        np.testing.assert_allclose(a.act(obs), b.act(obs), atol=1e-5)
+        np.testing.assert_allclose(a.hidden.numpy(), b.hidden.numpy(), atol=1e-5)
+        if t == 10:
+            ended = np.array([True, False, True])
+            a.reset(ended)
+            b.reset(ended)
+            assert not b.hidden[:, 0].any() and b.hidden[:, 1].abs().sum() > 0
+
+
+def test_evaluating_the_export_gives_the_returns_of_the_checkpoint(tiny_run):
+    from dataclasses import replace
+
+    from training.policy_source import load_policy
+
+    ckpt = load_policy(tiny_run / "checkpoints" / "last.pt")
+    # an export has no training config; give it the run's (1 s episodes) to compare like for like
+    export = replace(
+        load_policy(tiny_run / "policy" / "policy.pt"), train_config=ckpt.train_config
+    )
+    a = evaluate_run(ckpt, "RR", 3, episodes_per_env=2)
+    b = evaluate_run(export, "RR", 3, episodes_per_env=2)
+    assert a["return"].size == 6
+    np.testing.assert_allclose(a["return"], b["return"], rtol=1e-4, atol=1e-4)
+    np.testing.assert_array_equal(a["fell"], b["fell"])
+
+
+def test_evaluate_cli_runs_a_shipped_policy_directory_and_a_lone_policy_pt(tmp_path):
+    """A clone has policies/<name>/ (policy.pt + policy.json) and no checkpoint."""
+    from rl2_controller.policy import export_untrained_policy
+    from training import evaluate
+
+    pol = export_untrained_policy(tmp_path / "pol")
+    results = evaluate.main(
+        [str(pol), str(pol / "policy.pt"), "--conditions", "1.0", "--envs", "2",
+         "--out", str(tmp_path / "out")]
+    )  # fmt: skip
+    assert [r["run"] for r in results] == [str(pol), str(pol / "policy.pt")]
+    assert all(r["return"].size == 2 and r["algo"] == "ppo-rnn-concat" for r in results)
+    np.testing.assert_allclose(results[0]["return"], results[1]["return"])
+    assert (tmp_path / "out" / "table.md").exists()
+
+
+def test_load_policy_names_what_it_looked_for(tmp_path):
+    import pytest
+
+    from rl2_controller.checkpoint import CheckpointError
+    from training.policy_source import load_policy
+
+    with pytest.raises(CheckpointError, match="policy.pt"):
+        load_policy(tmp_path)
