@@ -154,6 +154,7 @@ class Runner:
         self.alg.load_state_dict(data["algorithm"])
         c = data["counters"]
         self.iteration, self.env_steps, self.wall_s = c["iteration"], c["env_steps"], c["wall_s"]
+        truncate_progress(self.out / "progress.csv", self.iteration)
         self.env.commands.scale = c["command_scale"]
         if self.model.is_recurrent:
             if data["hidden"].shape != self.model.hidden_shape(self.cfg.runner.num_envs):
@@ -390,6 +391,37 @@ class OtherProcessesLoad:
         if now is None or last is None or now[0] <= last[0]:
             return None
         return max(0.0, ((now[1] - last[1]) - (now[2] - last[2])) / (now[0] - last[0]))
+
+
+def truncate_progress(path: Path, last_iteration: int) -> int:
+    """Drop the rows of progress.csv logged after `last_iteration`; return how many.
+
+    Why: a run killed (kill -9, power loss) after logging iteration k but before checkpointing
+    it resumes from an earlier checkpoint and logs k again, so the curve would hold the same
+    iteration twice (rows 1, 2, 3, 4, 4, 5) with two different values. The checkpoint is the
+    truth: the rows after it describe training that was lost. Rewritten atomically.
+    """
+    if not path.is_file():
+        return 0
+    with path.open(newline="") as f:
+        rows = list(csv.reader(f))
+    if not rows:
+        return 0
+    col = rows[0].index("iteration") if "iteration" in rows[0] else 0
+    keep = [rows[0]]
+    for row in rows[1:]:
+        try:
+            if int(float(row[col])) <= last_iteration:
+                keep.append(row)
+        except (ValueError, IndexError):  # a torn last line of the killed process
+            pass
+    dropped = len(rows) - len(keep)
+    if dropped:
+        tmp = path.with_name(f".{path.name}.tmp")
+        with tmp.open("w", newline="") as f:
+            csv.writer(f).writerows(keep)
+        os.replace(tmp, path)
+    return dropped
 
 
 def _ramp(start: float, ramp_env_steps: int, env_steps: int) -> float:

@@ -87,3 +87,41 @@ def test_sensor_checkpoint_from_before_the_raw_height_scan_keeps_its_normalizati
     assert meta["obs_layout"][-1] == ["height_scan", 48, 235]
     obs = torch.randn(4, 235)
     torch.testing.assert_close(m2.normalizer(obs), m.normalizer(obs))
+
+
+def _flip_byte_in_tensor_data(path, entry_suffix="/data/0", offset=5):
+    """Flip one byte inside a stored tensor record; the zip CRC goes stale (torch ignores it)."""
+    import struct
+    import zipfile
+
+    with zipfile.ZipFile(path) as z:
+        info = next(i for i in z.infolist() if i.filename.endswith(entry_suffix))
+    raw = bytearray(path.read_bytes())
+    name_len, extra_len = struct.unpack(
+        "<HH", raw[info.header_offset + 26 : info.header_offset + 30]
+    )
+    start = info.header_offset + 30 + name_len + extra_len
+    assert info.compress_type == zipfile.ZIP_STORED and info.file_size > offset
+    raw[start + offset] ^= 0x10
+    path.write_bytes(bytes(raw))
+
+
+def test_a_flipped_byte_in_tensor_data_is_refused(tmp_path):
+    path, _ = _save(tmp_path)
+    _flip_byte_in_tensor_data(path)
+    torch.load(path, weights_only=True)  # torch itself loads it silently
+    with pytest.raises(CheckpointError, match="corrupt.*checksum"):
+        load_checkpoint(path)
+
+
+def test_a_checkpoint_from_before_checksums_loads_with_a_warning(tmp_path):
+    from rl2_controller.checkpoint import CHECKSUM_KEY, atomic_torch_save
+
+    path, m = _save(tmp_path)
+    data = torch.load(path, weights_only=True)
+    assert CHECKSUM_KEY in data
+    del data[CHECKSUM_KEY]
+    atomic_torch_save(data, path)
+    with pytest.warns(UserWarning, match="no checksum"):
+        loaded = load_checkpoint(path)
+    torch.testing.assert_close(loaded["model"], m.state_dict())

@@ -88,3 +88,16 @@ def test_resume_puts_every_env_back_on_its_curriculum_level(tmp_path):
     np.testing.assert_allclose(b.env.env_origin_w, origins)
     offset = b.env.world.base_pos_w[:, :2] - origins[:, :2]  # spawn randomization, < 1 m
     assert np.abs(offset).max() < 1.0  # on its tile (tiles are 8 m apart)
+
+
+def test_resume_after_a_kill_drops_the_progress_rows_logged_after_the_checkpoint(tmp_path):
+    """kill -9 after iteration 2 was logged but before it was checkpointed: the resumed run
+    starts from iteration 1's checkpoint and must not log iteration 2 twice."""
+    import shutil
+
+    _run(tmp_path, "a", "--iterations", "2")
+    ckpts = tmp_path / "a" / "checkpoints"
+    shutil.copy(ckpts / "iter_00001.pt", ckpts / "last.pt")  # the state the kill left behind
+    train.main(["--resume", str(tmp_path / "a"), "--iterations", "2", "--no-progress"])
+    rows = (tmp_path / "a" / "progress.csv").read_text().strip().splitlines()[1:]
+    assert [int(r.split(",")[0]) for r in rows] == [1, 2, 3]

@@ -6,14 +6,19 @@ in it is pickled code, so loading a file from elsewhere cannot execute anything.
 observation layout, joint order, default pose, action scale, training friction, actuator, code
 version); the same dict is written beside exports as policy.json.
 Writes are atomic (temp file + os.replace): a crash or Ctrl-C never leaves a half-written file.
+Every checkpoint also carries a sha256 of its content ("checksum"), verified on load: torch.load
+does not check the zip CRCs, so a flipped bit inside tensor data would otherwise load silently
+as slightly different weights. Checkpoints from before the checksum load with a warning.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 import os
 import subprocess
 import tempfile
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -106,10 +111,66 @@ def atomic_torch_save(obj: Any, path: str | Path) -> Path:
     return path
 
 
+CHECKSUM_KEY = "checksum"
+CHECKSUM_ALGORITHM = "sha256/content-v1"
+
+
+def content_digest(data: dict[str, Any]) -> str:
+    """sha256 of everything in a checkpoint dict except its checksum entry.
+
+    Over the loaded content (keys in sorted order; tensors as dtype, shape and raw bytes; other
+    values by repr), not over the file: the same numbers give the same digest whatever the zip
+    layout, and any changed number, key or string changes it.
+    """
+    h = hashlib.sha256()
+
+    def feed(obj: Any, where: str) -> None:
+        if isinstance(obj, torch.Tensor):
+            t = obj.detach().cpu().contiguous()
+            h.update(f"{where}:tensor:{t.dtype}:{tuple(t.shape)}:".encode())
+            h.update(t.reshape(-1).view(torch.uint8).numpy().tobytes())
+        elif isinstance(obj, dict):
+            h.update(f"{where}:dict:{len(obj)}:".encode())
+            for k in sorted(obj, key=lambda k: (type(k).__name__, str(k))):
+                feed(obj[k], f"{where}/{type(k).__name__}:{k}")
+        elif isinstance(obj, (list, tuple)):
+            h.update(f"{where}:list:{len(obj)}:".encode())
+            for i, v in enumerate(obj):
+                feed(v, f"{where}/{i}")
+        else:
+            h.update(f"{where}:{type(obj).__name__}:{obj!r}:".encode())
+
+    feed({k: v for k, v in data.items() if k != CHECKSUM_KEY}, "")
+    return h.hexdigest()
+
+
 def save_checkpoint(path: str | Path, metadata: dict[str, Any], **state: Any) -> Path:
-    """Write {kind, format_version, metadata, **state}; state holds state_dicts and plain types."""
+    """Write {kind, format_version, metadata, **state, checksum}; state holds state_dicts and
+    plain types; the checksum is `content_digest` of the rest.
+    """
     payload = {"kind": CHECKPOINT_KIND, "format_version": FORMAT_VERSION, "metadata": metadata}
-    return atomic_torch_save({**payload, **state}, path)
+    data = {**payload, **state}
+    data[CHECKSUM_KEY] = {"algorithm": CHECKSUM_ALGORITHM, "sha256": content_digest(data)}
+    return atomic_torch_save(data, path)
+
+
+def _verify_checksum(data: dict[str, Any], path: Path) -> None:
+    stored = data.get(CHECKSUM_KEY)
+    if stored is None:
+        warnings.warn(
+            f"{path} has no checksum (saved before checksums existed): loaded unverified",
+            stacklevel=3,
+        )
+        return
+    if not isinstance(stored, dict) or stored.get("algorithm") != CHECKSUM_ALGORITHM:
+        raise CheckpointError(f"{path}: unknown checksum entry {stored!r}")
+    actual = content_digest(data)
+    if actual != stored.get("sha256"):
+        raise CheckpointError(
+            f"{path} is corrupt: its content does not match the checksum saved with it "
+            f"(sha256 {actual[:12]}... != {str(stored.get('sha256'))[:12]}...); "
+            "use another checkpoint (checkpoints/iter_*.pt) or retrain"
+        )
 
 
 def load_checkpoint(path: str | Path) -> dict[str, Any]:
@@ -128,6 +189,7 @@ def load_checkpoint(path: str | Path) -> dict[str, Any]:
         raise CheckpointError(
             f"{path} is not an anymal_rl2 checkpoint (no kind={CHECKPOINT_KIND!r})"
         )
+    _verify_checksum(data, path)
     if data.get("format_version") != FORMAT_VERSION:
         raise CheckpointError(
             f"{path} has format_version {data.get('format_version')}, expected {FORMAT_VERSION}"
