@@ -6,6 +6,10 @@ well it does), training_curve.csv (a few columns of progress.csv) and training_c
 
     python training/ship_policy.py runs/ppo_rnn_concat_rr_s0 policies/ppo_rnn_concat_rr \
         --eval results/concat_rr --command "python training/train.py ..."
+    python training/ship_policy.py --reexport policies/*   # (re)write policy.onnx of each
+
+policy.onnx (needs the [onnx] extra) is exported from the shipped policy.pt itself, so the two
+files hold the same numbers; the re-export checks that with onnxruntime before it writes.
 """
 
 from __future__ import annotations
@@ -17,8 +21,9 @@ import shutil
 from pathlib import Path
 
 from rl2_controller.checkpoint import load_checkpoint
-from rl2_controller.export import METADATA_FILE, POLICY_FILE
-from rl2_controller.policy import DeployedPolicy
+from rl2_controller.export import METADATA_FILE, ONNX_FILE, POLICY_FILE, export_onnx
+from rl2_controller.policy import ONNX_TOLERANCE, DeployedPolicy, PolicyLoadError
+from training.config import run_cli
 
 CURVE_COLUMNS = (
     "iteration", "env_steps", "wall_s", "steps_per_s", "episode_return", "lin_vel_error_m_s",
@@ -33,6 +38,7 @@ def ship(run: Path, dest: Path, eval_dir: Path | None, command: str) -> Path:
     for name in (POLICY_FILE, METADATA_FILE):
         shutil.copy2(run / "policy" / name, dest / name)
     DeployedPolicy.load(dest)  # the shipped copy must load
+    reexport_onnx(dest)
     rows = list(csv.DictReader((run / "progress.csv").open()))
     with (dest / "training_curve.csv").open("w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=CURVE_COLUMNS, extrasaction="ignore")
@@ -67,18 +73,40 @@ def ship(run: Path, dest: Path, eval_dir: Path | None, command: str) -> Path:
     return dest
 
 
+def reexport_onnx(dest: Path) -> Path:
+    """Write `dest`/policy.onnx from `dest`/policy.pt and check it against it with onnxruntime
+    (the "onnx" backend's 32-step check); PolicyLoadError if it differs.
+    """
+    policy = DeployedPolicy.load(dest, backend="torchscript")
+    path = export_onnx(policy.module, policy.metadata, dest / ONNX_FILE)
+    checked = DeployedPolicy.load(dest, backend="onnx")  # raises if it differs by > tolerance
+    if checked.backend != "onnx":
+        raise PolicyLoadError(f"{path}: not within {ONNX_TOLERANCE} of {dest / POLICY_FILE}")
+    return path
+
+
 def main(argv: list[str] | None = None) -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
-    p.add_argument("run", type=Path)
-    p.add_argument("dest", type=Path)
+    p.add_argument("run", type=Path, nargs="?")
+    p.add_argument("dest", type=Path, nargs="?")
+    p.add_argument(
+        "--reexport", type=Path, nargs="+", default=[], metavar="POLICY_DIR",
+        help="only (re)write policy.onnx of these shipped policy directories",
+    )  # fmt: skip
     p.add_argument(
         "--eval", type=Path, default=None,
         help="output dir of training/evaluate.py or a campaign table dir (docs/results/<exp>)",
     )  # fmt: skip
     p.add_argument("--command", default="", help="the training command, for the card")
     a = p.parse_args(argv)
+    if a.reexport:
+        for dest in a.reexport:
+            print(reexport_onnx(dest))
+        return
+    if a.run is None or a.dest is None:
+        p.error("give RUN and DEST, or --reexport POLICY_DIR...")
     print(ship(a.run, a.dest, a.eval, a.command))
 
 
 if __name__ == "__main__":
-    main()
+    run_cli(main, "ship_policy.py")

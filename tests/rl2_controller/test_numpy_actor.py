@@ -61,7 +61,7 @@ def test_a_network_without_numpy_version_falls_back_or_fails_on_request(tmp_path
 
 def test_unknown_backend_is_refused(tmp_path):
     with pytest.raises(ValueError, match="backend must be one of"):
-        DeployedPolicy.load(export_untrained_policy(tmp_path), backend="onnx")
+        DeployedPolicy.load(export_untrained_policy(tmp_path), backend="tensorrt")
 
 
 def test_numpy_actor_passes_the_sensor_height_scan_raw_like_the_export(tmp_path):

@@ -7,7 +7,11 @@ is only zeroed by `reset()`: RL² carry-over, the adaptation memory survives epi
 Backend: "auto" (default) evaluates the actor with numpy (rl2_controller.numpy_actor, about 3x
 faster for one robot) once it has reproduced the TorchScript outputs on a test sequence, and
 falls back to TorchScript otherwise; "numpy" makes a mismatch a load error; "torchscript"
-always calls the TorchScript module.
+always calls the TorchScript module; "onnx" runs policy.onnx (beside policy.pt) with
+onnxruntime (optional extra [onnx]) once it has reproduced the TorchScript outputs, and is a
+load error when onnxruntime or the file is missing or the outputs differ: asked for explicitly,
+it never falls back silently. A module with a third output (a ground-estimate head) works with
+every backend that supports it; its last value is `ground_estimate`.
 """
 
 from __future__ import annotations
@@ -21,13 +25,20 @@ import torch
 
 from anymal_sim import constants as C
 from rl2_controller.checkpoint import FORMAT_VERSION, policy_metadata
-from rl2_controller.export import METADATA_FILE, POLICY_FILE, export_policy
+from rl2_controller.export import (
+    METADATA_FILE,
+    ONNX_FILE,
+    ONNX_INPUTS,
+    POLICY_FILE,
+    export_policy,
+)
 from rl2_controller.networks import ActorCritic, default_model
 from rl2_controller.numpy_actor import NumpyActor
 from rl2_controller.observation import PROPRIO_OBS_DIM
 
-BACKENDS = ("auto", "numpy", "torchscript")
+BACKENDS = ("auto", "numpy", "torchscript", "onnx")
 NUMPY_TOLERANCE = 1e-4  # max |numpy - TorchScript| over actions and GRU states (float32 noise)
+ONNX_TOLERANCE = 1e-4  # max |onnxruntime - TorchScript| over all outputs (float32 noise)
 
 REQUIRED_KEYS: tuple[str, ...] = (
     "format_version", "algo", "obs_dim", "action_dim", "joint_names", "default_joint_pos_rad",
@@ -87,6 +98,9 @@ class DeployedPolicy:
         self._h_np = np.zeros((self._h_shape[0], self._h_shape[2]))
         self.backend = "torchscript"
         self.backend_note = ""  # why numpy was not used, if it was asked for
+        self._onnx: Any = None  # onnxruntime.InferenceSession with backend "onnx"
+        self._h_onnx = np.zeros(self._h_shape, dtype=np.float32)
+        self.ground_estimate: np.ndarray | None = None  # (K,) of the last act, estimator only
 
     @classmethod
     def load(cls, path: str | Path, backend: str = "auto") -> DeployedPolicy:
@@ -114,7 +128,9 @@ class DeployedPolicy:
             raise PolicyLoadError(f"metadata of {pt} is not valid JSON: {exc}") from exc
         policy = cls(module.eval(), _check_metadata(meta, where), backend)
         policy._self_test()
-        if backend != "torchscript":
+        if backend == "onnx":
+            policy._select_onnx(pt.with_name(ONNX_FILE))
+        elif backend != "torchscript":
             policy._select_numpy()
         return policy
 
@@ -123,7 +139,7 @@ class DeployedPolicy:
         try:
             a, h = self.module(
                 torch.zeros(1, self.metadata["obs_dim"]), torch.zeros(self._h_shape)
-            )
+            )[:2]  # a third output (ground estimate) is optional
         except Exception as exc:
             raise PolicyLoadError(f"policy does not run on its declared shapes: {exc}") from exc
         if tuple(a.shape) != (1, self.metadata["action_dim"]) or tuple(h.shape) != self._h_shape:
@@ -142,7 +158,8 @@ class DeployedPolicy:
             with torch.inference_mode():
                 for _ in range(32):
                     obs = rng.normal(0.0, 2.0, self.metadata["obs_dim"])
-                    a_ts, h_ts = self.module(torch.from_numpy(obs).float().unsqueeze(0), h_ts)
+                    out = self.module(torch.from_numpy(obs).float().unsqueeze(0), h_ts)
+                    a_ts, h_ts = out[0], out[1]
                     a_np, h_np = actor(obs, h_np)
                     worst = max(worst, float(np.abs(a_np - a_ts.numpy()[0]).max()))
                     if self._is_recurrent:
@@ -155,10 +172,38 @@ class DeployedPolicy:
             raise PolicyLoadError(f"backend numpy: {problem}")
         self.backend_note = problem
 
+    def _select_onnx(self, path: Path) -> None:
+        """Use onnxruntime on `path` if it matches TorchScript on a 32-step sequence."""
+        try:
+            import onnxruntime as ort
+        except ImportError as exc:
+            raise PolicyLoadError(
+                f"backend onnx needs onnxruntime (pip install '.[onnx]'): {exc}"
+            ) from exc
+        if not path.is_file():
+            raise PolicyLoadError(
+                f"backend onnx: {path} does not exist (re-export: training/ship_policy.py "
+                "--reexport)"
+            )
+        try:
+            options = ort.SessionOptions()
+            options.intra_op_num_threads = options.inter_op_num_threads = 1  # one robot, 50 Hz
+            session = ort.InferenceSession(str(path), options, providers=["CPUExecutionProvider"])
+        except Exception as exc:  # not an ONNX model, truncated, ...
+            raise PolicyLoadError(f"{path} is not a loadable ONNX policy: {exc}") from exc
+        names = [i.name for i in session.get_inputs()]
+        if names != list(ONNX_INPUTS):
+            raise PolicyLoadError(f"{path}: inputs {names}, expected {list(ONNX_INPUTS)}")
+        worst = onnx_parity(session, self.module, self.metadata)
+        if worst > ONNX_TOLERANCE:
+            raise PolicyLoadError(f"backend onnx: {path} differs from TorchScript by {worst:.2e}")
+        self._onnx, self.backend = session, "onnx"
+
     def reset(self) -> None:
         """Zero the GRU state (no-op for the MLP)."""
         self._h.zero_()
         self._h_np[:] = 0.0
+        self._h_onnx[:] = 0.0
 
     def act(self, obs: np.ndarray) -> np.ndarray:
         """Raw action (12,) float64 for one observation (obs_dim,), deterministic mean."""
@@ -168,10 +213,19 @@ class DeployedPolicy:
         if self._numpy is not None:
             action, self._h_np = self._numpy(x, self._h_np)
             return action
+        if self._onnx is not None:
+            feed = {"obs": x.astype(np.float32)[None], "h_in": self._h_onnx}
+            out = self._onnx.run(None, feed)
+            self._h_onnx = out[1]
+            if len(out) > 2:
+                self.ground_estimate = out[2][0].astype(np.float64)
+            return out[0][0].astype(np.float64)
         with torch.inference_mode():
-            action, h = self.module(torch.from_numpy(x.astype(np.float32)).unsqueeze(0), self._h)
-        self._h = h.clone()
-        return action.squeeze(0).numpy().astype(np.float64)
+            out = self.module(torch.from_numpy(x.astype(np.float32)).unsqueeze(0), self._h)
+        self._h = out[1].clone()
+        if len(out) > 2:
+            self.ground_estimate = out[2].squeeze(0).numpy().astype(np.float64)
+        return out[0].squeeze(0).numpy().astype(np.float64)
 
     @property
     def hidden_state(self) -> np.ndarray | None:
@@ -180,7 +234,30 @@ class DeployedPolicy:
             return None
         if self._numpy is not None:
             return self._h_np.reshape(-1).copy()
+        if self._onnx is not None:
+            return self._h_onnx.reshape(-1).astype(np.float64)
         return self._h.reshape(-1).numpy().copy()
+
+
+def onnx_parity(session: Any, module: Any, metadata: dict[str, Any], steps: int = 32) -> float:
+    """Max |onnxruntime - TorchScript| over every output of a `steps`-long sequence from the
+    zero state (random observations, std 2), each side carrying its own recurrent state.
+    """
+    gru = metadata["gru"]
+    h_shape = (gru["layers"], 1, gru["hidden_size"]) if gru else (1, 1, 1)
+    rng = np.random.default_rng(0)
+    h_ts, h_ox, worst = torch.zeros(h_shape), np.zeros(h_shape, dtype=np.float32), 0.0
+    with torch.inference_mode():
+        for _ in range(steps):
+            obs = rng.normal(0.0, 2.0, (1, metadata["obs_dim"])).astype(np.float32)
+            ref = module(torch.from_numpy(obs), h_ts)
+            got = session.run(None, {"obs": obs, "h_in": h_ox})
+            if len(got) != len(ref):
+                return float("inf")
+            for r, g in zip(ref, got):
+                worst = max(worst, float(np.abs(r.numpy() - g).max()))
+            h_ts, h_ox = ref[1], got[1]
+    return worst
 
 
 def export_untrained_policy(
