@@ -41,7 +41,7 @@ from scipy import stats
 from rl2_controller.observation import PROPRIO_OBS_DIM
 from terrain_manager.friction import FrictionSchedule, ScheduleEntry
 from terrain_manager.height_scan import height_scan
-from training.config import from_dict, positive_int, run_cli
+from training.config import ConfigError, from_dict, positive_int, run_cli
 from training.locomotion_env import EnvConfig, LocomotionEnv
 from training.policy_source import PolicySource, load_policy, policy_file
 from training.train import FRICTIONS, TERRAINS, make_actuator
@@ -111,7 +111,7 @@ def constant_mu(condition: str) -> float | None:
     except ValueError:
         mu = float("nan")
     if not 0.0 <= mu <= 10.0:
-        raise ValueError(f"friction condition {condition!r}: expected mu<0..10>, e.g. mu0.06")
+        raise ConfigError(f"friction condition {condition!r}: expected mu<0..10>, e.g. mu0.06")
     return mu
 
 
@@ -135,7 +135,7 @@ def condition_env_config(train_env: dict[str, Any], condition: str) -> EnvConfig
         terrain.update(kind=condition, curriculum=False, max_init_level=levels - 1)
         env["terrain"] = terrain
     else:
-        raise ValueError(
+        raise ConfigError(
             f"unknown test condition {condition!r}; expected one of {CONDITIONS} or mu<value>"
         )
     return from_dict(EnvConfig, env)
@@ -167,9 +167,11 @@ def evaluate_run(
     meta = source.metadata
     env_cfg = condition_env_config(source.train_config["env"], condition)
     if scan not in SCAN_MODES:
-        raise ValueError(f"scan must be one of {SCAN_MODES}, got {scan!r}")
+        raise ConfigError(f"scan must be one of {SCAN_MODES}, got {scan!r}")
     if scan == "flat" and not env_cfg.height_scan:
-        raise ValueError(f"{source.path}: scan='flat' needs a policy trained with the height scan")
+        raise ConfigError(
+            f"{source.path}: scan='flat' needs a policy trained with the height scan"
+        )
     drive = make_actuator(actuator or source.actuator, num_envs)
     env = LocomotionEnv(env_cfg, num_envs, drive, seed=seed)
     actor = source.actor(num_envs)

@@ -31,7 +31,7 @@ import torch
 
 from anymal_sim import constants as C
 from terrain_manager.friction import DEFAULT_RI_INTERVAL_S
-from training.config import positive_float, positive_int, run_cli
+from training.config import ConfigError, positive_float, positive_int, run_cli
 from training.locomotion_env import EnvConfig, LocomotionEnv
 from training.policy_source import load_policy
 from training.train import make_actuator
@@ -61,9 +61,9 @@ def rollout(
     trained that way, as in the evaluation.
     """
     if num_envs < 2:
-        raise ValueError("the probe needs at least 2 robots (one half fits, the other scores)")
+        raise ConfigError("the probe needs at least 2 robots (one half fits, the other scores)")
     if duration_s <= 0 or stride < 1:
-        raise ValueError(f"duration_s must be > 0 and stride >= 1, got {duration_s}, {stride}")
+        raise ConfigError(f"duration_s must be > 0 and stride >= 1, got {duration_s}, {stride}")
     source = load_policy(policy_dir)  # a policy directory, export, run directory or checkpoint
     meta = source.metadata
     actor = source.actor(num_envs)
@@ -171,7 +171,7 @@ def features(data: dict[str, Any], name: str) -> np.ndarray:
     if name == "observation_history":
         return data["history"]
     if not data["recurrent"]:
-        raise ValueError(f"{data['policy']} has no GRU; feature set {name!r} needs one")
+        raise ConfigError(f"{data['policy']} has no GRU; feature set {name!r} needs one")
     if name == "gru_state":
         return data["gru"]
     if name == "gru_state+observation":

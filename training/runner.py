@@ -23,7 +23,12 @@ from typing import Any
 import numpy as np
 import torch
 
-from rl2_controller.checkpoint import load_checkpoint, policy_metadata, save_checkpoint
+from rl2_controller.checkpoint import (
+    CheckpointError,
+    load_checkpoint,
+    policy_metadata,
+    save_checkpoint,
+)
 from rl2_controller.export import export_policy
 from rl2_controller.networks import ActorCritic, ModelConfig
 from training.config import to_dict
@@ -149,7 +154,9 @@ class Runner:
         data = load_checkpoint(path)
         meta = data["metadata"]
         if meta["algo"] != self.cfg.model.algo:
-            raise ValueError(f"checkpoint algo {meta['algo']} != configured {self.cfg.model.algo}")
+            raise CheckpointError(
+                f"{path}: checkpoint algo {meta['algo']} != configured {self.cfg.model.algo}"
+            )
         self.model.load_state_dict(data["model"])
         self.alg.load_state_dict(data["algorithm"])
         c = data["counters"]
@@ -158,14 +165,14 @@ class Runner:
         self.env.commands.scale = c["command_scale"]
         if self.model.is_recurrent:
             if data["hidden"].shape != self.model.hidden_shape(self.cfg.runner.num_envs):
-                raise ValueError("checkpoint hidden state was saved with another num_envs")
+                raise CheckpointError(f"{path}: hidden state was saved with another num_envs")
             self.model.set_hidden_state(data["hidden"])
         if "terrain_level" in data:  # checkpoints before it was saved restart at initial levels
             levels = data["terrain_level"].numpy()
             try:
                 self.env.set_terrain_levels(levels)
             except ValueError as exc:
-                raise ValueError(f"checkpoint does not fit this terrain: {exc}") from exc
+                raise CheckpointError(f"{path} does not fit this terrain: {exc}") from exc
         torch.set_rng_state(data["rng"]["torch"])
         self.env.rng.bit_generator.state = _np_unstate(data["rng"]["numpy_env"])
 

@@ -79,6 +79,16 @@ def validate(cfg: TrainConfig) -> TrainConfig:
     for key, (low, high, low_open) in RANGES.items():
         group, name = key.split(".")
         check_range(key, getattr(getattr(cfg, group), name), low, high, low_open)
+    if cfg.model.is_recurrent and cfg.runner.num_steps_per_env % cfg.model.seq_len:
+        raise ConfigError(
+            f"runner.num_steps_per_env={cfg.runner.num_steps_per_env}: expected a multiple of "
+            f"model.seq_len={cfg.model.seq_len}"
+        )
+    r = cfg.runner
+    if (r.clip_reward_at_zero or r.penalty_scale_start != 1.0) and cfg.env.only_positive_rewards:
+        raise ConfigError(
+            "env.only_positive_rewards=true: use runner.clip_reward_at_zero with penalty shaping"
+        )
     if any(d <= 0 for d in cfg.model.mlp_dims):
         raise ConfigError(f"model.mlp_dims={list(cfg.model.mlp_dims)}: expected sizes > 0")
     try:

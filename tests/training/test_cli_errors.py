@@ -43,6 +43,7 @@ def assert_one_line_error(proc: subprocess.CompletedProcess, *needles: str) -> N
         ("ppo: {clip_param: -0.2}", ("ppo.clip_param", "-0.2", "> 0")),
         ("env: {friction: ice}", ("env.friction", "ice", "RR")),
         ("runner: [1, 2", ("malformed YAML",)),
+        ("runner: {num_steps_per_env: 100}", ("num_steps_per_env=100", "seq_len")),
     ],
 )
 def test_train_config_errors_are_one_line(tmp_path, yaml_text, needles):
@@ -115,3 +116,16 @@ def test_slip_test_scenario_errors_are_one_line(tmp_path, args, scenario, needle
         ["-m", "anymal_bringup.slip_test", *args, "--out", str(tmp_path / "out")], tmp_path
     )
     assert_one_line_error(proc, "anymal_slip_test: error:", *needles)
+
+
+def test_evaluation_errors_about_the_policy_are_one_line(tmp_path):
+    from rl2_controller.policy import export_untrained_policy
+
+    pol = export_untrained_policy(tmp_path / "pol", "ppo")
+    proc = run_cli(
+        [str(REPO / "training/evaluate.py"), str(pol), "--height-scan", "flat", "--envs", "1"],
+        tmp_path,
+    )
+    assert_one_line_error(proc, "evaluate.py: error:", "height scan")
+    proc = run_cli([str(REPO / "training/memory_probe.py"), str(pol), "--num-envs", "1"], tmp_path)
+    assert_one_line_error(proc, "memory_probe.py: error:", "at least 2 robots")
