@@ -821,6 +821,9 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("[campaign] interrupted; the run in progress saved a checkpoint", file=sys.stderr)
         return 130
+    except ConfigError as exc:  # the user's campaign file or flags: as argparse, status 2
+        print(f"[campaign] error: {one_line(exc)}", file=sys.stderr)
+        return 2
     except (RuntimeError, ValueError, OSError) as exc:
         print(f"[campaign] error: {one_line(exc)}", file=sys.stderr)
         return 1
