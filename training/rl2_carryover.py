@@ -28,19 +28,19 @@ from typing import Any
 
 import numpy as np
 
-from rl2_controller.checkpoint import load_checkpoint
+from training.config import positive_int, run_cli
 from training.evaluate import (
     ALGO_LABEL,
     ALGO_ORDER,
     add_study_args,
     algo_name,
-    checkpoint_of,
     ci95,
     condition_arg,
     condition_sort_key,
     evaluate_run,
     run_or_load_study,
 )
+from training.policy_source import load_policy
 
 DEFAULT_GROUNDS = ("0.1", "1.0", "RR")
 DEFAULT_EPISODES = 3
@@ -68,12 +68,12 @@ def run_all(
         raise ValueError(f"{cache} was made with other --envs/--episodes: use another --out")
     done = {(i["run"], i["test"]) for i in items}
     for run in runs:
-        data = load_checkpoint(checkpoint_of(run))
-        algo = algo_name(data)
+        source = load_policy(run)
+        algo = algo_name(source.info)
         for ground in grounds:
             if (str(run), ground) in done:
                 continue
-            r = evaluate_run(checkpoint_of(run), ground, num_envs, episodes, seed,
+            r = evaluate_run(source, ground, num_envs, episodes, seed,
                              with_episode_index=True)  # fmt: skip
             item = {"run": str(run), "algo": algo, "test": ground, "episodes": episodes}
             item.update({k: [round(float(x), 4) for x in v] for k, v in r.items()})
@@ -153,7 +153,9 @@ def main(argv: list[str] | None = None) -> list[dict[str, Any]]:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     add_study_args(p, Path("docs/results/rl2_carryover"))
     p.add_argument("--grounds", nargs="+", type=condition_arg, default=list(DEFAULT_GROUNDS))
-    p.add_argument("--episodes", type=int, default=DEFAULT_EPISODES, help="per robot (>= 2)")
+    p.add_argument(
+        "--episodes", type=positive_int, default=DEFAULT_EPISODES, help="per robot (>= 2)"
+    )
     a = p.parse_args(argv)
     if a.episodes < 2:
         p.error("--episodes must be >= 2: the carry-over acts from the second episode on")
@@ -165,4 +167,4 @@ def main(argv: list[str] | None = None) -> list[dict[str, Any]]:
 
 
 if __name__ == "__main__":
-    main()
+    run_cli(main, "rl2_carryover.py")

@@ -78,7 +78,8 @@ def _partial_concat_run(tmp_path, iterations=1):
     (spec,) = c.experiments[0].runs
     cfg = tmp_path / "tiny.yaml"
     cfg.write_text(yaml.safe_dump(TINY_TRAIN))
-    train.main(["--algo", "ppo-rnn-concat", "--friction", "RR", "--seed", "0", "--config",
+    train.main(["--algo", "ppo-rnn-concat", "--friction", "RR", "--seed", "0", "--actuator",
+                "ideal_pd", "--config",
                 str(cfg), "--iterations", str(iterations), "--out",
                 str(tmp_path / "runs" / spec.name), "--no-progress"])  # fmt: skip
     return c, spec
@@ -131,7 +132,8 @@ def test_campaign_refuses_a_run_directory_holding_another_run(tmp_path):
     c = _campaign(tmp_path, algos=("ppo",))
     cfg = tmp_path / "tiny.yaml"
     cfg.write_text(yaml.safe_dump(TINY_TRAIN))
-    train.main(["--algo", "ppo-rnn-concat", "--friction", "RR", "--seed", "0", "--config",
+    train.main(["--algo", "ppo-rnn-concat", "--friction", "RR", "--seed", "0", "--actuator",
+                "ideal_pd", "--config",
                 str(cfg), "--iterations", "1", "--out", str(tmp_path / "runs" / "ppo_rr_s0"),
                 "--no-progress"])  # fmt: skip
     with pytest.raises(RuntimeError, match="move that run directory away"):
