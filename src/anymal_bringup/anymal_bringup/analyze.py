@@ -7,6 +7,12 @@ reward kernels (`rl2_controller.rewards.reward_terms`), so "return" is on the th
 Per friction segment it reports the mean velocity-tracking error, falls, foot-slip distance,
 return, and the adaptation time after the change: the time from the change until the centred
 `window_s` moving average of the tracking error is below `threshold_m_s`.
+
+Other participants of the domain may have published into the bag: a message of another type
+on a project topic, one that does not decode, does not carry the 12 joints or has a stamp that
+is no sim time (negative, off the 5 ms grid, later than the last /clock) is skipped and counted
+in `BagData.skipped` (`summary["skipped"]`), never allowed to end the analysis.
+`--repair BAG` rebuilds metadata.yaml (and the MCAP footer) of a bag whose writer was killed.
 """
 
 from __future__ import annotations
@@ -38,6 +44,20 @@ TOPICS = {
     "friction": "/friction",
     "reset_event": "/anymal_sim/reset_event",
 }
+FLOAT_ARRAY = ("std_msgs/msg/Float64MultiArray",)
+STATE = ("sensor_msgs/msg/JointState",)
+TYPES = {  # the types the project publishes on TOPICS; anything else there is foreign
+    "joint_states": STATE,
+    "odom": ("nav_msgs/msg/Odometry",),
+    "contacts": FLOAT_ARRAY,
+    "targets": STATE,
+    "cmd_vel": ("geometry_msgs/msg/TwistStamped", "geometry_msgs/msg/Twist"),
+    "applied_friction": FLOAT_ARRAY,
+    "friction": FLOAT_ARRAY,
+    "reset_event": ("std_msgs/msg/Header",),
+}
+# A stamp later than the last /clock by more than this is not from the run.
+CLOCK_SLACK_NS = 1_000_000_000
 
 
 @dataclass
@@ -45,6 +65,8 @@ class BagData:
     """Per-topic arrays in sim-time order (stamps in ns)."""
 
     counts: dict[str, int] = field(default_factory=dict)
+    type_counts: dict[str, dict[str, int]] = field(default_factory=dict)
+    skipped: dict[str, int] = field(default_factory=dict)
     state_ns: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
     q: np.ndarray = field(default_factory=lambda: np.zeros((0, 12)))
     qd: np.ndarray = field(default_factory=lambda: np.zeros((0, 12)))
@@ -83,41 +105,103 @@ def _joint_order(names: list[str]) -> np.ndarray:
     return np.array([index[n] for n in C.JOINT_NAMES])
 
 
+def _on_grid(t_ns: int, end_ns: int | None) -> bool:
+    if t_ns < 0 or (end_ns is not None and t_ns > end_ns):
+        return False
+    return abs(t_ns - L.step_stamp_ns(int(L.step_index(t_ns)))) <= L.GRID_TOLERANCE_NS
+
+
+class _Skips:
+    """Counts what read_bag leaves out, per topic."""
+
+    def __init__(self, data: BagData) -> None:
+        self.data = data
+
+    def __call__(self, topic: str, n: int = 1) -> None:
+        self.data.skipped[topic] = self.data.skipped.get(topic, 0) + n
+
+
+def _read_messages(reader: AnyReader, data: BagData, skip: _Skips) -> dict[str, list]:
+    rows: dict[str, list] = defaultdict(list)
+    wanted = {v: k for k, v in TOPICS.items()}
+    conns = []
+    for conn in reader.connections:
+        data.counts[conn.topic] = data.counts.get(conn.topic, 0) + conn.msgcount
+        by_type = data.type_counts.setdefault(conn.topic, {})
+        by_type[conn.msgtype] = by_type.get(conn.msgtype, 0) + conn.msgcount
+        if conn.topic in wanted and conn.msgtype not in TYPES[wanted[conn.topic]]:
+            skip(conn.topic, conn.msgcount)
+        elif conn.topic in wanted:
+            conns.append(conn)
+    for conn, _t, raw in reader.messages(connections=conns):
+        try:
+            rows[wanted[conn.topic]].append(_deserialize(reader, raw, conn.msgtype))
+        except Exception:  # noqa: BLE001 - a message that does not decode is not the run's
+            skip(conn.topic)
+    return rows
+
+
+def _last_clock_ns(reader: AnyReader) -> int | None:
+    clocks = [c for c in reader.connections if c.topic == "/clock"]
+    if not clocks or not sum(c.msgcount for c in clocks):
+        return None
+    return max(t for _c, t, _raw in reader.messages(connections=clocks)) + CLOCK_SLACK_NS
+
+
+def _states(msgs: list, topic: str, end_ns: int | None, skip: _Skips, arrays: int) -> list:
+    """(stamp, arrays...) in JOINT_NAMES order, sorted; one per stamp, malformed ones skipped."""
+    out, seen = [], set()
+    for msg in msgs:
+        try:
+            t_ns = _ns(msg.header.stamp)
+            order = _joint_order(list(msg.name))
+            values = [np.asarray(a, dtype=np.float64)[order] for a in
+                      (msg.position, msg.velocity, msg.effort)[:arrays]]  # fmt: skip
+        except (KeyError, IndexError, ValueError, AttributeError):
+            skip(topic)
+            continue
+        if not _on_grid(t_ns, end_ns) or t_ns in seen:
+            skip(topic)
+            continue
+        seen.add(t_ns)
+        out.append((t_ns, *values))
+    return sorted(out, key=lambda r: r[0])
+
+
 def read_bag(path: str | Path) -> BagData:
     """Load the topics the summary needs (any bag with these standard types works)."""
     data = BagData()
-    rows: dict[str, list] = defaultdict(list)
+    skip = _Skips(data)
     with AnyReader([Path(path)], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as reader:
-        for conn in reader.connections:
-            data.counts[conn.topic] = data.counts.get(conn.topic, 0) + conn.msgcount
-        wanted = {v: k for k, v in TOPICS.items()}
-        conns = [c for c in reader.connections if c.topic in wanted]
-        for conn, _t, raw in reader.messages(connections=conns):
-            kind = wanted[conn.topic]
-            msg = _deserialize(reader, raw, conn.msgtype)
-            rows[kind].append(msg)
-    for msg in rows["joint_states"]:
-        order = _joint_order(list(msg.name))
-        rows["_state"].append((_ns(msg.header.stamp), msg.position[order], msg.velocity[order],
-                               msg.effort[order]))  # fmt: skip
-    rows["_state"].sort(key=lambda r: r[0])
-    if rows["_state"]:
-        data.state_ns = np.array([r[0] for r in rows["_state"]], dtype=np.int64)
-        data.q, data.qd, data.tau = (np.array([r[i] for r in rows["_state"]]) for i in (1, 2, 3))
-    odom = sorted(rows["odom"], key=lambda m: _ns(m.header.stamp))
+        rows = _read_messages(reader, data, skip)
+        end_ns = _last_clock_ns(reader)
+    states = _states(rows["joint_states"], TOPICS["joint_states"], end_ns, skip, 3)
+    if states:
+        data.state_ns = np.array([r[0] for r in states], dtype=np.int64)
+        data.q, data.qd, data.tau = (np.array([r[i] for r in states]) for i in (1, 2, 3))
+    odom, seen = [], set()
+    for m in rows["odom"]:
+        t_ns = _ns(m.header.stamp)
+        if not _on_grid(t_ns, end_ns) or t_ns in seen:
+            skip(TOPICS["odom"])
+            continue
+        seen.add(t_ns)
+        odom.append((t_ns, m))
+    odom.sort(key=lambda r: r[0])
     if odom:
-        data.odom_ns = np.array([_ns(m.header.stamp) for m in odom], dtype=np.int64)
-        data.pos_w = np.array([[p.x, p.y, p.z] for p in (m.pose.pose.position for m in odom)])
-        tw = [m.twist.twist for m in odom]
+        data.odom_ns = np.array([t for t, _m in odom], dtype=np.int64)
+        pos = [m.pose.pose.position for _t, m in odom]
+        data.pos_w = np.array([[p.x, p.y, p.z] for p in pos])
+        tw = [m.twist.twist for _t, m in odom]
         data.lin_vel_b = np.array([[t.linear.x, t.linear.y, t.linear.z] for t in tw])
         data.ang_vel_b = np.array([[t.angular.x, t.angular.y, t.angular.z] for t in tw])
-    if rows["contacts"]:  # no stamp: one message per physics step, in order
-        data.contacts = np.array([np.asarray(m.data, dtype=np.float64) for m in rows["contacts"]])
-    tg = []
-    for m in rows["targets"]:
-        order = _joint_order(list(m.name))
-        tg.append((_ns(m.header.stamp), m.position[order]))
-    tg.sort(key=lambda r: r[0])
+    contacts = [np.asarray(m.data, dtype=np.float64) for m in rows["contacts"]]
+    if [c for c in contacts if c.shape != (12,)]:
+        skip(TOPICS["contacts"], sum(1 for c in contacts if c.shape != (12,)))
+    contacts = [c for c in contacts if c.shape == (12,)]
+    if contacts:  # no stamp: one message per physics step, in order
+        data.contacts = np.array(contacts)
+    tg = _states(rows["targets"], TOPICS["targets"], end_ns, skip, 1)
     if tg:
         data.target_ns = np.array([r[0] for r in tg], dtype=np.int64)
         data.targets = np.array([r[1] for r in tg])
@@ -125,9 +209,13 @@ def read_bag(path: str | Path) -> BagData:
         tw = m.twist if hasattr(m, "twist") else m
         stamp = _ns(m.header.stamp) if hasattr(m, "header") else 0
         data.cmd.append((stamp, np.array([tw.linear.x, tw.linear.y, tw.angular.z])))
-    friction_rows = rows["applied_friction"] or rows["friction"]
-    for m in friction_rows:
-        s, d, mu, t_s = (float(v) for v in np.asarray(m.data)[:4])
+    kind = "applied_friction" if rows["applied_friction"] else "friction"
+    for m in rows[kind]:
+        values = np.asarray(m.data, dtype=np.float64)
+        if values.size < 4 or not np.all(np.isfinite(values[:4])) or values[3] < 0:
+            skip(TOPICS[kind])
+            continue
+        s, d, mu, t_s = (float(v) for v in values[:4])
         data.friction.append((L.snap_up_to_policy_grid_ns(L.seconds_to_ns(t_s)), s, d, mu))
     data.friction = sorted(dict((r[0], r) for r in data.friction).values())
     data.resets = sorted((_ns(m.stamp), m.frame_id) for m in rows["reset_event"])
@@ -172,9 +260,10 @@ def policy_steps(data: BagData, weights: rew.RewardWeights | None = None) -> Ste
     dt = C.POLICY_DT_S
     last_action = np.zeros((1, 12))
     rows: dict[str, list] = defaultdict(list)
-    for k in range(first, last - C.DECIMATION + 1, C.DECIMATION):
+    ticks = sorted(k for k in state_k if k >= first and (k - first) % C.DECIMATION == 0)
+    for k in ticks:  # the recorded ticks, never a range: one stray stamp cannot make it huge
         k1 = k + C.DECIMATION
-        if k not in state_k or k1 not in state_k or k1 not in odom_k:
+        if k1 > last or k1 not in state_k or k1 not in odom_k:
             continue
         t_ns = L.step_stamp_ns(k)
         command = np.asarray(_queue_value(data.cmd, t_ns, np.zeros(3)))[None]
@@ -326,6 +415,7 @@ def summarize(
         "adaptation": {"threshold_m_s": threshold_m_s, "window_s": window_s},
         "segments": segments,
         "recorded": dict(sorted(data.counts.items())),
+        "skipped": dict(sorted(data.skipped.items())),
     }
 
 
@@ -369,14 +459,29 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--window", type=float, default=ADAPT_WINDOW_S)
     ap.add_argument("--json", type=Path, help="also write the summary JSON here")
     ap.add_argument("--plot", type=Path, help="also write the PNG plot here")
+    ap.add_argument(
+        "--repair", action="store_true", help="first finalize a bag whose writer was killed"
+    )
     a = ap.parse_args(argv)
+    if a.repair:
+        from anymal_bringup.bag_repair import repair_bag
+
+        try:
+            done = repair_bag(a.bag)
+        except (OSError, ValueError) as exc:
+            print(f"anymal_analyze: cannot repair {a.bag}: {exc}", file=sys.stderr)
+            return 1
+        print(f"anymal_analyze: repaired {a.bag}: {done}", file=sys.stderr)
     try:
         data = read_bag(a.bag)
         summary = summarize(data, a.threshold, a.window)
-    except (OSError, ValueError) as exc:
-        print(f"anymal_analyze: {a.bag}: {exc}", file=sys.stderr)
+    except Exception as exc:  # noqa: BLE001 - any unreadable bag: one clear line, exit 1
+        hint = "" if (a.bag / "metadata.yaml").is_file() else " (no metadata.yaml: try --repair)"
+        print(f"anymal_analyze: {a.bag}: {exc}{hint}", file=sys.stderr)
         return 1
     print(format_summary(summary))
+    if summary["skipped"]:
+        print(f"skipped (not the run's, or unreadable): {summary['skipped']}")
     if a.json:
         a.json.write_text(json.dumps(summary, indent=1))
     if a.plot:

@@ -5,6 +5,15 @@ graph (polled, so late topics are picked up), with the durability its publishers
 topics are read transient-local), and stores the serialized bytes unchanged with the latest
 /clock as the timestamp. Nothing is deserialized on the hot path; each message costs one
 callback and one `Writer.write`. /rosout and /parameter_events are skipped by default.
+
+Hostile input never stops a recording: a header stamp that is not a valid bag time (negative,
+nanosec >= 1e9, a message too short to hold one) is recorded at the latest /clock instead and
+counted in `bad_stamps`; a type the bag's type store does not know (or that has no Python
+class) is skipped and listed in `skipped_types`; a topic carrying several types is recorded
+per type; publishers of other nodes are listed in `foreign_publishers`, so the launcher's
+integrity check knows which counts it can compare exactly. `flush()` writes the pending MCAP
+chunk to disk, so a killed run loses at most the last flush interval (`anymal_analyze
+--repair` rebuilds the footer and metadata.yaml).
 """
 
 from __future__ import annotations
@@ -35,6 +44,17 @@ SAMPLE_STAMPED_TYPES: tuple[str, ...] = (
     "nav_msgs/msg/Odometry",
 )
 _STAMP = struct.Struct("<iI")  # builtin_interfaces/Time right after the 4-byte CDR header
+_NS_PER_S = 1_000_000_000
+
+
+def stamp_ns(data: bytes) -> int | None:
+    """The leading header stamp of a CDR message in ns, None if it is no valid bag time."""
+    if len(data) < 4 + _STAMP.size:
+        return None
+    sec, nsec = _STAMP.unpack_from(data, 4)
+    if sec < 0 or nsec >= _NS_PER_S:
+        return None
+    return sec * _NS_PER_S + nsec
 
 
 def message_class(type_name: str) -> type:
@@ -67,6 +87,7 @@ class BagRecorder:
         depth: subscription depth (large: the recorder may lag behind a 200 Hz burst).
         exclude: topics never recorded.
         on_clock: called with each /clock value in ns (the launcher's scenario player).
+        own_nodes: node names of the project's graph; other publishers are "foreign".
 
     """
 
@@ -77,6 +98,7 @@ class BagRecorder:
         depth: int = 5000,
         exclude: tuple[str, ...] = EXCLUDED_TOPICS,
         on_clock: Callable[[int], None] | None = None,
+        own_nodes: tuple[str, ...] = (),
     ) -> None:
         self.node, self.path, self.depth, self.exclude = node, Path(path), depth, exclude
         self.typestore = get_typestore(Stores.ROS2_JAZZY)
@@ -86,96 +108,160 @@ class BagRecorder:
         self.counts: dict[str, int] = {}
         self.last_write_ns = 0
         self._on_clock = on_clock
-        self._subs: dict[str, object] = {}
+        self._subs: dict[tuple[str, str], object] = {}
         self._closed = False
+        self.own_nodes = own_nodes
+        self.bad_stamps: dict[str, int] = {}
+        self.skipped_types: dict[str, list[str]] = {}
+        self.callback_errors: dict[str, int] = {}
+        self.own_types: dict[str, str] = {}
+        self.foreign_publishers: dict[str, list[str]] = {}
 
     def discover(self) -> list[str]:
-        """Subscribe to topics that got a publisher since the last call; return the new ones.
+        """Subscribe to (topic, type) pairs that got a publisher since the last call.
 
         A topic is subscribed once its first publisher is known, with that publisher's
         durability: a transient-local (latched) topic must be read transient-local, or the
-        value published before the recorder joined is lost.
+        value published before the recorder joined is lost. Returns the new topics.
         """
         new = []
         for topic, types in self.node.get_topic_names_and_types():
-            if topic in self._subs or topic in self.exclude or not types:
-                continue
-            type_name = types[0]
-            try:
-                msg_cls = message_class(type_name)
-            except (ImportError, AttributeError, ValueError):
-                self.node.get_logger().warning(f"recorder: no Python type for {type_name}")
-                self._subs[topic] = None
+            if topic in self.exclude:
                 continue
             infos = self.node.get_publishers_info_by_topic(topic)
-            if not infos:  # only readers so far: the publisher's QoS decides, so wait for it
-                continue
-            latched = any(
-                i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for i in infos
-            )
-            reliable = all(i.qos_profile.reliability == ReliabilityPolicy.RELIABLE for i in infos)
-            qos = QoSProfile(
-                history=HistoryPolicy.KEEP_LAST,
-                depth=self.depth,
-                reliability=ReliabilityPolicy.RELIABLE
-                if reliable
-                else ReliabilityPolicy.BEST_EFFORT,
-                durability=DurabilityPolicy.TRANSIENT_LOCAL
-                if latched
-                else DurabilityPolicy.VOLATILE,
-            )
+            self._note_publishers(topic, infos)
+            for type_name in types:
+                if (topic, type_name) in self._subs:
+                    continue
+                writers = [i for i in infos if i.topic_type == type_name]
+                if not writers:  # only readers so far: the publisher's QoS decides, so wait
+                    continue
+                if self._subscribe(topic, type_name, writers):
+                    new.append(topic)
+        return new
+
+    def _note_publishers(self, topic: str, infos: list) -> None:
+        for info in infos:
+            if info.node_name in self.own_nodes:
+                self.own_types.setdefault(topic, info.topic_type)
+            else:
+                name = f"{info.node_namespace.rstrip('/')}/{info.node_name}"
+                known = self.foreign_publishers.setdefault(topic, [])
+                if name not in known:
+                    known.append(name)
+
+    def _skip(self, topic: str, type_name: str, why: str) -> bool:
+        self.node.get_logger().warning(f"recorder: not recording {topic} [{type_name}]: {why}")
+        self.skipped_types.setdefault(topic, []).append(type_name)
+        self._subs[(topic, type_name)] = None
+        return False
+
+    def _subscribe(self, topic: str, type_name: str, infos: list) -> bool:
+        try:
+            msg_cls = message_class(type_name)
+        except (ImportError, AttributeError, ValueError) as exc:
+            return self._skip(topic, type_name, f"no Python type ({exc})")
+        latched = any(i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for i in infos)
+        reliable = all(i.qos_profile.reliability == ReliabilityPolicy.RELIABLE for i in infos)
+        qos = QoSProfile(
+            history=HistoryPolicy.KEEP_LAST,
+            depth=self.depth,
+            reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
+            durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE,
+        )
+        try:
             conn = self.writer.add_connection(
                 topic,
                 type_name,
                 typestore=self.typestore,
                 offered_qos_profiles=[_bag_qos(reliable, latched, 10 if latched else 1000)],
             )
-            self.counts[topic] = 0
-            callback = self._callback(topic, conn, type_name in SAMPLE_STAMPED_TYPES)
-            self._subs[topic] = self.node.create_subscription(
-                msg_cls, topic, callback, qos, raw=True
-            )
-            new.append(topic)
-        return new
+        except Exception as exc:  # rosbags TypesysError: not in the bag's type store
+            return self._skip(topic, type_name, f"unknown to the bag type store ({exc})")
+        self.counts.setdefault(topic, 0)
+        callback = self._callback(topic, conn, type_name in SAMPLE_STAMPED_TYPES)
+        self._subs[(topic, type_name)] = self.node.create_subscription(
+            msg_cls, topic, callback, qos, raw=True
+        )
+        return True
 
     def unmatched(self) -> list[str]:
         """Subscribed topics whose reader has not matched a writer yet (samples may be lost)."""
-        subs = [(t, s) for t, s in self._subs.items() if s is not None]
+        subs = [(t, s) for (t, _), s in self._subs.items() if s is not None]
         return [t for t, s in subs if s.get_publisher_count() < 1]
 
     def _callback(self, topic: str, conn: object, stamped: bool) -> Callable[[bytes], None]:
         write, counts = self.writer.write, self.counts
+
+        def guarded(record: Callable[[bytes], None]) -> Callable[[bytes], None]:
+            def callback(data: bytes) -> None:
+                try:
+                    record(data)
+                except Exception as exc:  # noqa: BLE001 - one bad message never ends a run
+                    self.callback_errors[topic] = self.callback_errors.get(topic, 0) + 1
+                    if self.callback_errors[topic] == 1:
+                        self.node.get_logger().error(f"recorder: {topic}: {exc!r}")
+
+            return callback
+
+        def bad_stamp() -> int:
+            self.bad_stamps[topic] = self.bad_stamps.get(topic, 0) + 1
+            return self.clock_ns
+
         if topic == "/clock":
 
             def on_clock(data: bytes) -> None:
-                sec, nsec = _STAMP.unpack_from(data, 4)
-                self.clock_ns = sec * 1_000_000_000 + nsec
-                write(conn, self.clock_ns, data)
+                t_ns = stamp_ns(data)
+                if t_ns is None:  # not a time: record it, but do not move the clock
+                    write(conn, bad_stamp(), data)
+                    counts[topic] += 1
+                    return
+                self.clock_ns = t_ns
+                write(conn, t_ns, data)
                 counts[topic] += 1
-                self.last_write_ns = self.clock_ns
+                self.last_write_ns = t_ns
                 if self._on_clock is not None:
-                    self._on_clock(self.clock_ns)
+                    self._on_clock(t_ns)
 
-            return on_clock
+            return guarded(on_clock)
 
         if stamped:
 
             def on_sample(data: bytes) -> None:
-                sec, nsec = _STAMP.unpack_from(data, 4)
-                write(conn, sec * 1_000_000_000 + nsec, data)
+                t_ns = stamp_ns(data)
+                write(conn, bad_stamp() if t_ns is None else t_ns, data)
                 counts[topic] += 1
 
-            return on_sample
+            return guarded(on_sample)
 
         def on_message(data: bytes) -> None:
             write(conn, self.clock_ns, data)
             counts[topic] += 1
 
-        return on_message
+        return guarded(on_message)
+
+    def flush(self) -> None:
+        """Write the pending MCAP chunk to disk (what a killed run can still recover)."""
+        storage = getattr(self.writer, "storage", None)
+        if self._closed or storage is None or not hasattr(storage, "close_chunk"):
+            return
+        if storage.chunk.bio.tell():
+            storage.close_chunk()
+        storage.bio.flush()
+
+    def report(self) -> dict[str, object]:
+        """What the recorder did not record as-is (for summary.json)."""
+        return {
+            "bad_stamps": dict(sorted(self.bad_stamps.items())),
+            "skipped_types": dict(sorted(self.skipped_types.items())),
+            "callback_errors": dict(sorted(self.callback_errors.items())),
+            "foreign_publishers": dict(sorted(self.foreign_publishers.items())),
+            "own_types": dict(sorted(self.own_types.items())),
+        }
 
     @property
     def topics(self) -> list[str]:
-        return [t for t, s in self._subs.items() if s is not None]
+        return sorted({t for (t, _), s in self._subs.items() if s is not None})
 
     def total(self) -> int:
         return sum(self.counts.values())
@@ -185,7 +271,9 @@ class BagRecorder:
         if self._closed:
             return
         self._closed = True
-        for sub in self._subs.values():
-            if sub is not None:
-                self.node.destroy_subscription(sub)
-        self.writer.close()
+        try:
+            for sub in self._subs.values():
+                if sub is not None:
+                    self.node.destroy_subscription(sub)
+        finally:
+            self.writer.close()
