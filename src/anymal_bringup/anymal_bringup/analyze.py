@@ -218,7 +218,12 @@ def read_bag(path: str | Path) -> BagData:
         s, d, mu, t_s = (float(v) for v in values[:4])
         data.friction.append((L.snap_up_to_policy_grid_ns(L.seconds_to_ns(t_s)), s, d, mu))
     data.friction = sorted(dict((r[0], r) for r in data.friction).values())
-    data.resets = sorted((_ns(m.stamp), m.frame_id) for m in rows["reset_event"])
+    for m in rows["reset_event"]:
+        if _on_grid(_ns(m.stamp), end_ns) and _ns(m.stamp) not in {t for t, _ in data.resets}:
+            data.resets.append((_ns(m.stamp), m.frame_id))
+        else:  # no sim time, or a second reset of the same step
+            skip(TOPICS["reset_event"])
+    data.resets.sort()
     return data
 
 

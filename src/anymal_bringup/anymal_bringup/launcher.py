@@ -6,16 +6,23 @@ config YAML plus `-p name:=value` overrides. Children get their own session, so 
 Ctrl-C reaches only the launcher, which then stops them in order (SIGINT, then SIGTERM, then
 SIGKILL) after the recorder has drained. The environment pins ROS_DOMAIN_ID and
 ROS_AUTOMATIC_DISCOVERY_RANGE so parallel runs and tests never see each other.
+
+A launcher that dies without stopping them (SIGKILL, OOM killer) must not leave four nodes
+stepping on: on Linux each child asks the kernel for SIGTERM when its parent dies
+(prctl(PR_SET_PDEATHSIG) in the child before exec), and exits at once if the launcher is
+already gone by then.
 """
 
 from __future__ import annotations
 
+import ctypes
 import os
 import shutil
 import signal
 import subprocess
 import sys
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import IO
@@ -27,6 +34,24 @@ NODES: dict[str, tuple[str, str, str]] = {
     "rl2_controller": ("rl2_controller", "rl2_controller_node", "rl2_controller.yaml"),
     "anymal_sim": ("anymal_sim", "anymal_sim_node", "anymal_sim.yaml"),
 }
+
+
+PR_SET_PDEATHSIG = 1  # <linux/prctl.h>
+PARENT_DEATH_SIGNAL = signal.SIGTERM  # rclpy's handler turns it into a clean shutdown
+
+
+def die_with_parent(parent_pid: int) -> Callable[[], None] | None:
+    """A Popen preexec_fn: the child gets PARENT_DEATH_SIGNAL when `parent_pid` dies (Linux)."""
+    if not sys.platform.startswith("linux"):
+        return None
+    libc = ctypes.CDLL(None, use_errno=True)
+
+    def preexec() -> None:
+        libc.prctl(PR_SET_PDEATHSIG, int(PARENT_DEATH_SIGNAL), 0, 0, 0)
+        if os.getppid() != parent_pid:  # the parent died before prctl took effect
+            os._exit(1)
+
+    return preexec
 
 
 def config_path(package: str) -> Path:
@@ -141,6 +166,7 @@ class Launcher:
             stderr=subprocess.STDOUT,
             stdin=subprocess.DEVNULL,
             start_new_session=True,
+            preexec_fn=die_with_parent(os.getpid()),
         )
         self.nodes.append(node)
         return node

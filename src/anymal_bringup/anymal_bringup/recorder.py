@@ -45,6 +45,7 @@ SAMPLE_STAMPED_TYPES: tuple[str, ...] = (
 )
 _STAMP = struct.Struct("<iI")  # builtin_interfaces/Time right after the 4-byte CDR header
 _NS_PER_S = 1_000_000_000
+UNKNOWN_NODE = "_NODE_NAME_UNKNOWN_"  # rmw's name for an endpoint whose node is not known yet
 
 
 def stamp_ns(data: bytes) -> int | None:
@@ -108,7 +109,8 @@ class BagRecorder:
         self.counts: dict[str, int] = {}
         self.last_write_ns = 0
         self._on_clock = on_clock
-        self._subs: dict[tuple[str, str], object] = {}
+        self._subs: dict[tuple[str, str], object] = {}  # None: skipped
+        self._active: dict[str, str] = {}  # topic -> the type subscribed
         self._closed = False
         self.own_nodes = own_nodes
         self.bad_stamps: dict[str, int] = {}
@@ -117,28 +119,46 @@ class BagRecorder:
         self.own_types: dict[str, str] = {}
         self.foreign_publishers: dict[str, list[str]] = {}
 
-    def discover(self) -> list[str]:
-        """Subscribe to (topic, type) pairs that got a publisher since the last call.
+    def discover(self, foreign: bool = True) -> list[str]:
+        """Subscribe to topics that got a publisher since the last call; return the new ones.
 
         A topic is subscribed once its first publisher is known, with that publisher's
         durability: a transient-local (latched) topic must be read transient-local, or the
-        value published before the recorder joined is lost. Returns the new topics.
+        value published before the recorder joined is lost. The middleware reads one type per
+        topic in a process, so a topic the project publishes is read with the project's type;
+        `foreign=False` (while the graph starts) leaves topics with only other publishers for
+        later, so another participant cannot claim a project topic with its type first.
         """
         new = []
         for topic, types in self.node.get_topic_names_and_types():
             if topic in self.exclude:
                 continue
             infos = self.node.get_publishers_info_by_topic(topic)
+            if any(i.node_name == UNKNOWN_NODE for i in infos):
+                continue  # discovery has not told whose they are yet
             self._note_publishers(topic, infos)
-            for type_name in types:
-                if (topic, type_name) in self._subs:
-                    continue
-                writers = [i for i in infos if i.topic_type == type_name]
-                if not writers:  # only readers so far: the publisher's QoS decides, so wait
-                    continue
-                if self._subscribe(topic, type_name, writers):
-                    new.append(topic)
+            if topic in self._active:
+                self._skip_others(topic, types, self._active[topic])
+                continue
+            own = self.own_types.get(topic)
+            if own is None and not foreign:
+                continue
+            type_name = own or next(
+                (t for t in types if self._subs.get((topic, t), 0) is not None), None
+            )
+            writers = [i for i in infos if i.topic_type == type_name]
+            if type_name is None or not writers:  # only readers so far: wait for a publisher
+                continue
+            if self._subscribe(topic, type_name, writers):
+                self._active[topic] = type_name
+                new.append(topic)
+            self._skip_others(topic, types, type_name)
         return new
+
+    def _skip_others(self, topic: str, types: list[str], active: str | None) -> None:
+        for type_name in types:
+            if active is not None and type_name != active and (topic, type_name) not in self._subs:
+                self._skip(topic, type_name, f"another type ({active}) is recorded here")
 
     def _note_publishers(self, topic: str, infos: list) -> None:
         for info in infos:
@@ -180,9 +200,12 @@ class BagRecorder:
             return self._skip(topic, type_name, f"unknown to the bag type store ({exc})")
         self.counts.setdefault(topic, 0)
         callback = self._callback(topic, conn, type_name in SAMPLE_STAMPED_TYPES)
-        self._subs[(topic, type_name)] = self.node.create_subscription(
-            msg_cls, topic, callback, qos, raw=True
-        )
+        try:
+            self._subs[(topic, type_name)] = self.node.create_subscription(
+                msg_cls, topic, callback, qos, raw=True
+            )
+        except Exception as exc:  # noqa: BLE001 - the middleware refused this (topic, type)
+            return self._skip(topic, type_name, f"cannot subscribe ({exc})")
         return True
 
     def unmatched(self) -> list[str]:
@@ -265,6 +288,11 @@ class BagRecorder:
 
     def total(self) -> int:
         return sum(self.counts.values())
+
+    def own_total(self) -> int:
+        """Messages on project topics nobody else publishes on (foreign traffic never stops)."""
+        own = [t for t in self.own_types if t not in self.foreign_publishers]
+        return sum(self.counts.get(t, 0) for t in own)
 
     def close(self) -> None:
         """Destroy the subscriptions and finalize the bag (metadata.yaml, MCAP footer)."""

@@ -8,6 +8,11 @@ at the end of the scenario (or on Ctrl-C) stops the nodes with SIGINT, drains an
 bag. It then recomputes the summary from the bag on disk (`anymal_analyze` does the same),
 checks that every published message was recorded, writes summary.json and slip_test.png next
 to the bag and prints one line per friction segment.
+
+The bag is finalized on every exit path the process survives (end, Ctrl-C, SIGTERM, a node
+failure, an exception); the recorder also flushes its MCAP chunk about once a second, so after
+a SIGKILL `anymal_analyze --repair` recovers all but the last second. The node processes die
+with the launcher (launcher.die_with_parent).
 """
 
 from __future__ import annotations
@@ -19,6 +24,7 @@ import resource
 import signal
 import sys
 import time
+import traceback
 from datetime import datetime
 from pathlib import Path
 
@@ -28,8 +34,9 @@ from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 from std_srvs.srv import Trigger
 
+from anymal_bringup import integrity
 from anymal_bringup.analyze import format_summary, read_bag, summarize
-from anymal_bringup.launcher import Launcher, default_domain_id
+from anymal_bringup.launcher import NODES, Launcher, default_domain_id
 from anymal_bringup.recorder import BagRecorder
 from anymal_bringup.scenario import Scenario
 from anymal_sim import lockstep as L
@@ -37,6 +44,10 @@ from anymal_sim.ros_common import latched_qos, make_executor, set_stamp, spin_fo
 
 REPO_ROOT = Path(__file__).resolve().parents[3]
 ACTUATOR_MODELS = ("learned", "ideal_pd", "sea")
+LAUNCHER_NODE = "slip_test"
+OWN_NODES = (*(name for name, _exe, _cfg in NODES.values()), LAUNCHER_NODE)
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)  # both stop the run cleanly
+FLUSH_EVERY_S = 1.0  # wall time between MCAP chunk flushes (what a SIGKILL can lose)
 
 
 def policy_actuator(policy_path: str) -> str:
@@ -77,10 +88,11 @@ class SlipTestNode(Node):
     def __init__(
         self, scenario: Scenario, bag_path: Path, lead_s: float = L.SCHEDULE_LEAD_S
     ) -> None:
-        super().__init__("slip_test")
+        super().__init__(LAUNCHER_NODE)
         self.scenario = scenario
         self.lead_ns = L.seconds_to_ns(lead_s)
-        self.recorder = BagRecorder(self, bag_path, on_clock=self._on_clock)
+        self.recorder = BagRecorder(self, bag_path, on_clock=self._on_clock, own_nodes=OWN_NODES)
+        self._flushed_at = time.monotonic()
         self.cmd_pub = self.create_publisher(TwistStamped, "/cmd_vel", latched_qos(64))
         self.cmd_published = 0
         self._next_cmd = 0
@@ -101,6 +113,18 @@ class SlipTestNode(Node):
             self.cmd_pub.publish(msg)
             self.cmd_published += 1
             self._next_cmd += 1
+
+    def poll(self, discover: bool = True, foreign: bool = True) -> None:
+        """Between spins: pick up new topics, and flush the bag once per FLUSH_EVERY_S.
+
+        `foreign=False` until the graph is up: the project's topics get the project's types.
+        """
+        if discover:
+            self.recorder.discover(foreign=foreign)
+        now = time.monotonic()
+        if now - self._flushed_at >= FLUSH_EVERY_S:
+            self.recorder.flush()
+            self._flushed_at = now
 
 
 class SlipTest:
@@ -155,16 +179,17 @@ class SlipTest:
     def _on_sigint(self, _sig: int, _frame: object) -> None:
         self.stop_requested += 1
         if self.stop_requested == 1:
-            self._log("Ctrl-C: stopping the nodes and finalizing the bag (Ctrl-C again to force)")
+            name = signal.Signals(_sig).name
+            self._log(f"{name}: stopping the nodes and finalizing the bag (again to force)")
 
     def run(self) -> dict[str, object]:
         self.out.mkdir(parents=True, exist_ok=True)
         launcher = Launcher(self.out / "logs", self.a.domain_id)
-        previous = signal.signal(signal.SIGINT, self._on_sigint)
+        previous = {sig: signal.signal(sig, self._on_sigint) for sig in STOP_SIGNALS}
         for key in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE"):
             os.environ[key] = launcher.env[key]  # this process joins the children's graph
         rclpy.init(args=[], signal_handler_options=SignalHandlerOptions.NO)
-        node = None
+        node = executor = None
         status = "completed"
         wall0 = time.perf_counter()
         try:
@@ -176,24 +201,43 @@ class SlipTest:
             status = self._wait_ready(node, executor, launcher)
             if status == "ready":
                 status = self._play(node, executor, launcher)
+        except Exception:  # noqa: BLE001 - still stop the nodes, finalize and report
+            self._log(f"launcher error:\n{traceback.format_exc()}")
+            status = "launcher_error"
         finally:
+            codes, cmd_published = self._shut_down(launcher, node, executor)
+            self.recorder_report = node.recorder.report() if node is not None else {}
+            for sig, handler in previous.items():
+                signal.signal(sig, handler)
+        wall_s = time.perf_counter() - wall0
+        usage = resource.getrusage(resource.RUSAGE_SELF)
+        self.launcher_cpu_s = usage.ru_utime + usage.ru_stime
+        return self._report(status, codes, cmd_published, launcher, wall_s)
+
+    def _shut_down(
+        self, launcher: Launcher, node: SlipTestNode | None, executor: object
+    ) -> tuple[dict[str, int | None], int]:
+        """Stop the nodes, drain, and always finalize the bag, whatever fails on the way."""
+        codes: dict[str, int | None] = {}
+        try:
             spin = (lambda t: spin_for(executor, t)) if node else None
             codes = launcher.stop(timeout_s=10.0 if self.stop_requested < 2 else 0.5, spin=spin)
             if node is not None:
                 end = time.monotonic() + 0.5
                 while time.monotonic() < end:
                     spin_for(executor, 0.05)
-                node.recorder.close()
-                cmd_published = node.cmd_published
-                node.destroy_node()
-            else:
-                cmd_published = 0
-            rclpy.try_shutdown()
-            signal.signal(signal.SIGINT, previous)
-        wall_s = time.perf_counter() - wall0
-        usage = resource.getrusage(resource.RUSAGE_SELF)
-        self.launcher_cpu_s = usage.ru_utime + usage.ru_stime
-        return self._report(status, codes, cmd_published, launcher, wall_s)
+        finally:
+            try:
+                if node is not None:
+                    node.recorder.close()
+            finally:
+                cmd_published = node.cmd_published if node is not None else 0
+                if node is not None:
+                    node.destroy_node()
+                rclpy.try_shutdown()
+                if not codes:
+                    codes = {n.package: n.returncode() for n in launcher.nodes}
+        return codes, cmd_published
 
     def _wait_ready(self, node: SlipTestNode, executor: object, launcher: Launcher) -> str:
         deadline = time.monotonic() + self.a.startup_timeout
@@ -206,7 +250,7 @@ class SlipTest:
                 return "interrupted"
             if launcher.failed():
                 return "node_failed"
-            node.recorder.discover()
+            node.poll(foreign=False)
             if not node.start_client.service_is_ready():
                 continue
             if all(node.count_subscribers(t) >= n for t, n in self.REQUIRED_SUBSCRIBERS.items()):
@@ -216,7 +260,7 @@ class SlipTest:
                     settle = time.monotonic() + 1.0
                     while time.monotonic() < settle:
                         spin_for(executor, 0.05)
-                        node.recorder.discover()
+                        node.poll()
                     return "ready"
         return "startup_timeout"
 
@@ -237,8 +281,8 @@ class SlipTest:
             spin_for(executor, 0.05)
             rec = node.recorder
             now = time.monotonic()
-            if rec.total() != last_total:
-                last_total, last_change = rec.total(), now
+            if rec.own_total() != last_total:  # the graph is quiet once the sim is done
+                last_total, last_change = rec.own_total(), now
             if self.stop_requested:
                 return "interrupted"
             if launcher.failed():
@@ -252,8 +296,7 @@ class SlipTest:
                 wall = time.perf_counter() - wall0
                 self._log(f"t = {sim_s:5.1f} s sim, {wall:6.1f} s wall (RTF {sim_s / wall:.2f})")
                 next_report += 5.0
-            if int(now * 2) != int((now - 0.05) * 2):
-                rec.discover()
+            node.poll(discover=int(now * 2) != int((now - 0.05) * 2))
 
     def _report(
         self, status: str, codes: dict, cmd_published: int, launcher: Launcher, wall_s: float
@@ -278,15 +321,20 @@ class SlipTest:
             published.update(s.get("published", {}))
         result["published"] = dict(sorted(published.items()))
         result["node_stats"] = stats
+        rec = getattr(self, "recorder_report", {})
+        result["recorder"] = rec
         try:
             data = read_bag(self.bag_path)
         except Exception as exc:  # an empty or missing bag after a failed start
             result["error"] = f"cannot read the bag: {exc}"
+            result["integrity"] = integrity.check(published, None, {}, {}, result["error"])
             return result
-        recorded = data.counts
-        result["recorded"] = dict(sorted(recorded.items()))
-        result["missing"] = {t: n - recorded.get(t, 0) for t, n in published.items()
-                             if recorded.get(t, 0) != n}  # fmt: skip
+        result["recorded"] = dict(sorted(data.counts.items()))
+        result["integrity"] = check = integrity.check(
+            published, data.type_counts, rec.get("own_types", {}),
+            rec.get("foreign_publishers", {}),
+        )  # fmt: skip
+        result["missing"] = check["missing"]
         sim = stats.get("anymal_sim", {})
         result["sim_s"] = sim.get("sim_s")
         result["sim_wall_s"] = sim.get("wall_s")
@@ -362,17 +410,20 @@ def main(argv: list[str] | None = None) -> int:
         s = result["sim2sim"]
         print(f"sim-to-sim: ROS return {s['ros_return']:.3f}, training env {s['env_return']:.3f}, "
               f"gap {s['gap_pct']:.3f} %")  # fmt: skip
-    ok = result["status"] == "completed" and not result.get("missing") and summary is not None
+    check = result.get("integrity") or integrity.check({}, None, {}, {}, "no bag")
+    ok = result["status"] == "completed" and check["ok"] and summary is not None
     rtf = result.get("real_time_factor")
     if result["status"] == "completed" or result["status"] == "interrupted":
         print(
             f"[slip_test] {result['status']}: "
             + (f"RTF {rtf:.2f}, " if rtf else "")
-            + f"recorded == published: {not result.get('missing')} "
-            f"{result.get('missing') or ''}; bag, summary.json, slip_test.png in {out}"
+            + f"{integrity.line(check)}; bag, summary.json, slip_test.png in {out}"
         )
     else:
-        print(f"[slip_test] FAILED ({result['status']}); node logs in {out / 'logs'}")
+        print(
+            f"[slip_test] FAILED ({result['status']}); {integrity.line(check)}; "
+            f"node logs in {out / 'logs'}"
+        )
     if a.json:
         print(json.dumps({k: v for k, v in result.items() if k != "node_stats"}, default=str))
     if result["status"] == "interrupted":
