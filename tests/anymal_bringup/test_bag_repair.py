@@ -28,7 +28,7 @@ KILLED_WRITER = textwrap.dedent(
     msg = ts.types["std_msgs/msg/String"](data="x" * 1000)
     raw = bytes(ts.serialize_cdr(msg, "std_msgs/msg/String"))
     for i in range(3000):
-        w.write(conn, 1_000_000 * (i + 1), raw)
+        w.write(conn, 1_000_000 * (3000 - i), raw)  # not in time order, like header stamps
     w.storage.bio.flush()
     os.kill(os.getpid(), signal.SIGKILL)
     """
@@ -52,7 +52,7 @@ def test_a_killed_writers_bag_is_repaired_and_opens_with_rosbags(tmp_path):
         stamps = [t for _c, t, raw in reader.messages() if reader.deserialize(raw, conn.msgtype)]
     assert conn.topic == "/chatter" and conn.msgcount == len(stamps)
     assert 1000 < len(stamps) < 3000  # the full chunks survived, the unflushed one did not
-    assert stamps == [1_000_000 * (i + 1) for i in range(len(stamps))]
+    assert stamps == sorted(1_000_000 * (3000 - i) for i in range(len(stamps)))
     assert repair_bag(bag)["footer_added"] is False  # idempotent on a closed file
 
 

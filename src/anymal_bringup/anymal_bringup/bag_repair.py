@@ -3,21 +3,20 @@
 A writer that is killed (SIGKILL, power loss) leaves an MCAP file without its summary and
 footer, and no metadata.yaml, so no reader opens it. Every complete record on disk is still
 good: the repair cuts the file after the last complete record, appends the MCAP DataEnd and
-Footer records (no summary: readers then scan the file, which rosbags does), and writes
-metadata.yaml from that scan with rosbags' own QoS serializer. Only the writer's unflushed
-chunk is lost (the recorder flushes about once a second).
+Footer records (a file without summary, which rosbags can scan), then rewrites it with rosbags'
+Writer into an indexed file plus metadata.yaml. Only the writer's unflushed chunk is lost (the
+recorder flushes about once a second). A complete bag with metadata.yaml is left alone.
 """
 
 from __future__ import annotations
 
+import shutil
 import struct
-from io import StringIO
 from pathlib import Path
 
-from rosbags.interfaces import ConnectionExtRosbag2
-from rosbags.rosbag2.metadata import dump_qos_v9
+from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.rosbag2.storage_mcap import McapReader
-from ruamel.yaml import YAML
+from rosbags.typesys import Stores, get_typestore
 
 MAGIC = b"\x89MCAP0\r\n"
 OP_FOOTER, OP_DATA_END = 0x02, 0x0F
@@ -56,69 +55,59 @@ def finish_mcap(path: Path) -> bool:
     return True
 
 
-def metadata_yaml(mcap: Path) -> str:
-    """rosbag2 (version 9) metadata.yaml text for `mcap`, from a scan of the file."""
+def rewrite_indexed(bag: Path, mcap: Path) -> int:
+    """Copy `mcap` (closed, maybe unindexed) into a new indexed bag in place; return messages.
+
+    A scanned MCAP file is only readable in timestamp order, which a recorder that stamps
+    sensor messages with their header stamps does not write, so the file is rewritten by
+    rosbags' Writer (chunk indexes, summary, metadata.yaml) with the same connections.
+    """
+    store = get_typestore(Stores.ROS2_JAZZY)
+    work = bag / ".repair"
+    shutil.rmtree(work, ignore_errors=True)
+    work.mkdir()
     reader = McapReader(mcap)
     reader.open()
+    written = 0
     try:
-        meta, conns = reader.metadata, reader.connections
-        count = meta.message_count
-        start = meta.start_time if count else 0
-        duration = max(0, meta.duration - 1) if count else 0
-        topics = [
-            {
-                "topic_metadata": {
-                    "name": c.topic,
-                    "type": c.msgtype,
-                    "serialization_format": c.ext.serialization_format,
-                    "offered_qos_profiles": dump_qos_v9(c.ext.offered_qos_profiles),
-                    "type_description_hash": c.digest,
-                },
-                "message_count": c.msgcount,
-            }
-            for c in conns
-            if isinstance(c.ext, ConnectionExtRosbag2)
-        ]
+        with Writer(work / mcap.stem, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+            conns = {}
+            for c in reader.connections:
+                try:
+                    rihs01 = c.digest or store.hash_rihs01(c.msgtype)
+                except Exception:  # noqa: BLE001 - a type this store lacks: no hash to give
+                    rihs01 = "RIHS01_" + "0" * 64
+                conns[c.id] = writer.add_connection(
+                    c.topic, c.msgtype, msgdef=c.msgdef.data, rihs01=rihs01,
+                    serialization_format=c.ext.serialization_format,
+                    offered_qos_profiles=c.ext.offered_qos_profiles,
+                )  # fmt: skip
+            for conn, timestamp, data in reader.messages_scan(reader.connections):
+                writer.write(conns[conn.id], timestamp, data)
+                written += 1
     finally:
         reader.close()
-    info = {
-        "version": 9,
-        "storage_identifier": "mcap",
-        "relative_file_paths": [mcap.name],
-        "duration": {"nanoseconds": duration},
-        "starting_time": {"nanoseconds_since_epoch": start},
-        "message_count": count,
-        "topics_with_message_count": topics,
-        "compression_format": "",
-        "compression_mode": "",
-        "files": [
-            {
-                "path": mcap.name,
-                "starting_time": {"nanoseconds_since_epoch": start},
-                "duration": {"nanoseconds": duration},
-                "message_count": count,
-            }
-        ],
-        "custom_data": None,
-        "ros_distro": "rosbags",
-    }
-    yaml = YAML(typ="safe")
-    yaml.default_flow_style = False
-    text = StringIO()
-    yaml.dump({"rosbag2_bagfile_information": info}, text)
-    return text.getvalue()
+    fresh = work / mcap.stem
+    (fresh / mcap.name).replace(mcap)
+    (fresh / "metadata.yaml").replace(bag / "metadata.yaml")
+    shutil.rmtree(work)
+    return written
 
 
 def repair_bag(bag: str | Path) -> dict[str, object]:
-    """Close the bag's MCAP file if needed and (re)write metadata.yaml; return what was done."""
+    """Close the bag's MCAP file if needed, index it and (re)write metadata.yaml."""
     bag = Path(bag)
     files = sorted(bag.glob("*.mcap"))
     if len(files) != 1:
         raise ValueError(f"expected one .mcap file in {bag}, found {len(files)}")
+    had_metadata = (bag / "metadata.yaml").is_file()
     footer_added = finish_mcap(files[0])
-    meta = bag / "metadata.yaml"
-    had_metadata = meta.is_file()
-    tmp = meta.with_suffix(".yaml.tmp")
-    tmp.write_text(metadata_yaml(files[0]))
-    tmp.replace(meta)
-    return {"mcap": str(files[0]), "footer_added": footer_added, "had_metadata": had_metadata}
+    if not footer_added and had_metadata:
+        return {"mcap": str(files[0]), "footer_added": False, "had_metadata": True}
+    messages = rewrite_indexed(bag, files[0])
+    return {
+        "mcap": str(files[0]),
+        "footer_added": footer_added,
+        "had_metadata": had_metadata,
+        "messages": messages,
+    }

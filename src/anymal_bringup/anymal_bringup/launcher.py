@@ -27,6 +27,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import IO
 
+import yaml
+
 # package -> (node name, executable, config file name)
 NODES: dict[str, tuple[str, str, str]] = {
     "terrain_manager": ("terrain_manager", "terrain_manager_node", "terrain_manager.yaml"),
@@ -77,9 +79,23 @@ def format_param(value: object) -> str:
         return "[" + ", ".join(format_param(v) for v in value) + "]"
     if isinstance(value, float):
         return repr(value)
-    if value == "":
-        return "''"  # rcl cannot parse "name:=" with nothing after it
+    if isinstance(value, str):
+        return format_str(value)
     return str(value)
+
+
+def format_str(value: str) -> str:
+    """A string that rcl's YAML parser reads back as the same string.
+
+    "1.0" unquoted is a DOUBLE (terrain_manager's `condition` is a STRING, so the FI values
+    0.0/0.1/0.5/1.0 would fail its type check), "true" a bool, "" nothing at all: anything
+    YAML would not read back as itself is single-quoted (YAML doubles a quote inside).
+    """
+    try:
+        plain = value != "" and yaml.safe_load(value) == value
+    except yaml.YAMLError:
+        plain = False
+    return value if plain else "'" + value.replace("'", "''") + "'"
 
 
 def node_command(package: str, overrides: dict[str, object] | None = None) -> list[str]:
