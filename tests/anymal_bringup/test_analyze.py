@@ -37,7 +37,7 @@ def _vec(x, y, z):
     return T["geometry_msgs/msg/Vector3"](x=float(x), y=float(y), z=float(z))
 
 
-def write_synthetic_bag(path, steps=2000, fall_at_s=None, pad_joint_states=False):
+def write_synthetic_bag(path, steps=2000, fall_at_s=None, pad_joint_states=False, foreign=False):
     """A 200 Hz run: forward speed 0.5 m/s under a 0.6 m/s command, friction change at 5 s."""
     rng = np.random.default_rng(0)
     js_t, od_t = T["sensor_msgs/msg/JointState"], T["nav_msgs/msg/Odometry"]
@@ -104,6 +104,34 @@ def write_synthetic_bag(path, steps=2000, fall_at_s=None, pad_joint_states=False
                 put("/joint_targets", ns, target)
             if fall_at_s is not None and k == round(fall_at_s / 0.005):
                 put("/anymal_sim/reset_event", ns, _header(ns, "fall"))
+        if foreign:  # what other participants of the domain publish into the bag
+            put_foreign(w, conns)
+
+
+def put_foreign(w, conns):
+    js_t = T["sensor_msgs/msg/JointState"]
+    six, z6 = [f"j{i}" for i in range(6)], np.zeros(6)
+    for ns in (5_000_000, 10**15, 7_000_001):  # on the grid, far beyond the run, off the grid
+        msg = js_t(header=_header(ns), name=six, position=z6, velocity=z6, effort=z6)
+        w.write(conns["/joint_states"], ns, bytes(TS.serialize_cdr(msg, msg.__msgtype__)))
+        z12 = np.zeros(12)
+        msg = js_t(header=_header(ns), name=list(C.JOINT_NAMES), position=z12, velocity=z12,
+                   effort=z12)  # fmt: skip
+        if ns != 5_000_000:
+            w.write(conns["/joint_states"], ns, bytes(TS.serialize_cdr(msg, msg.__msgtype__)))
+    clock = w.add_connection("/clock", "rosgraph_msgs/msg/Clock", typestore=TS)
+    for ns in range(0, L.seconds_to_ns(10.0) + 1, 20_000_000):  # the run's clock bounds time
+        msg = T["rosgraph_msgs/msg/Clock"](clock=_time(ns))
+        w.write(clock, ns, bytes(TS.serialize_cdr(msg, msg.__msgtype__)))
+    text = w.add_connection("/odom", "std_msgs/msg/String", typestore=TS)
+    raw = bytes(TS.serialize_cdr(T["std_msgs/msg/String"](data="x"), "std_msgs/msg/String"))
+    w.write(text, 0, raw)
+    fake = _header(3_000_000, "fall")  # off the 5 ms grid: no state of the run has this time
+    w.write(
+        conns["/anymal_sim/reset_event"],
+        3_000_000,
+        bytes(TS.serialize_cdr(fake, fake.__msgtype__)),
+    )
 
 
 @pytest.fixture(scope="module")
@@ -179,6 +207,18 @@ def test_cli_prints_the_summary_and_fails_cleanly_on_a_missing_bag(bag, tmp_path
     assert main([str(bag), "--json", str(tmp_path / "s.json")]) == 0
     assert "segment" in capsys.readouterr().out and (tmp_path / "s.json").exists()
     assert main([str(tmp_path / "nope")]) == 1
+
+
+def test_foreign_messages_are_skipped_and_counted_not_fatal(bag, tmp_path):
+    path = tmp_path / "foreign"
+    write_synthetic_bag(path, fall_at_s=8.0, foreign=True)  # 10 s, with a /clock
+    data = read_bag(path)  # a 6-joint JointState used to raise IndexError here
+    assert data.skipped == {"/joint_states": 5, "/odom": 1, "/anymal_sim/reset_event": 1}
+    assert data.type_counts["/odom"] == {"nav_msgs/msg/Odometry": 2001, "std_msgs/msg/String": 1}
+    clean = summarize(read_bag(bag))
+    dirty = summarize(data)
+    assert dirty["falls"] == clean["falls"] == 1 and dirty["skipped"] == data.skipped
+    assert dirty["sim_s"] == clean["sim_s"]
 
 
 def test_empty_data_is_an_error_not_a_crash():

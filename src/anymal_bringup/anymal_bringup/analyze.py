@@ -149,8 +149,8 @@ def _last_clock_ns(reader: AnyReader) -> int | None:
 
 
 def _states(msgs: list, topic: str, end_ns: int | None, skip: _Skips, arrays: int) -> list:
-    """(stamp, arrays...) in JOINT_NAMES order, sorted; one per stamp, malformed ones skipped."""
-    out, seen = [], set()
+    """(stamp, arrays...) in JOINT_NAMES order, stably sorted; malformed ones skipped."""
+    out = []
     for msg in msgs:
         try:
             t_ns = _ns(msg.header.stamp)
@@ -160,10 +160,9 @@ def _states(msgs: list, topic: str, end_ns: int | None, skip: _Skips, arrays: in
         except (KeyError, IndexError, ValueError, AttributeError):
             skip(topic)
             continue
-        if not _on_grid(t_ns, end_ns) or t_ns in seen:
+        if not _on_grid(t_ns, end_ns):
             skip(topic)
             continue
-        seen.add(t_ns)
         out.append((t_ns, *values))
     return sorted(out, key=lambda r: r[0])
 
@@ -179,13 +178,12 @@ def read_bag(path: str | Path) -> BagData:
     if states:
         data.state_ns = np.array([r[0] for r in states], dtype=np.int64)
         data.q, data.qd, data.tau = (np.array([r[i] for r in states]) for i in (1, 2, 3))
-    odom, seen = [], set()
+    odom = []
     for m in rows["odom"]:
         t_ns = _ns(m.header.stamp)
-        if not _on_grid(t_ns, end_ns) or t_ns in seen:
+        if not _on_grid(t_ns, end_ns):
             skip(TOPICS["odom"])
             continue
-        seen.add(t_ns)
         odom.append((t_ns, m))
     odom.sort(key=lambda r: r[0])
     if odom:
