@@ -4,17 +4,23 @@
   <name>actuator_net</name>
   <version>0.1.0</version>
   <description>Actuator models for ANYdrive: ground-truth series-elastic model, ideal PD, learned actuator net, and the actuator node.</description>
-  <maintainer email="maintainers@anymal-rl2.invalid">anymal-rl2 maintainers</maintainer>
+  <maintainer email="maintainers@anymal-rl2.org">anymal-rl2 maintainers</maintainer>
   <license>BSD-3-Clause</license>
 
   <exec_depend>rclpy</exec_depend>
-  <exec_depend>sensor_msgs</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
+  <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>std_msgs</exec_depend>
+  <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>anymal_sim</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
-  <exec_depend>python3-torch</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>
+  <exec_depend>python3-mujoco-pip</exec_depend>
+  <exec_depend>python3-pytorch-pip</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
+  <test_depend>ament_xmllint</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

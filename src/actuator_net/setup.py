@@ -1,14 +1,24 @@
 """ament_python packaging: colcon installs the node under lib/actuator_net (for ros2 run)."""
 
+import xml.etree.ElementTree as ET
 from glob import glob
+from pathlib import Path
 
 from setuptools import find_packages, setup
 
 PACKAGE = "actuator_net"
+HERE = Path(__file__).resolve().parent
+
+
+def manifest(tag: str, attr: str | None = None) -> str:
+    """One value of package.xml (its single source: maintainer, version, license)."""
+    element = ET.parse(HERE / "package.xml").getroot().find(tag)
+    return element.get(attr, "") if attr else (element.text or "").strip()
+
 
 setup(
     name=PACKAGE,
-    version="0.1.0",
+    version=manifest("version"),
     packages=find_packages(exclude=["test"]),
     package_data={PACKAGE: ["assets/*.xml", "weights/*"]},
     data_files=[
@@ -18,9 +28,9 @@ setup(
     ],
     install_requires=["setuptools"],
     zip_safe=True,
-    maintainer="anymal-rl2 maintainers",
-    maintainer_email="maintainers@anymal-rl2.invalid",
+    maintainer=manifest("maintainer"),
+    maintainer_email=manifest("maintainer", "email"),
     description=("ANYdrive actuator models (ground-truth SEA, ideal PD, learned net) and node."),
-    license="BSD-3-Clause",
+    license=manifest("license"),
     entry_points={"console_scripts": ["actuator_net_node = actuator_net.node:main"]},
 )

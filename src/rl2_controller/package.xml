@@ -4,19 +4,23 @@
   <name>rl2_controller</name>
   <version>0.1.0</version>
   <description>Policy networks (PPO, PPO-RNN-Hidden/Concat), observation builder, checkpoint format and the 50 Hz controller node.</description>
-  <maintainer email="maintainers@anymal-rl2.invalid">anymal-rl2 maintainers</maintainer>
+  <maintainer email="maintainers@anymal-rl2.org">anymal-rl2 maintainers</maintainer>
   <license>BSD-3-Clause</license>
 
   <exec_depend>rclpy</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
+  <exec_depend>diagnostic_msgs</exec_depend>
+  <exec_depend>ament_index_python</exec_depend>
+  <exec_depend>std_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>nav_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
-  <exec_depend>std_msgs</exec_depend>
   <exec_depend>anymal_sim</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
-  <exec_depend>python3-torch</exec_depend>
+  <exec_depend>python3-pytorch-pip</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
+  <test_depend>ament_xmllint</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

@@ -4,16 +4,19 @@
   <name>terrain_manager</name>
   <version>0.1.0</version>
   <description>Friction conditions and schedules (FI, RR, RI, YAML), terrain generators, and the terrain manager node.</description>
-  <maintainer email="maintainers@anymal-rl2.invalid">anymal-rl2 maintainers</maintainer>
+  <maintainer email="maintainers@anymal-rl2.org">anymal-rl2 maintainers</maintainer>
   <license>BSD-3-Clause</license>
 
   <exec_depend>rclpy</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
+  <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>anymal_sim</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
+  <test_depend>ament_xmllint</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

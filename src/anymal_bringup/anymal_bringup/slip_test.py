@@ -1,7 +1,7 @@
 """`anymal_slip_test`: the main job. Four nodes, a scenario, a bag, a summary and a plot.
 
 It starts terrain_manager, actuator_net, rl2_controller and anymal_sim as separate processes
-(own ROS_DOMAIN_ID, localhost discovery), records every topic into bags/<time>/bag (rosbag2,
+(own ROS_DOMAIN_ID, localhost discovery), records every topic into ./bags/<time>/bag (rosbag2,
 MCAP, raw CDR via rosbags) from this process, plays the scenario's /cmd_vel schedule
 (TwistStamped, each sent `lead_s` ahead and valid from its stamp), starts the lockstep sim, and
 at the end of the scenario (or on Ctrl-C) stops the nodes with SIGINT, drains and finalizes the
@@ -18,6 +18,7 @@ with the launcher (launcher.die_with_parent).
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import json
 import os
 import resource
@@ -42,7 +43,11 @@ from anymal_bringup.scenario import Scenario
 from anymal_sim import lockstep as L
 from anymal_sim.ros_common import latched_qos, make_executor, set_stamp, spin_for
 
-REPO_ROOT = Path(__file__).resolve().parents[3]
+SIM2SIM_NEEDS_TRAINING = (
+    "anymal_slip_test: --sim2sim needs the repository's training/ package (not a ROS package, "
+    "so a colcon install lacks it): run it from the PyPI setup (setup.sh) or add the "
+    "repository root to PYTHONPATH"
+)
 ACTUATOR_MODELS = ("learned", "ideal_pd", "sea")
 LAUNCHER_NODE = "slip_test"
 OWN_NODES = (*(name for name, _exe, _cfg in NODES.values()), LAUNCHER_NODE)
@@ -374,7 +379,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     ap.add_argument("--actuator", default="auto", choices=("auto", *ACTUATOR_MODELS))
     ap.add_argument("--mode", default="lockstep", choices=("lockstep", "realtime"))
     ap.add_argument("--rtf", type=float, default=1.0, help="realtime mode: real-time factor")
-    ap.add_argument("--out", type=Path, help="output dir (default: bags/<timestamp>)")
+    ap.add_argument("--out", type=Path, help="output dir (default: ./bags/<timestamp>)")
     ap.add_argument("--domain-id", type=int, default=None)
     ap.add_argument("--no-hidden", action="store_true", help="do not record the GRU state")
     ap.add_argument("--no-plot", action="store_true")
@@ -393,7 +398,10 @@ def main(argv: list[str] | None = None) -> int:
     a = parse_args(argv)
     scenario = Scenario.from_yaml(a.scenario) if a.scenario else Scenario()
     scenario = scenario.with_overrides(duration_s=a.duration, friction=a.friction, seed=a.seed)
-    out = a.out or REPO_ROOT / "bags" / datetime.now().strftime("%Y%m%d_%H%M%S")
+    if a.sim2sim and importlib.util.find_spec("training") is None:
+        print(SIM2SIM_NEEDS_TRAINING, file=sys.stderr)
+        return 2
+    out = a.out or Path.cwd() / "bags" / datetime.now().strftime("%Y%m%d_%H%M%S")
     if (out / "bag").exists():
         print(f"anymal_slip_test: {out / 'bag'} exists; choose another --out", file=sys.stderr)
         return 2
