@@ -114,6 +114,24 @@ def node_command(package: str, overrides: dict[str, object] | None = None) -> li
     return argv
 
 
+def node_descriptions(
+    overrides: dict[str, dict[str, object]] | None = None,
+) -> list[dict[str, object]]:
+    """The graph for `ros2 launch` (launch/slip_test.launch.py): NODES with their YAML files.
+
+    The same source as `node_command`, so the launch file and the PyPI launcher start the same
+    executables with the same parameter files; `overrides` (package -> {name: value}) become
+    the dict after the YAML in `parameters`, as launch_ros expects.
+    """
+    out = []
+    for package, (name, exe, _config) in NODES.items():
+        parameters: list[object] = [str(config_path(package))]
+        if overrides and overrides.get(package):
+            parameters.append(dict(overrides[package]))
+        out.append({"package": package, "executable": exe, "name": name, "parameters": parameters})
+    return out
+
+
 def ros_env(domain_id: int, discovery_range: str = "LOCALHOST") -> dict[str, str]:
     env = dict(os.environ)
     env["ROS_DOMAIN_ID"] = str(domain_id)
