@@ -7,6 +7,7 @@ package's setup.cfg), into a temporary prefix; `ros2 run <pkg> <exe>` then resol
 
 from __future__ import annotations
 
+import ast
 import os
 import re
 import subprocess
@@ -23,6 +24,26 @@ PACKAGES = {
     "rl2_controller": ["rl2_controller_node"],
     "terrain_manager": ["terrain_manager_node"],
     "anymal_bringup": ["anymal_slip_test", "anymal_analyze"],
+}
+# Python module -> rosdep key, for the non-ROS imports (pip keys where the project pins a PyPI
+# version that the distro's package would not match: torch 2.13 CPU, mujoco 4.0.1, rosbags).
+ROSDEP_KEYS = {
+    "numpy": "python3-numpy",
+    "yaml": "python3-yaml",
+    "matplotlib": "python3-matplotlib",
+    "torch": "python3-pytorch-pip",
+    "mujoco": "python3-mujoco-pip",
+    "rosbags": "python3-rosbags-pip",
+}
+ROS_MODULE = re.compile(
+    r"(rclpy|launch|launch_ros|ament_index_python|\w+_(msgs|srvs|interfaces))$"
+)
+# Imports a package may make without declaring them, and why.
+UNDECLARED = {
+    # lazily, for a non-flat `terrain`; terrain_manager exec_depends on anymal_sim (no cycles)
+    ("anymal_sim", "terrain_manager"),
+    # --sim2sim only; not a ROS package: refused with a clear message on a colcon install
+    ("anymal_bringup", "training"),
 }
 
 
@@ -44,6 +65,50 @@ def test_package_xml_is_valid_format_3(package):
     depends = {e.text for e in root if e.tag.endswith("depend")}
     assert "rclpy" in depends
     assert (REPO / "src" / package / "resource" / package).exists()
+
+
+def _imports(package: str) -> set[str]:
+    """Top-level modules imported anywhere in the package (lazy imports included)."""
+    src = REPO / "src" / package
+    files = [*(src / package).rglob("*.py"), *(src / "launch").glob("*.py")]
+    names = set()
+    for path in files:
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.Import):
+                names |= {a.name.split(".")[0] for a in node.names}
+            elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+                names.add(node.module.split(".")[0])
+    return names - set(sys.stdlib_module_names) - {package}
+
+
+def _depends(package: str) -> set[str]:
+    root = ET.parse(REPO / "src" / package / "package.xml").getroot()
+    return {e.text for e in root if e.tag in ("depend", "exec_depend")}
+
+
+@pytest.mark.parametrize("package", sorted(PACKAGES))
+def test_declared_dependencies_cover_every_import(package):
+    declared, missing = _depends(package), []
+    for module in sorted(_imports(package)):
+        if (package, module) in UNDECLARED:
+            continue
+        if module in PACKAGES or ROS_MODULE.match(module):
+            key = module
+        else:
+            key = ROSDEP_KEYS.get(module, f"<no rosdep key for {module}>")
+        if key not in declared:
+            missing.append(f"{module} -> {key}")
+    assert not missing, f"{package}/package.xml lacks: {missing}"
+
+
+@pytest.mark.parametrize("package", sorted(PACKAGES))
+def test_every_package_declares_diagnostics_and_a_real_maintainer(package):
+    root = ET.parse(REPO / "src" / package / "package.xml").getroot()
+    assert "diagnostic_msgs" in _depends(package)  # /diagnostics from every node
+    email = root.find("maintainer").get("email")
+    assert re.fullmatch(r"[\w.+-]+@[\w-]+(\.[\w-]+)+", email), email
+    assert not re.search(r"example\.(com|org)|\.invalid$|localhost|todo", email, re.I), email
+    assert "ament_xmllint" in {e.text for e in root if e.tag == "test_depend"}
 
 
 @pytest.mark.parametrize("package", sorted(PACKAGES))
@@ -74,7 +139,22 @@ def test_executables_install_under_lib_package_like_colcon(package, tmp_path):
     for exe in PACKAGES[package]:
         script = prefix / "lib" / package / exe
         assert script.is_file() and os.access(script, os.X_OK), exe
-        assert package in script.read_text()
+        text = script.read_text()  # setuptools < 80 names the distribution, >= 80 the module
+        assert package in text or package.replace("_", "-") in text
     assert (prefix / "share" / package / "package.xml").is_file()
     configs = list((prefix / "share" / package / "config").glob("*.yaml"))
     assert configs, "node parameters YAML not installed"
+    for relative in SHARED_DATA.get(package, ()):
+        assert (prefix / "share" / package / relative).is_file(), relative
+
+
+SHARED_DATA = {  # data the nodes read, found through the ament index on an install
+    "rl2_controller": [
+        f"policies/{d.name}/{f}"
+        for d in (REPO / "policies").iterdir()
+        if d.is_dir()
+        for f in ("policy.pt", "policy.json")
+    ],
+    "anymal_bringup": ["launch/slip_test.launch.py", "config/slip_test_ri.yaml"],
+    "anymal_sim": ["assets/anymal_c.xml"],
+}
