@@ -1,5 +1,6 @@
 """ament_python packaging: colcon installs the node under lib/rl2_controller (for ros2 run)."""
 
+import os
 import xml.etree.ElementTree as ET
 from glob import glob
 from pathlib import Path
@@ -17,10 +18,16 @@ def manifest(tag: str, attr: str | None = None) -> str:
 
 
 def policy_data_files() -> list[tuple[str, list[str]]]:
-    """The shipped policies (repo's policies/) -> share/rl2_controller/policies/<name>/."""
+    """The shipped policies (repo's policies/) -> share/rl2_controller/policies/<name>/.
+
+    Paths relative to this directory (colcon refuses absolute ones; setup.py runs here).
+    """
     root = HERE.parent.parent / "policies"
     return [
-        (f"share/{PACKAGE}/policies/{d.name}", sorted(str(f) for f in d.iterdir() if f.is_file()))
+        (
+            f"share/{PACKAGE}/policies/{d.name}",
+            sorted(os.path.relpath(f, HERE) for f in d.iterdir() if f.is_file()),
+        )
         for d in sorted(root.iterdir())
         if d.is_dir()
     ]

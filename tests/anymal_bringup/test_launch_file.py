@@ -89,3 +89,16 @@ def test_launch_arguments_set_parameters_the_node_yaml_declares():
         params = yaml.safe_load(config_path(package).read_text())[name]["ros__parameters"]
         assert param in params, (arg, package, param)
         assert isinstance(default, str)  # launch argument defaults are strings
+
+
+def test_sim2sim_without_the_training_package_is_refused_in_one_line(monkeypatch, capsys):
+    import anymal_bringup.slip_test as st
+
+    real = importlib.util.find_spec
+    monkeypatch.setattr(
+        st.importlib.util, "find_spec", lambda name, *a: None if name == "training" else real(name)
+    )
+    argv = ["--sim2sim", "--duration", "0.1", "--startup-timeout", "1", "--out", "/nonexistent/x"]
+    assert st.main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert err == st.SIM2SIM_NEEDS_TRAINING and "\n" not in err

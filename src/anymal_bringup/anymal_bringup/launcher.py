@@ -1,11 +1,12 @@
 """Start the four nodes as separate processes, like `ros2 launch` without the launch package.
 
-Each node runs its console script (what `ros2 run <pkg> <exe>` would find in lib/<pkg>/) or,
-if that is not on PATH, `python -m <pkg>.node`, with `--ros-args --params-file` the package's
-config YAML plus `-p name:=value` overrides. Children get their own session, so a terminal
-Ctrl-C reaches only the launcher, which then stops them in order (SIGINT, then SIGTERM, then
-SIGKILL) after the recorder has drained. The environment pins ROS_DOMAIN_ID and
-ROS_AUTOMATIC_DISCOVERY_RANGE so parallel runs and tests never see each other.
+Each node runs what `ros2 run <pkg> <exe>` would (lib/<pkg>/<exe> of a sourced colcon install,
+found through the ament index), else the venv's console script, else `python -m <pkg>.node`,
+with `--ros-args --params-file` the package's config YAML plus `-p name:=value` overrides.
+Children get their own session, so a terminal Ctrl-C reaches only the launcher, which then
+stops them in order (SIGINT, then SIGTERM, then SIGKILL) after the recorder has drained. The
+environment pins ROS_DOMAIN_ID and ROS_AUTOMATIC_DISCOVERY_RANGE so parallel runs and tests
+never see each other.
 
 A launcher that dies without stopping them (SIGKILL, OOM killer) must not leave four nodes
 stepping on: on Linux each child asks the kernel for SIGTERM when its parent dies
@@ -98,11 +99,27 @@ def format_str(value: str) -> str:
     return value if plain else "'" + value.replace("'", "''") + "'"
 
 
+def installed_executable(package: str, exe: str) -> Path | None:
+    """<prefix>/lib/<package>/<exe> of a sourced colcon install (what `ros2 run` starts)."""
+    if not os.environ.get("AMENT_PREFIX_PATH"):
+        return None
+    try:
+        from ament_index_python.packages import get_package_prefix
+
+        script = Path(get_package_prefix(package)) / "lib" / package / exe
+    except Exception:  # not in the index: the PyPI setup's console scripts
+        return None
+    return script if script.is_file() else None
+
+
 def node_command(package: str, overrides: dict[str, object] | None = None) -> list[str]:
     """Argv that starts `package`'s node with its YAML and `overrides`."""
     _, exe, _ = NODES[package]
     script = Path(sys.executable).parent / exe
-    if script.is_file():
+    installed = installed_executable(package, exe)
+    if installed is not None:
+        argv = [str(installed)]
+    elif script.is_file():
         argv = [str(script)]
     elif shutil.which(exe):
         argv = [shutil.which(exe) or exe]
