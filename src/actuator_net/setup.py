@@ -27,6 +27,7 @@ setup(
         ("share/" + PACKAGE + "/config", glob("config/*.yaml")),
     ],
     install_requires=["setuptools"],
+    extras_require={"test": ["pytest"]},  # what makes `colcon test` run pytest (setup.cfg)
     zip_safe=True,
     maintainer=manifest("maintainer"),
     maintainer_email=manifest("maintainer", "email"),

@@ -28,6 +28,7 @@ setup(
         ("share/" + PACKAGE + "/assets", glob("anymal_sim/assets/*.xml")),
     ],
     install_requires=["setuptools"],
+    extras_require={"test": ["pytest"]},  # what makes `colcon test` run pytest (setup.cfg)
     zip_safe=True,
     maintainer=manifest("maintainer"),
     maintainer_email=manifest("maintainer", "email"),

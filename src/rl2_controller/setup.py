@@ -45,6 +45,7 @@ setup(
         *policy_data_files(),
     ],
     install_requires=["setuptools"],
+    extras_require={"test": ["pytest"]},  # what makes `colcon test` run pytest (setup.cfg)
     zip_safe=True,
     maintainer=manifest("maintainer"),
     maintainer_email=manifest("maintainer", "email"),
