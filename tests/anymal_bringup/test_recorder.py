@@ -91,3 +91,17 @@ def test_integrity_is_false_when_the_bag_cannot_be_read():
     assert integrity.line(check) == (
         "recorded == published: False (cannot check: index 6 is out of bounds)"
     )
+
+
+def test_an_unreadable_bag_makes_the_slip_test_report_false_not_true(tmp_path):
+    import argparse
+
+    from anymal_bringup.launcher import Launcher
+    from anymal_bringup.scenario import Scenario
+    from anymal_bringup.slip_test import SlipTest
+
+    args = argparse.Namespace(mode="lockstep", no_plot=True)
+    run = SlipTest(Scenario(), tmp_path, args)  # no bag was ever written
+    result = run._report("completed", {}, 2, Launcher(tmp_path / "logs", 50), 1.0)
+    assert "cannot read the bag" in result["error"] and not result["integrity"]["ok"]
+    assert integrity.line(result["integrity"]).startswith("recorded == published: False")

@@ -9,10 +9,10 @@ bag. It then recomputes the summary from the bag on disk (`anymal_analyze` does 
 checks that every published message was recorded, writes summary.json and slip_test.png next
 to the bag and prints one line per friction segment.
 
-The bag is finalized on every exit path the process survives (end, Ctrl-C, SIGTERM, a node
-failure, an exception); the recorder also flushes its MCAP chunk about once a second, so after
-a SIGKILL `anymal_analyze --repair` recovers all but the last second. The node processes die
-with the launcher (launcher.die_with_parent).
+The bag is finalized on every exit path the process survives (end, Ctrl-C, SIGTERM, SIGHUP, a
+node failure, an exception); the recorder also flushes its MCAP chunk about once a second, so
+after a SIGKILL `anymal_analyze --repair` recovers all but the last second. The node processes
+die with the launcher (launcher.die_with_parent).
 """
 
 from __future__ import annotations
@@ -51,7 +51,7 @@ SIM2SIM_NEEDS_TRAINING = (
 ACTUATOR_MODELS = ("learned", "ideal_pd", "sea")
 LAUNCHER_NODE = "slip_test"
 OWN_NODES = (*(name for name, _exe, _cfg in NODES.values()), LAUNCHER_NODE)
-STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)  # both stop the run cleanly
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)  # each stops the run cleanly
 FLUSH_EVERY_S = 1.0  # wall time between MCAP chunk flushes (what a SIGKILL can lose)
 
 
