@@ -73,6 +73,7 @@ def test_sigkill_of_the_launcher_leaves_no_node_running_and_a_repairable_bag(
     while any(_alive(p) for p in nodes) and time.monotonic() - killed < 30:
         time.sleep(0.1)
     outlived = time.monotonic() - killed
+    print(f"nodes gone {outlived:.2f} s after the launcher's SIGKILL")
     survivors = [p for p in nodes if _alive(p)]
     for p in survivors:
         os.kill(p, signal.SIGKILL)
