@@ -134,14 +134,13 @@ class BagRecorder:
             if topic in self.exclude:
                 continue
             infos = self.node.get_publishers_info_by_topic(topic)
-            if any(i.node_name == UNKNOWN_NODE for i in infos):
-                continue  # discovery has not told whose they are yet
-            self._note_publishers(topic, infos)
+            unnamed = any(i.node_name == UNKNOWN_NODE for i in infos)  # not discovered yet
+            self._note_publishers(topic, [i for i in infos if i.node_name != UNKNOWN_NODE])
             if topic in self._active:
                 self._skip_others(topic, types, self._active[topic])
                 continue
             own = self.own_types.get(topic)
-            if own is None and not foreign:
+            if own is None and (unnamed or not foreign):
                 continue
             type_name = own or next(
                 (t for t in types if self._subs.get((topic, t), 0) is not None), None
