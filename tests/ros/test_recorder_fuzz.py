@@ -129,8 +129,9 @@ def test_slip_test_survives_hostile_publishers_and_reports_honestly(
 
     summary = result["summary"]
     stats = json.loads((out / "summary.json").read_text())["node_stats"]
-    sim_resets = stats["anymal_sim"]["published"]["/anymal_sim/reset_event"]
-    assert summary["falls"] <= sim_resets  # forged "fall" headers (no sim time) never count
+    counters = stats["anymal_sim"]["counters"]
+    real_falls = counters["falls"] + counters["diverged"]
+    assert summary["falls"] == real_falls  # forged "fall" headers (no sim time) never count
     assert summary["skipped"].get("/joint_states", 0) >= 1, summary["skipped"]
     assert summary["policy_steps"] >= 90  # 2 s at 50 Hz, minus the first and last tick
 
