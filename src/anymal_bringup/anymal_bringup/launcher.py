@@ -1,24 +1,34 @@
 """Start the four nodes as separate processes, like `ros2 launch` without the launch package.
 
-Each node runs its console script (what `ros2 run <pkg> <exe>` would find in lib/<pkg>/) or,
-if that is not on PATH, `python -m <pkg>.node`, with `--ros-args --params-file` the package's
-config YAML plus `-p name:=value` overrides. Children get their own session, so a terminal
-Ctrl-C reaches only the launcher, which then stops them in order (SIGINT, then SIGTERM, then
-SIGKILL) after the recorder has drained. The environment pins ROS_DOMAIN_ID and
-ROS_AUTOMATIC_DISCOVERY_RANGE so parallel runs and tests never see each other.
+Each node runs what `ros2 run <pkg> <exe>` would (lib/<pkg>/<exe> of a sourced colcon install,
+found through the ament index), else the venv's console script, else `python -m <pkg>.node`,
+with `--ros-args --params-file` the package's config YAML plus `-p name:=value` overrides.
+Children get their own session, so a terminal Ctrl-C reaches only the launcher, which then
+stops them in order (SIGINT, then SIGTERM, then SIGKILL) after the recorder has drained. The
+environment pins ROS_DOMAIN_ID and ROS_AUTOMATIC_DISCOVERY_RANGE so parallel runs and tests
+never see each other.
+
+A launcher that dies without stopping them (SIGKILL, OOM killer) must not leave four nodes
+stepping on: on Linux each child asks the kernel for SIGTERM when its parent dies
+(prctl(PR_SET_PDEATHSIG) in the child before exec), and exits at once if the launcher is
+already gone by then.
 """
 
 from __future__ import annotations
 
+import ctypes
 import os
 import shutil
 import signal
 import subprocess
 import sys
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import IO
+
+import yaml
 
 # package -> (node name, executable, config file name)
 NODES: dict[str, tuple[str, str, str]] = {
@@ -27,6 +37,24 @@ NODES: dict[str, tuple[str, str, str]] = {
     "rl2_controller": ("rl2_controller", "rl2_controller_node", "rl2_controller.yaml"),
     "anymal_sim": ("anymal_sim", "anymal_sim_node", "anymal_sim.yaml"),
 }
+
+
+PR_SET_PDEATHSIG = 1  # <linux/prctl.h>
+PARENT_DEATH_SIGNAL = signal.SIGTERM  # rclpy's handler turns it into a clean shutdown
+
+
+def die_with_parent(parent_pid: int) -> Callable[[], None] | None:
+    """A Popen preexec_fn: the child gets PARENT_DEATH_SIGNAL when `parent_pid` dies (Linux)."""
+    if not sys.platform.startswith("linux"):
+        return None
+    libc = ctypes.CDLL(None, use_errno=True)
+
+    def preexec() -> None:
+        libc.prctl(PR_SET_PDEATHSIG, int(PARENT_DEATH_SIGNAL), 0, 0, 0)
+        if os.getppid() != parent_pid:  # the parent died before prctl took effect
+            os._exit(1)
+
+    return preexec
 
 
 def config_path(package: str) -> Path:
@@ -52,16 +80,46 @@ def format_param(value: object) -> str:
         return "[" + ", ".join(format_param(v) for v in value) + "]"
     if isinstance(value, float):
         return repr(value)
-    if value == "":
-        return "''"  # rcl cannot parse "name:=" with nothing after it
+    if isinstance(value, str):
+        return format_str(value)
     return str(value)
+
+
+def format_str(value: str) -> str:
+    """A string that rcl's YAML parser reads back as the same string.
+
+    "1.0" unquoted is a DOUBLE (terrain_manager's `condition` is a STRING, so the FI values
+    0.0/0.1/0.5/1.0 would fail its type check), "true" a bool, "" nothing at all: anything
+    YAML would not read back as itself is single-quoted (YAML doubles a quote inside).
+    """
+    try:
+        plain = value != "" and yaml.safe_load(value) == value
+    except yaml.YAMLError:
+        plain = False
+    return value if plain else "'" + value.replace("'", "''") + "'"
+
+
+def installed_executable(package: str, exe: str) -> Path | None:
+    """<prefix>/lib/<package>/<exe> of a sourced colcon install (what `ros2 run` starts)."""
+    if not os.environ.get("AMENT_PREFIX_PATH"):
+        return None
+    try:
+        from ament_index_python.packages import get_package_prefix
+
+        script = Path(get_package_prefix(package)) / "lib" / package / exe
+    except Exception:  # not in the index: the PyPI setup's console scripts
+        return None
+    return script if script.is_file() else None
 
 
 def node_command(package: str, overrides: dict[str, object] | None = None) -> list[str]:
     """Argv that starts `package`'s node with its YAML and `overrides`."""
     _, exe, _ = NODES[package]
     script = Path(sys.executable).parent / exe
-    if script.is_file():
+    installed = installed_executable(package, exe)
+    if installed is not None:
+        argv = [str(installed)]
+    elif script.is_file():
         argv = [str(script)]
     elif shutil.which(exe):
         argv = [shutil.which(exe) or exe]
@@ -71,6 +129,24 @@ def node_command(package: str, overrides: dict[str, object] | None = None) -> li
     for name, value in (overrides or {}).items():
         argv += ["-p", f"{name}:={format_param(value)}"]
     return argv
+
+
+def node_descriptions(
+    overrides: dict[str, dict[str, object]] | None = None,
+) -> list[dict[str, object]]:
+    """The graph for `ros2 launch` (launch/slip_test.launch.py): NODES with their YAML files.
+
+    The same source as `node_command`, so the launch file and the PyPI launcher start the same
+    executables with the same parameter files; `overrides` (package -> {name: value}) become
+    the dict after the YAML in `parameters`, as launch_ros expects.
+    """
+    out = []
+    for package, (name, exe, _config) in NODES.items():
+        parameters: list[object] = [str(config_path(package))]
+        if overrides and overrides.get(package):
+            parameters.append(dict(overrides[package]))
+        out.append({"package": package, "executable": exe, "name": name, "parameters": parameters})
+    return out
 
 
 def ros_env(domain_id: int, discovery_range: str = "LOCALHOST") -> dict[str, str]:
@@ -141,6 +217,7 @@ class Launcher:
             stderr=subprocess.STDOUT,
             stdin=subprocess.DEVNULL,
             start_new_session=True,
+            preexec_fn=die_with_parent(os.getpid()),
         )
         self.nodes.append(node)
         return node
