@@ -9,12 +9,13 @@ import pytest
 from geometry_msgs.msg import TwistStamped
 from nav_msgs.msg import Odometry
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float32MultiArray, Header
+from std_msgs.msg import Float32MultiArray, Header, String
 
 from anymal_sim import constants as C
 from anymal_sim import lockstep as L
 from anymal_sim.batch_world import _quat_to_rotmat
 from anymal_sim.ros_common import latched_qos, reliable_qos, set_stamp, stamp_ns
+from anymal_sim.safety import reset_frame_id
 from rl2_controller.observation import build_observation
 from rl2_controller.policy import DeployedPolicy
 
@@ -22,6 +23,7 @@ pytestmark = pytest.mark.ros
 
 NAMES = list(C.JOINT_NAMES)
 DEFAULT = C.DEFAULT_JOINT_POS_RAD
+SESSION = "0123456789abcdef"  # the fake sim's reset token
 
 
 class FakeSim:
@@ -36,6 +38,8 @@ class FakeSim:
         self.odom_pub = n.create_publisher(Odometry, "/c/odom", reliable_qos(100))
         self.cmd_pub = n.create_publisher(TwistStamped, "/c/cmd_vel", latched_qos(64))
         self.reset_pub = n.create_publisher(Header, "/c/reset_event", latched_qos(10))
+        self.session_pub = n.create_publisher(String, "/c/session", latched_qos(1))
+        self.session_pub.publish(String(data=SESSION))
         n.create_subscription(JointState, "/c/targets", self.targets.append, reliable_qos(1000))
         n.create_subscription(
             Float32MultiArray, "/c/hidden", self.hidden.append, reliable_qos(1000)
@@ -85,7 +89,8 @@ def controller(graph, untrained_policy, tmp_path_factory):
         "rl2_controller", "rl2_controller", policy_path=str(untrained_policy),
         joint_states_topic="/c/joint_states", odom_topic="/c/odom", cmd_vel_topic="/c/cmd_vel",
         joint_targets_topic="/c/targets", hidden_topic="/c/hidden", publish_hidden=True,
-        reset_event_topic="/c/reset_event", input_timeout_s=0.05, stats_file=str(stats),
+        reset_event_topic="/c/reset_event", session_topic="/c/session", input_timeout_s=0.05,
+        stats_file=str(stats),
     )  # fmt: skip
     graph.wait_for_topic("/c/targets", timeout_s=90.0)  # the node is up ...
     graph.spin_for(1.0)
@@ -213,14 +218,21 @@ def test_absurd_commands_fall_back_to_zero_and_commands_are_clipped(controller, 
     sim.publish(*sim.state(rng))
     sim.wait(count + 1)
     assert np.all(np.isfinite(sim.targets[-1].position))
-    reset = Header(frame_id="fall")
+    reset = Header(frame_id=reset_frame_id("fall", SESSION))
     set_stamp(reset.stamp, L.step_stamp_ns(sim.step))
     sim.reset_pub.publish(reset)
+    graph.spin_for(0.3)
+    for frame_id in ("fall", reset_frame_id("fall", "not-the-token")):  # forged: refused
+        forged = Header(frame_id=frame_id)
+        set_stamp(forged.stamp, L.step_stamp_ns(sim.step + 4))
+        sim.reset_pub.publish(forged)
+    sim.reset_pub.publish(reset)  # a replay of the real one: refused
     graph.spin_for(0.3)
     assert graph.stop(proc) == 0
     data = json.loads(stats.read_text())
     assert data["cmd_vel"]["reasons"].get("magnitude", 0) >= 1
     assert data["counters"]["resets"] == 1 and data["counters"]["safe_ticks"] >= 6
+    assert data["counters"]["rejected_resets"] == 3
     assert data["counters"]["late_cmd_vel"] == 1
     assert data["tick_ms_p99"] is not None and data["published"]["/c/targets"] == len(sim.targets)
 

@@ -27,25 +27,42 @@ import numpy as np
 import torch
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Header
+from std_msgs.msg import Header, String
 
 from actuator_net.base import Actuator, IdealPD
 from anymal_sim import constants as C
 from anymal_sim import lockstep as L
 from anymal_sim.cdr import JointStateView, name_key
 from anymal_sim.ros_common import (
+    DIAG_OK,
+    DIAG_WARN,
     CountedPublisher,
+    Diagnostics,
+    LogThrottle,
     MatchGate,
     RawTemplate,
     StartupError,
     declare_params,
     latched_qos,
+    non_negative,
+    percentile_ms,
+    positive,
     published_counts,
     reliable_qos,
     spin_node,
+    stamp_ns,
     steady_clock,
+    trouble_values,
 )
-from anymal_sim.safety import InputError, JointNameMap, StampGuard, TroubleTracker, check_vector
+from anymal_sim.safety import (
+    InputError,
+    JointNameMap,
+    ResetGate,
+    StampGuard,
+    TroubleTracker,
+    check_vector,
+    reset_reason,
+)
 
 MODELS = ("learned", "ideal_pd", "sea")
 
@@ -91,16 +108,25 @@ class ActuatorNetNode(Node):
                 "max_joint_pos_rad": (10.0, "|q| beyond this: invalid state"),
                 "max_joint_vel_rad_s": (100.0, "|qd| beyond this: invalid state"),
                 "max_target_offset_rad": (3.2, "|target - default| beyond this: invalid"),
-                "joint_states_topic": ("/joint_states", "sensor_msgs/JointState in"),
-                "joint_targets_topic": ("/joint_targets", "sensor_msgs/JointState in (position)"),
-                "torques_topic": ("/joint_torques", "sensor_msgs/JointState out (effort)"),
+                "joint_states_topic": ("joint_states", "sensor_msgs/JointState in"),
+                "joint_targets_topic": ("joint_targets", "sensor_msgs/JointState in (position)"),
+                "torques_topic": ("joint_torques", "sensor_msgs/JointState out (effort)"),
                 "min_torque_subscribers": (1, "state subscribed once this many torque readers"),
                 "min_target_publishers": (1, "... and (lockstep) this many target writers"),
-                "reset_event_topic": ("/anymal_sim/reset_event", "std_msgs/Header in"),
+                "reset_event_topic": ("anymal_sim/reset_event", "std_msgs/Header in"),
+                "session_topic": ("anymal_sim/session", "std_msgs/String in: sim's reset token"),
                 "torch_threads": (1, "torch intra-op threads (1: no spinning workers)"),
                 "qos_depth": (1000, "history depth of the 200 Hz topics"),
+                "log_throttle_s": (10.0, "repeated warnings: at most one line per this (wall s)"),
                 "stats_file": ("", "write counters as JSON here at exit"),
                 "executor": ("events", "events | single"),
+            },
+            live={
+                "target_timeout_s": positive,
+                "max_target_age_s": non_negative,
+                "max_joint_pos_rad": positive,
+                "max_joint_vel_rad_s": positive,
+                "max_target_offset_rad": positive,
             },
         )
         if p.mode not in ("lockstep", "realtime"):
@@ -121,13 +147,16 @@ class ActuatorNetNode(Node):
         self._targets_ns: int | None = None
         self._pending: tuple[int, np.ndarray, np.ndarray] | None = None
         self.counters = {"torques": 0, "hold_steps": 0, "zero_steps": 0, "waits": 0}
-        self.counters.update({"timeouts": 0, "resets": 0})
+        self.counters.update({"timeouts": 0, "resets": 0, "rejected_resets": 0})
         self._compute_s = np.zeros(1 << 16)
+        self.reset_gate = ResetGate()
         log = self.get_logger()
-        self.state_trouble = TroubleTracker("joint states", log.warning, log.info, "zero torque")
+        self.log = LogThrottle(log, p.log_throttle_s)
+        self.state_trouble = TroubleTracker("joint states", *self.log.bind("state"), "zero torque")
         self.target_trouble = TroubleTracker(
-            "joint targets", log.warning, log.info, "hold default pose"
-        )
+            "joint targets", *self.log.bind("targets"),
+            "hold default pose",
+        )  # fmt: skip
         self.pub_torques = CountedPublisher(
             self, JointState, p.torques_topic, reliable_qos(p.qos_depth)
         )
@@ -142,6 +171,7 @@ class ActuatorNetNode(Node):
             JointState, p.joint_targets_topic, self._on_targets, hot, raw=True
         )
         self.create_subscription(Header, p.reset_event_topic, self._on_reset, latched_qos(10))
+        self.create_subscription(String, p.session_topic, self._on_session, latched_qos(1))
         self._watchdog = self.create_timer(
             p.target_timeout_s, self._on_watchdog, clock=steady_clock(), autostart=False
         )
@@ -156,6 +186,7 @@ class ActuatorNetNode(Node):
              p.min_target_publishers if self.lockstep else 0),
         ]  # fmt: skip
         self.input_gate = MatchGate(self, links, self._subscribe_state)
+        self.diagnostics = Diagnostics(self, self._diagnostics)
         log.info(f"ready: model {p.model}, {p.mode}")
 
     def _subscribe_state(self) -> None:
@@ -243,10 +274,24 @@ class ActuatorNetNode(Node):
         if self._pending is not None and L.policy_tick_ns(self._pending[0]) <= t_ns:
             self._resolve_pending()
 
+    def _on_session(self, msg: String) -> None:
+        self.reset_gate.set_session(msg.data)
+
     def _on_reset(self, msg: Header) -> None:
+        """The sim reset the robot: forget the model's history (only the sim's events count)."""
+        refused = self.reset_gate.check(msg.frame_id, stamp_ns(msg.stamp))
+        if refused is not None:
+            self.counters["rejected_resets"] += 1
+            self.log.warning("rejected_reset", f"reset event refused: {refused}")
+            return
         self.model.reset(np.array([0]))
         self.counters["resets"] += 1
-        self.get_logger().info(f"model state reset ({msg.frame_id})")
+        self.log.info("reset", f"model state reset ({reset_reason(msg.frame_id)})")
+
+    def on_live_parameters(self, names: list[str]) -> None:
+        """A live parameter changed (declare_params wrote it into self.p); apply side effects."""
+        if "target_timeout_s" in names:
+            self._watchdog.timer_period_ns = L.seconds_to_ns(self.p.target_timeout_s)
 
     def _on_watchdog(self) -> None:
         if self._pending is None:
@@ -308,7 +353,25 @@ class ActuatorNetNode(Node):
             "compute_ms_p99": float(np.percentile(ms, 99)) if n else None,
             "state_input": self.state_trouble.stats(),
             "target_input": self.target_trouble.stats(),
+            "log_lines_held_back": self.log.held_back,
         }
+
+    def _diagnostics(self) -> tuple[int, str, dict[str, object]]:
+        """/diagnostics: counters, input trouble, safe state, compute time (see ros_common)."""
+        safe = self.state_trouble.active or self.target_trouble.active
+        message = "safe state: " if safe else "answering states"
+        if self.target_trouble.active:
+            message = "safe state: hold default pose"
+        elif self.state_trouble.active:
+            message = "safe state: zero torque"
+        if not self.input_gate.is_open:
+            message = "waiting for " + ", ".join(self.input_gate.missing())
+        values: dict[str, object] = dict(self.counters)
+        n = self.counters["torques"]
+        values["compute_ms_p99"] = percentile_ms(self._compute_s * 1e3, n, 99)
+        values.update(trouble_values("state_input", self.state_trouble))
+        values.update(trouble_values("target_input", self.target_trouble))
+        return DIAG_WARN if safe else DIAG_OK, message, values
 
 
 def main(args: list[str] | None = None) -> None:

@@ -24,6 +24,7 @@ from rosbags.typesys import Stores, get_typestore
 
 from anymal_sim import constants as C
 from anymal_sim import lockstep as L
+from anymal_sim.safety import reset_reason
 from rl2_controller import rewards as rew
 
 ADAPT_THRESHOLD_M_S = 0.25
@@ -130,7 +131,7 @@ def read_bag(path: str | Path) -> BagData:
         s, d, mu, t_s = (float(v) for v in np.asarray(m.data)[:4])
         data.friction.append((L.snap_up_to_policy_grid_ns(L.seconds_to_ns(t_s)), s, d, mu))
     data.friction = sorted(dict((r[0], r) for r in data.friction).values())
-    data.resets = sorted((_ns(m.stamp), m.frame_id) for m in rows["reset_event"])
+    data.resets = sorted((_ns(m.stamp), reset_reason(m.frame_id)) for m in rows["reset_event"])
     return data
 
 

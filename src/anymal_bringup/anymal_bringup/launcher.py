@@ -57,8 +57,13 @@ def format_param(value: object) -> str:
     return str(value)
 
 
-def node_command(package: str, overrides: dict[str, object] | None = None) -> list[str]:
-    """Argv that starts `package`'s node with its YAML and `overrides`."""
+def node_command(
+    package: str, overrides: dict[str, object] | None = None, namespace: str = ""
+) -> list[str]:
+    """Argv that starts `package`'s node with its YAML and `overrides`, in `namespace`.
+
+    Every node topic is relative, so a namespace (e.g. "/robot1") moves the whole robot.
+    """
     _, exe, _ = NODES[package]
     script = Path(sys.executable).parent / exe
     if script.is_file():
@@ -70,6 +75,8 @@ def node_command(package: str, overrides: dict[str, object] | None = None) -> li
     argv += ["--ros-args", "--params-file", str(config_path(package))]
     for name, value in (overrides or {}).items():
         argv += ["-p", f"{name}:={format_param(value)}"]
+    if namespace:
+        argv += ["-r", f"__ns:={namespace}"]
     return argv
 
 

@@ -4,7 +4,8 @@ Like `ros2 bag record -a --use-sim-time`: it subscribes with raw=True to every t
 graph (polled, so late topics are picked up), with the durability its publishers offer (latched
 topics are read transient-local), and stores the serialized bytes unchanged with the latest
 /clock as the timestamp. Nothing is deserialized on the hot path; each message costs one
-callback and one `Writer.write`. /rosout and /parameter_events are skipped by default.
+callback and one `Writer.write`. /rosout, /parameter_events and /diagnostics (health, not the
+experiment) are skipped by default.
 """
 
 from __future__ import annotations
@@ -27,7 +28,7 @@ from rosbags.interfaces import (
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 
-EXCLUDED_TOPICS: tuple[str, ...] = ("/rosout", "/parameter_events")
+EXCLUDED_TOPICS: tuple[str, ...] = ("/rosout", "/parameter_events", "/diagnostics")
 # Sensor types whose header stamp is the sample time: bag timestamp = header stamp.
 SAMPLE_STAMPED_TYPES: tuple[str, ...] = (
     "sensor_msgs/msg/JointState",

@@ -59,31 +59,44 @@ def snap_up_to_policy_grid_ns(stamp_ns: int) -> int:
     return max(n, 0) * POLICY_DT_NS
 
 
+# A stamped queue holds at most this many pending items: a 20 ms schedule sent 2 s ahead is
+# 100 items, so this is room for a schedule 100x denser than anything the grid can apply.
+MAX_PENDING: int = 10_000
+
+
 class StampedQueue(Generic[T]):
     """Values that take effect at a stamp: "command/friction valid from t".
 
     Publishers may send an item ahead of its effective time (the scenario player and the
     terrain manager do, so a lockstep run is deterministic); `value_at` returns the latest
-    item whose stamp is <= now and drops older ones. An item stamped 0 is effective at once.
+    item whose stamp is <= now. An item stamped 0 is effective at once. Nothing is dropped
+    silently: an item pushed into a full queue is refused (`push` returns False, counted in
+    `refused`), and an item that becomes due together with a later one, so that it is never
+    in force, is counted in `superseded`; `applied` counts the items that came into force.
     """
 
-    def __init__(self, initial: T | None = None, max_pending: int = 64) -> None:
+    def __init__(self, initial: T | None = None, max_pending: int = MAX_PENDING) -> None:
         self.current: T | None = initial
         self.current_ns: int | None = None
         self.max_pending = max_pending
+        self.applied = 0
+        self.superseded = 0
+        self.refused = 0
         self._stamps: list[int] = []
         self._values: list[T] = []
 
-    def push(self, effective_ns: int, value: T) -> None:
-        """Queue `value` from `effective_ns`; an item with the same stamp replaces it."""
+    def push(self, effective_ns: int, value: T) -> bool:
+        """Queue `value` from `effective_ns` (the same stamp replaces); False if full."""
         i = bisect.bisect_left(self._stamps, effective_ns)
         if i < len(self._stamps) and self._stamps[i] == effective_ns:
             self._values[i] = value
-            return
+            return True
+        if len(self._stamps) >= self.max_pending:
+            self.refused += 1
+            return False
         self._stamps.insert(i, effective_ns)
         self._values.insert(i, value)
-        if len(self._stamps) > self.max_pending:  # keep the newest; the oldest are due first
-            del self._stamps[0], self._values[0]
+        return True
 
     def due(self, now_ns: int) -> bool:
         """True if an item becomes effective at or before `now_ns` (not yet taken)."""
@@ -91,9 +104,12 @@ class StampedQueue(Generic[T]):
 
     def value_at(self, now_ns: int) -> T | None:
         """Advance to `now_ns` and return the value in force (None if nothing yet)."""
-        while self._stamps and self._stamps[0] <= now_ns + GRID_TOLERANCE_NS:
-            self.current_ns = self._stamps.pop(0)
-            self.current = self._values.pop(0)
+        n = bisect.bisect_right(self._stamps, now_ns + GRID_TOLERANCE_NS)
+        if n:
+            self.current_ns, self.current = self._stamps[n - 1], self._values[n - 1]
+            del self._stamps[:n], self._values[:n]
+            self.applied += 1
+            self.superseded += n - 1
         return self.current
 
     @property

@@ -12,6 +12,7 @@ are handled on policy boundaries only, exactly where the training env handles th
 
 from __future__ import annotations
 
+import secrets
 import time
 
 import numpy as np
@@ -19,7 +20,7 @@ from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
-from std_msgs.msg import Float64MultiArray, Header
+from std_msgs.msg import Float64MultiArray, Header, String
 from std_srvs.srv import Trigger
 
 from anymal_sim import constants as C
@@ -29,17 +30,32 @@ from anymal_sim.cdr import JointStateView, name_key
 from anymal_sim.model import HeightField
 from anymal_sim.randomize import ResetRandomization, sample_reset_state
 from anymal_sim.ros_common import (
+    DIAG_OK,
+    DIAG_WARN,
     CountedPublisher,
+    Diagnostics,
+    LogThrottle,
     StartupError,
     declare_params,
     latched_qos,
+    non_negative,
+    one_of,
+    percentile_ms,
+    positive,
     published_counts,
     reliable_qos,
     set_stamp,
     spin_node,
     steady_clock,
+    trouble_values,
 )
-from anymal_sim.safety import InputError, JointNameMap, TroubleTracker, check_vector
+from anymal_sim.safety import (
+    InputError,
+    JointNameMap,
+    TroubleTracker,
+    check_vector,
+    reset_frame_id,
+)
 from anymal_sim.state_messages import StateMessages, friction_layout
 
 
@@ -75,24 +91,33 @@ class AnymalSimNode(Node):
                 "clock_every_n_steps": (4, "publish /clock every n physics steps (4: 50 Hz)"),
                 "seed": (0, "reset randomization seed (reset_randomization only)"),
                 "reset_randomization": (False, "randomize resets like training (else default)"),
-                "joint_states_topic": ("/joint_states", "sensor_msgs/JointState out"),
-                "imu_topic": ("/imu", "sensor_msgs/Imu out"),
-                "odom_topic": ("/odom", "nav_msgs/Odometry out (state-estimator stand-in)"),
-                "contacts_topic": ("/contacts", "std_msgs/Float64MultiArray out (3 x 4)"),
-                "torques_topic": ("/joint_torques", "sensor_msgs/JointState in (effort)"),
-                "friction_topic": ("/friction", "std_msgs/Float64MultiArray in (latched)"),
+                "clock_topic": ("/clock", "rosgraph_msgs/Clock out (per robot: 'clock')"),
+                "joint_states_topic": ("joint_states", "sensor_msgs/JointState out"),
+                "imu_topic": ("imu", "sensor_msgs/Imu out"),
+                "odom_topic": ("odom", "nav_msgs/Odometry out (state-estimator stand-in)"),
+                "contacts_topic": ("contacts", "std_msgs/Float64MultiArray out (3 x 4)"),
+                "torques_topic": ("joint_torques", "sensor_msgs/JointState in (effort)"),
+                "friction_topic": ("friction", "std_msgs/Float64MultiArray in (latched)"),
                 "applied_friction_topic": ("~/applied_friction", "friction in force (latched)"),
-                "reset_event_topic": ("~/reset_event", "std_msgs/Header: stamp, reason"),
+                "reset_event_topic": ("~/reset_event", "std_msgs/Header: stamp, reason;session"),
+                "session_topic": ("~/session", "std_msgs/String: this run's reset token"),
                 "qos_depth": (1000, "history depth of the 200 Hz topics"),
                 "latched_depth": (10, "history depth of latched topics"),
+                "friction_depth": (1000, "/friction reader depth (>= the sender's history)"),
+                "log_throttle_s": (10.0, "repeated warnings: at most one line per this (wall s)"),
                 "stats_file": ("", "write counters as JSON here at exit"),
                 "executor": ("events", "events | single"),
+            },
+            live={
+                "lockstep_timeout_s": positive,
+                "max_torque_age_s": non_negative,
+                "safe_torque": one_of("hold", "zero"),
+                "absurd_torque_nm": positive,
+                "auto_reset_on_fall": lambda _value: None,
             },
         )
         if p.mode not in ("lockstep", "realtime"):
             raise StartupError(f"mode must be lockstep or realtime, got {p.mode!r}")
-        if p.safe_torque not in ("hold", "zero"):
-            raise StartupError(f"safe_torque must be hold or zero, got {p.safe_torque!r}")
         if not p.real_time_factor > 0 or p.clock_every_n_steps < 1:
             raise StartupError("real_time_factor must be > 0 and clock_every_n_steps >= 1")
         self.p = p
@@ -117,16 +142,21 @@ class AnymalSimNode(Node):
         self._latest_tau_ns = -1
         self.counters = {"steps": 0, "safe_steps": 0, "timeouts": 0, "falls": 0, "resets": 0}
         self.counters.update({"late_torques": 0, "friction_changes": 0, "diverged": 0})
-        self.counters["late_friction"] = 0
+        self.counters.update({"late_friction": 0, "friction_received": 0})
+        self.session = secrets.token_hex(8)  # resets are accepted only with this (safety.py)
         log = self.get_logger()
+        self.log = LogThrottle(log, p.log_throttle_s)
         safe = "hold default pose (PD)" if p.safe_torque == "hold" else "zero torque"
         self.trouble = TroubleTracker(
-            "torques", log.warning, log.info, safe, clear_after=1 if self.lockstep else 50
+            "torques", *self.log.bind("torques"), safe,
+            clear_after=1 if self.lockstep else 50,
+        )  # fmt: skip
+        self.friction_trouble = TroubleTracker(
+            "friction", *self.log.bind("friction"), "keep current"
         )
-        self.friction_trouble = TroubleTracker("friction", log.warning, log.info, "keep current")
 
         hot, latched = reliable_qos(p.qos_depth), latched_qos(p.latched_depth)
-        self.pub_clock = CountedPublisher(self, Clock, "/clock", hot)
+        self.pub_clock = CountedPublisher(self, Clock, p.clock_topic, hot)
         self.pub_joints = CountedPublisher(self, JointState, p.joint_states_topic, hot)
         self.pub_imu = CountedPublisher(self, Imu, p.imu_topic, hot)
         self.pub_odom = CountedPublisher(self, Odometry, p.odom_topic, hot)
@@ -135,6 +165,8 @@ class AnymalSimNode(Node):
             self, Float64MultiArray, p.applied_friction_topic, latched
         )
         self.pub_reset = CountedPublisher(self, Header, p.reset_event_topic, latched)
+        self.pub_session = CountedPublisher(self, String, p.session_topic, latched_qos(1))
+        self.pub_session.publish(String(data=self.session))
         self._counted = (
             self.pub_clock,
             self.pub_joints,
@@ -143,6 +175,7 @@ class AnymalSimNode(Node):
             self.pub_contacts,
             self.pub_friction,
             self.pub_reset,
+            self.pub_session,
         )
         self.messages = StateMessages()
         self.msg_friction = Float64MultiArray()
@@ -152,7 +185,7 @@ class AnymalSimNode(Node):
             JointState, p.torques_topic, self._on_torques, reliable_qos(100), raw=True
         )
         self.create_subscription(
-            Float64MultiArray, p.friction_topic, self._on_friction, latched_qos(p.latched_depth)
+            Float64MultiArray, p.friction_topic, self._on_friction, latched_qos(p.friction_depth)
         )
         self.create_service(Trigger, "~/reset", self._on_reset_service)
         self.create_service(Trigger, "~/start", self._on_start_service)
@@ -171,6 +204,7 @@ class AnymalSimNode(Node):
         self._wait_ms = np.zeros((1 << 15, 2))  # column 0: plain steps, 1: policy ticks
         self._work_ms = np.zeros(1 << 15)
         self._published_at = 0.0
+        self.diagnostics = Diagnostics(self, self._diagnostics)
         log.info(f"ready: {p.mode}, duration {p.duration_s:g} s, safe torque {p.safe_torque}")
 
     # ------------------------------------------------------------------ messages
@@ -284,16 +318,19 @@ class AnymalSimNode(Node):
             self.friction_trouble.report(str(exc), exc.kind)
             return
         self.friction_trouble.clear()
+        self.counters["friction_received"] += 1
         effective_ns = L.snap_up_to_policy_grid_ns(L.seconds_to_ns(eff_s))
         if self.started and 0 < effective_ns < L.step_stamp_ns(self.step):
             # Not an input error (the value is applied now), but the run no longer follows
             # the schedule to the step: a lockstep run is not reproducible from here.
             self.counters["late_friction"] += 1
-            self.get_logger().warning(
+            self.log.warning(
+                "late_friction",
                 f"friction for t={eff_s:.3f} s arrived at t={self.step * C.PHYSICS_DT_S:.3f} s; "
-                "applying it at the next policy boundary (raise the sender's lead_s)"
+                "applying it at the next policy boundary (raise the sender's lead_s)",
             )
-        self._friction_queue.push(effective_ns, (static, dynamic, mu))
+        if not self._friction_queue.push(effective_ns, (static, dynamic, mu)):
+            self.friction_trouble.report("more pending friction changes than fit", "overflow")
         if not self.started:  # before step 0: everything due at t = 0 applies now
             self._apply_friction()
 
@@ -374,7 +411,7 @@ class AnymalSimNode(Node):
         if not self._friction_queue.due(now):
             return
         value = self._friction_queue.value_at(now)
-        if value is None or value == self.friction:
+        if value is None or value == self.friction:  # counted as applied all the same
             return
         self.friction = value
         self.world.set_ground_friction([0], value[2])
@@ -395,7 +432,7 @@ class AnymalSimNode(Node):
         self._reset_reason = None
         self._reset_world()
         self.counters["resets"] += 1
-        event = Header(frame_id=reason)
+        event = Header(frame_id=reset_frame_id(reason, self.session))
         set_stamp(event.stamp, L.step_stamp_ns(self.step))
         self.pub_reset.publish(event)
         self.get_logger().info(f"reset ({reason}) at t={self.step * C.PHYSICS_DT_S:.2f} s")
@@ -449,7 +486,34 @@ class AnymalSimNode(Node):
             "torque_input": self.trouble.stats(),
             "step_wall_ms": self._timing_stats(),
             "friction_input": self.friction_trouble.stats(),
+            **self._friction_counts(),
+            "log_lines_held_back": self.log.held_back,
         }
+
+    def _friction_counts(self) -> dict[str, int]:
+        """Scheduled friction changes that came into force, were superseded or refused."""
+        q = self._friction_queue
+        return {
+            "friction_changes_received": self.counters["friction_received"],
+            "friction_changes_applied": q.applied,
+            "friction_changes_superseded": q.superseded,
+            "friction_changes_refused": q.refused,
+            "friction_changes_pending": q.pending,
+        }
+
+    def _diagnostics(self) -> tuple[int, str, dict[str, object]]:
+        """/diagnostics: counters, input trouble, safe state, step timing (see ros_common)."""
+        n = self.counters["steps"]
+        safe = self.trouble.active or self.friction_trouble.active
+        level = DIAG_WARN if safe else DIAG_OK
+        state = "stepping" if self.started and not self.done else ("done" if self.done else "")
+        message = ("safe torque: " if self.trouble.active else "") + (state or "waiting")
+        values: dict[str, object] = {"sim_s": self.step * C.PHYSICS_DT_S, **self.counters}
+        values.update(self._friction_counts())
+        values["step_work_ms_p99"] = percentile_ms(self._work_ms, n, 99)
+        values.update(trouble_values("torque_input", self.trouble))
+        values.update(trouble_values("friction_input", self.friction_trouble))
+        return level, message, values
 
     def _timing_stats(self) -> dict[str, float]:
         """p50/p99 of the lockstep wait (state published -> torques back) and of our work."""

@@ -22,10 +22,11 @@ from typing import Any
 
 import numpy as np
 import rclpy
-from rcl_interfaces.msg import ParameterDescriptor
+from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 from rclpy.task import Future
@@ -38,17 +39,72 @@ class StartupError(RuntimeError):
     """A node cannot start; the message says why and main() exits with EXIT_STARTUP_ERROR."""
 
 
-def declare_params(node: Node, spec: dict[str, tuple[Any, str]]) -> SimpleNamespace:
+# A live-parameter check: value -> None if acceptable, else the reason it is refused.
+Validator = Callable[[Any], "str | None"]
+
+
+def declare_params(
+    node: Node, spec: dict[str, tuple[Any, str]], live: dict[str, Validator] | None = None
+) -> SimpleNamespace:
     """Declare `name: (default, description)` parameters and return their values.
 
     Every parameter has a typed default, so a YAML value of the wrong type is refused by rcl
-    at start-up instead of misbehaving later.
+    at start-up instead of misbehaving later. Parameters named in `live` may be changed while
+    the node runs: each new value is checked by its validator (a refusal carries the reason
+    back to the caller of SetParameters) and, once accepted, written into the returned
+    namespace, which the node reads on every use. All others are read-only: they shaped the
+    node at start-up (topics, QoS, files), and changing them later would silently do nothing.
     """
+    live = live or {}
+    unknown = set(live) - set(spec)
+    if unknown:
+        raise StartupError(f"live parameters {sorted(unknown)} are not declared")
     values = {}
     for name, (default, description) in spec.items():
-        param = node.declare_parameter(name, default, ParameterDescriptor(description=description))
-        values[name] = param.value
-    return SimpleNamespace(**values)
+        descriptor = ParameterDescriptor(
+            description=description + ("" if name in live else " (start-up only)"),
+            read_only=name not in live,
+        )
+        values[name] = node.declare_parameter(name, default, descriptor).value
+    for name, check in live.items():
+        reason = check(values[name])
+        if reason is not None:
+            raise StartupError(f"parameter {name} = {values[name]!r}: {reason}")
+    namespace = SimpleNamespace(**values)
+
+    def on_set(params: list[Parameter]) -> SetParametersResult:
+        for param in params:
+            if param.name in live:
+                reason = live[param.name](param.value)
+                if reason is not None:
+                    return SetParametersResult(
+                        successful=False, reason=f"{param.name} = {param.value!r}: {reason}"
+                    )
+        for param in params:
+            if param.name in live:
+                setattr(namespace, param.name, param.value)
+        hook = getattr(node, "on_live_parameters", None)
+        if hook is not None:
+            hook([p.name for p in params if p.name in live])
+        return SetParametersResult(successful=True)
+
+    node.add_on_set_parameters_callback(on_set)
+    return namespace
+
+
+def positive(value: Any) -> str | None:
+    """Validator: a number > 0."""
+    return None if value > 0 else "must be > 0"
+
+
+def non_negative(value: Any) -> str | None:
+    """Validator: a number >= 0."""
+    return None if value >= 0 else "must be >= 0"
+
+
+def one_of(*choices: str) -> Validator:
+    """Validator: one of `choices`."""
+    return lambda value: None if value in choices else f"must be one of {list(choices)}"
 
 
 def reliable_qos(depth: int) -> QoSProfile:
@@ -217,6 +273,135 @@ class MatchGate:
                 f"not subscribing to the state yet: waiting {now - self._started:.0f} s for "
                 + ", ".join(missing)
             )
+
+
+class LogThrottle:
+    """At most one log line per key every `period_s`, with the count of the lines it held back.
+
+    Bad input can arrive at 200 Hz; a node that logs every occurrence fills its log (3 MB in
+    210 s was seen) and hides the first, useful line. The first line of a key is logged at
+    once; repeats within the period are counted and the next line that gets out says
+    "(N more since last report)". ROS-free: `logger` is anything with `warning(str)` and
+    `info(str)` (an rclpy logger, a logging.Logger). The two levels are called from two
+    separate lines because rclpy refuses one call site that logs at two severities.
+    """
+
+    def __init__(
+        self, logger: Any, period_s: float = 10.0, now: Callable[[], float] = time.monotonic
+    ) -> None:
+        self._logger, self.period_s, self._now = logger, period_s, now
+        self._last: dict[str, float] = {}
+        self._held: dict[str, int] = {}
+
+    def _text(self, key: str, text: str) -> str | None:
+        """`text` with the held-back count if `key` may log now, else None (and count it)."""
+        now = self._now()
+        last = self._last.get(key)
+        if last is not None and now - last < self.period_s:
+            self._held[key] = self._held.get(key, 0) + 1
+            return None
+        held = self._held.pop(key, 0)
+        self._last[key] = now
+        return text + (f" ({held} more since last report)" if held else "")
+
+    def warning(self, key: str, text: str) -> bool:
+        """Log a warning unless `key` was logged less than `period_s` ago; True if logged."""
+        line = self._text("warning:" + key, text)
+        if line is not None:
+            self._logger.warning(line)
+        return line is not None
+
+    def info(self, key: str, text: str) -> bool:
+        """Log an info line unless `key` was logged less than `period_s` ago; True if logged."""
+        line = self._text("info:" + key, text)
+        if line is not None:
+            self._logger.info(line)
+        return line is not None
+
+    def bind(self, key: str) -> tuple[Callable[[str], None], Callable[[str], None]]:
+        """(warn, info) `str -> None` loggers for one key, e.g. for a TroubleTracker."""
+        return (lambda text: self.warning(key, text) and None), (
+            lambda text: self.info(key, text) and None
+        )
+
+    @property
+    def held_back(self) -> int:
+        """Lines not logged yet (reported with the next line of their key)."""
+        return sum(self._held.values())
+
+
+# Level of a node's /diagnostics status (diagnostic_msgs/DiagnosticStatus).
+DIAG_OK, DIAG_WARN, DIAG_ERROR = 0, 1, 2
+
+
+class Diagnostics:
+    """Publishes one node's health on /diagnostics (diagnostic_msgs/DiagnosticArray).
+
+    Every `period_s` of WALL time (steady clock: health must be reported when sim time stops,
+    which is exactly when it matters) `collect()` returns (level, message, key/values); the
+    status is named after the node's fully qualified name, so two namespaced robots stay
+    apart in rqt_robot_monitor and Foxglove. The header stamp is the node's ROS clock (sim
+    time for use_sim_time nodes). The topic is the ROS convention `/diagnostics`, absolute,
+    so a diagnostic aggregator sees every robot; it is not recorded into the bag.
+    """
+
+    def __init__(
+        self,
+        node: Node,
+        collect: Callable[[], tuple[int, str, dict[str, object]]],
+        period_s: float = 1.0,
+        topic: str = "/diagnostics",
+    ) -> None:
+        from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+
+        self._node, self._collect = node, collect
+        self._types = (DiagnosticArray, DiagnosticStatus, KeyValue)
+        self.publisher = node.create_publisher(DiagnosticArray, topic, reliable_qos(10))
+        self.count = 0
+        self._timer = node.create_timer(period_s, self.publish, clock=steady_clock())
+
+    def publish(self) -> None:
+        array_t, status_t, kv_t = self._types
+        level, message, values = self._collect()
+        status = status_t(
+            level=bytes([level]),
+            name=self._node.get_fully_qualified_name(),
+            message=message,
+            hardware_id="anymal_c_sim",
+            values=[kv_t(key=k, value=_diag_value(v)) for k, v in values.items()],
+        )
+        array = array_t(status=[status])
+        array.header.stamp = self._node.get_clock().now().to_msg()
+        self.publisher.publish(array)
+        self.count += 1
+
+
+def _diag_value(value: object) -> str:
+    if isinstance(value, float):
+        return f"{value:.6g}"
+    return str(value)
+
+
+def trouble_values(prefix: str, tracker: Any) -> dict[str, object]:
+    """A TroubleTracker as diagnostic key/values: active, bad messages, episodes, reasons."""
+    return {
+        f"{prefix}.safe_state": tracker.active,
+        f"{prefix}.bad_messages": tracker.bad_messages,
+        f"{prefix}.episodes": tracker.episodes,
+        f"{prefix}.reasons": ",".join(f"{k}:{n}" for k, n in tracker.reasons.most_common(4)),
+    }
+
+
+def percentile_ms(ring: np.ndarray, count: int, q: float, window: int = 256) -> float | None:
+    """The q-th percentile of the last `window` of `count` values written into a ring buffer.
+
+    Recent values only: /diagnostics shows the health now, and a percentile over the whole
+    ring would cost the node ~1 ms per report.
+    """
+    n = min(count, ring.shape[0], window)
+    if not n:
+        return None
+    return float(np.percentile(ring[np.arange(count - n, count) % ring.shape[0]], q))
 
 
 def write_stats(path: str, stats: dict[str, Any]) -> None:

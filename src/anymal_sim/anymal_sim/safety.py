@@ -209,3 +209,56 @@ class TroubleTracker:
             "active": self.active,
             "reasons": dict(self.reasons.most_common(8)),
         }
+
+
+# The sim's reset events carry "<reason>;session=<token>" in the header's frame_id; the token
+# is drawn per run and announced on the sim's latched ~/session topic.
+_SESSION_TAG = ";session="
+
+
+def reset_frame_id(reason: str, session: str) -> str:
+    """frame_id of a reset event: the reason, then this run's session token."""
+    return f"{reason}{_SESSION_TAG}{session}"
+
+
+def reset_reason(frame_id: str) -> str:
+    """The reason part of a reset event's frame_id (the analysis reads only this)."""
+    return frame_id.split(_SESSION_TAG, 1)[0]
+
+
+class ResetGate:
+    """Accepts a reset event only if it is the simulator's: its session token, a new stamp.
+
+    A reset zeroes the controller's last action and the actuator's history, so anyone who can
+    publish a std_msgs/Header could disturb the robot (9 175 forged events were accepted in
+    one run). The sim draws a random token per run, announces it on a latched topic and puts
+    it into every reset event; events without the token in force, or stamped at or before the
+    last accepted one (replays), are refused. This keeps out stray and naive publishers; a
+    party that reads the graph can still read the token (use SROS2 for real authentication).
+    """
+
+    def __init__(self) -> None:
+        self.session: str | None = None
+        self._last_ns = -1
+        self.accepted = 0
+        self.refused = 0
+
+    def set_session(self, token: str) -> None:
+        if token != self.session:
+            self.session, self._last_ns = token, -1
+
+    def check(self, frame_id: str, stamp_ns: int) -> str | None:
+        """None if the event is the sim's (and remember it), else why it is refused."""
+        reason = None
+        if self.session is None:
+            reason = "no simulator session announced yet"
+        elif frame_id != reset_frame_id(reset_reason(frame_id), self.session):
+            reason = "wrong or missing session token"
+        elif stamp_ns <= self._last_ns:
+            reason = "stamp not after the last accepted reset (replay)"
+        if reason is not None:
+            self.refused += 1
+            return reason
+        self._last_ns = stamp_ns
+        self.accepted += 1
+        return None

@@ -1,5 +1,5 @@
 # anymal_sim node parameters (--ros-args --params-file this.yaml). Declared defaults in node.py.
-anymal_sim:
+/**/anymal_sim:  # any namespace (-r __ns:=/robot1)
   ros__parameters:
     use_sim_time: false          # this node IS the clock: it publishes /clock
     mode: lockstep               # lockstep | realtime
@@ -23,14 +23,18 @@ anymal_sim:
     clock_every_n_steps: 4       # /clock at 50 Hz: each /clock costs every use_sim_time node ~0.1 ms
     reset_randomization: false
     seed: 0
-    joint_states_topic: /joint_states
-    imu_topic: /imu
-    odom_topic: /odom
-    contacts_topic: /contacts
-    torques_topic: /joint_torques
-    friction_topic: /friction
+    clock_topic: /clock          # global by ROS convention; a per-robot clock: clock
+    joint_states_topic: joint_states   # relative: -r __ns:=/robot1 moves the robot
+    imu_topic: imu
+    odom_topic: odom
+    contacts_topic: contacts
+    torques_topic: joint_torques
+    friction_topic: friction
     applied_friction_topic: ~/applied_friction
     reset_event_topic: ~/reset_event
+    session_topic: ~/session     # latched random token; only events carrying it reset
     qos_depth: 1000
     latched_depth: 10
+    friction_depth: 1000         # >= the terrain manager's history_depth
+    log_throttle_s: 10.0
     executor: events

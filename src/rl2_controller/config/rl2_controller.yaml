@@ -1,20 +1,21 @@
 # rl2_controller node parameters (--ros-args --params-file this.yaml). Declared defaults in node.py.
-rl2_controller:
+/**/rl2_controller:  # any namespace (-r __ns:=/robot1)
   ros__parameters:
     use_sim_time: true
     policy_path: ""              # empty: <repo>/policies/ppo_rnn_concat_rr
-    joint_states_topic: /joint_states
-    odom_topic: /odom
-    cmd_vel_topic: /cmd_vel
+    joint_states_topic: joint_states     # relative: -r __ns:=/robot1 moves the robot
+    odom_topic: odom
+    cmd_vel_topic: cmd_vel            # volatile (teleop) and transient-local writers
     cmd_vel_stamped: true        # TwistStamped valid from its stamp; false: Twist, latest wins
     cmd_vel_timeout_s: 0.0       # 0 = a command holds until replaced
     cmd_limits: [1.0, 1.0, 1.0]  # the training command range
     absurd_cmd: 10.0
-    joint_targets_topic: /joint_targets
+    joint_targets_topic: joint_targets
     min_target_subscribers: 1    # state subscribed once this many target readers match
     publish_hidden: false
     hidden_topic: ~/hidden_state
-    reset_event_topic: /anymal_sim/reset_event
+    reset_event_topic: anymal_sim/reset_event
+    session_topic: anymal_sim/session   # resets are accepted only with this run's token
     input_timeout_s: 0.5
     max_input_age_s: 0.01
     max_joint_pos_rad: 10.0
@@ -24,4 +25,5 @@ rl2_controller:
     torch_threads: 1
     policy_backend: auto  # numpy once it reproduces the TorchScript; or torchscript
     qos_depth: 1000
+    log_throttle_s: 10.0         # repeated warnings: one line per key per this (wall s)
     executor: events

@@ -21,6 +21,8 @@ from __future__ import annotations
 
 import struct
 import time
+from collections import deque
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -28,29 +30,54 @@ import torch
 from geometry_msgs.msg import Twist, TwistStamped
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
+from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float32MultiArray, Header, MultiArrayDimension
+from std_msgs.msg import Float32MultiArray, Header, MultiArrayDimension, String
 
 from anymal_sim import constants as C
 from anymal_sim import lockstep as L
 from anymal_sim.cdr import JointStateView, name_key, odometry_fields
 from anymal_sim.ros_common import (
+    DIAG_OK,
+    DIAG_WARN,
     CountedPublisher,
+    Diagnostics,
+    LogThrottle,
     MatchGate,
     RawTemplate,
     StartupError,
     declare_params,
     latched_qos,
+    non_negative,
+    percentile_ms,
+    positive,
     published_counts,
     reliable_qos,
     spin_node,
     stamp_ns,
     steady_clock,
+    trouble_values,
 )
-from anymal_sim.safety import InputError, JointNameMap, StampGuard, TroubleTracker, check_vector
+from anymal_sim.safety import (
+    InputError,
+    JointNameMap,
+    ResetGate,
+    StampGuard,
+    TroubleTracker,
+    check_vector,
+    reset_reason,
+)
 from rl2_controller.observation import PROPRIO_OBS_DIM, build_observation
 
 DEFAULT_POLICY = "ppo_rnn_concat_rr"
+# /cmd_vel is read through a volatile and a transient-local subscription (see _on_cmd_raw); a
+# sample seen on one is recognised on the other among this many recent ones.
+CMD_DEDUP_WINDOW = 64
+
+
+def cmd_limits_ok(value: list[float]) -> str | None:
+    """Validator of cmd_limits: three limits >= 0 (|vx|, |vy|, |wz|)."""
+    return None if len(value) == 3 and min(value) >= 0 else "must be 3 values >= 0"
 
 
 _STAMP = struct.Struct("<iI")
@@ -130,18 +157,19 @@ class Rl2ControllerNode(Node):
             self,
             {
                 "policy_path": ("", "policy dir or policy.pt (empty: the shipped RR policy)"),
-                "joint_states_topic": ("/joint_states", "sensor_msgs/JointState in"),
-                "odom_topic": ("/odom", "nav_msgs/Odometry in (base twist in base frame)"),
-                "cmd_vel_topic": ("/cmd_vel", "velocity command in"),
+                "joint_states_topic": ("joint_states", "sensor_msgs/JointState in"),
+                "odom_topic": ("odom", "nav_msgs/Odometry in (base twist in base frame)"),
+                "cmd_vel_topic": ("cmd_vel", "velocity command in (volatile or latched)"),
                 "cmd_vel_stamped": (True, "TwistStamped, valid from its stamp (else Twist)"),
                 "cmd_vel_timeout_s": (0.0, "zero the command if older (sim s); 0 = never"),
                 "cmd_limits": ([1.0, 1.0, 1.0], "clip |vx|, |vy|, |wz| to the training range"),
                 "absurd_cmd": (10.0, "commands beyond this are invalid (-> zero command)"),
-                "joint_targets_topic": ("/joint_targets", "sensor_msgs/JointState out"),
+                "joint_targets_topic": ("joint_targets", "sensor_msgs/JointState out"),
                 "min_target_subscribers": (1, "state subscribed once this many target readers"),
                 "publish_hidden": (False, "publish the GRU state (analysis)"),
                 "hidden_topic": ("~/hidden_state", "std_msgs/Float32MultiArray out"),
-                "reset_event_topic": ("/anymal_sim/reset_event", "std_msgs/Header in"),
+                "reset_event_topic": ("anymal_sim/reset_event", "std_msgs/Header in"),
+                "session_topic": ("anymal_sim/session", "std_msgs/String in: sim's reset token"),
                 "input_timeout_s": (0.5, "wall time to wait for the tick's odometry"),
                 "max_input_age_s": (0.01, "after the timeout, older odometry is stale (sim s)"),
                 "max_joint_pos_rad": (10.0, "|q| beyond this: invalid"),
@@ -151,15 +179,25 @@ class Rl2ControllerNode(Node):
                 "torch_threads": (1, "torch intra-op threads (1: lowest latency here)"),
                 "policy_backend": ("auto", "auto | numpy | torchscript (see policy.py)"),
                 "qos_depth": (1000, "history depth of the 200 Hz topics"),
+                "log_throttle_s": (10.0, "repeated warnings: at most one line per this (wall s)"),
                 "stats_file": ("", "write counters as JSON here at exit"),
                 "executor": ("events", "events | single"),
+            },
+            live={
+                "cmd_vel_timeout_s": non_negative,
+                "cmd_limits": cmd_limits_ok,
+                "absurd_cmd": positive,
+                "input_timeout_s": positive,
+                "max_input_age_s": non_negative,
+                "max_joint_pos_rad": positive,
+                "max_joint_vel_rad_s": positive,
+                "max_base_vel": positive,
+                "action_clip": positive,
             },
         )
         self.p = p
         self.stats_file = p.stats_file
         self.executor_kind = p.executor
-        if len(p.cmd_limits) != 3 or min(p.cmd_limits) < 0:
-            raise StartupError(f"cmd_limits must be 3 values >= 0, got {p.cmd_limits}")
         torch.set_num_threads(max(1, p.torch_threads))
         self.policy = load_policy(p.policy_path, p.policy_backend)
         self.carry_hidden = bool(self.policy.metadata.get("rl2_carry_hidden", True))
@@ -179,10 +217,14 @@ class Rl2ControllerNode(Node):
         self._tick_t0 = (0.0, 0.0)
         self._state_parse = (0.0, 0.0)
         self.counters = {"ticks": 0, "safe_ticks": 0, "timeouts": 0, "resets": 0}
-        self.counters["late_cmd_vel"] = 0
+        self.counters.update({"late_cmd_vel": 0, "cmd_vel_received": 0, "rejected_resets": 0})
+        self.reset_gate = ResetGate()
         log = self.get_logger()
-        self.trouble = TroubleTracker("controller inputs", log.warning, log.info, "default pose")
-        self.cmd_trouble = TroubleTracker("cmd_vel", log.warning, log.info, "zero command")
+        self.log = LogThrottle(log, p.log_throttle_s)
+        self.trouble = TroubleTracker(
+            "controller inputs", *self.log.bind("inputs"), "default pose"
+        )
+        self.cmd_trouble = TroubleTracker("cmd_vel", *self.log.bind("cmd_vel"), "zero command")
 
         hot = reliable_qos(p.qos_depth)
         self.pub_targets = CountedPublisher(self, JointState, p.joint_targets_topic, hot)
@@ -197,9 +239,16 @@ class Rl2ControllerNode(Node):
             {"position": "position"},
         )
         self.msg_hidden = Float32MultiArray()
-        cmd_type = TwistStamped if p.cmd_vel_stamped else Twist
-        self.create_subscription(cmd_type, p.cmd_vel_topic, self._on_cmd, latched_qos(64))
+        self._cmd_type = TwistStamped if p.cmd_vel_stamped else Twist
+        self._cmd_seen: tuple[deque[bytes], deque[bytes]] = (
+            deque(maxlen=CMD_DEDUP_WINDOW), deque(maxlen=CMD_DEDUP_WINDOW)
+        )  # fmt: skip
+        for i, qos in enumerate((reliable_qos(64), latched_qos(64))):
+            self.create_subscription(
+                self._cmd_type, p.cmd_vel_topic, partial(self._on_cmd_raw, i), qos, raw=True
+            )
         self.create_subscription(Header, p.reset_event_topic, self._on_reset, latched_qos(10))
+        self.create_subscription(String, p.session_topic, self._on_session, latched_qos(1))
         self._watchdog = self.create_timer(
             p.input_timeout_s, self._on_watchdog, clock=steady_clock(), autostart=False
         )
@@ -210,6 +259,7 @@ class Rl2ControllerNode(Node):
         links = [(f"{targets.topic} readers", targets.publisher.get_subscription_count,
                   p.min_target_subscribers)]  # fmt: skip
         self.input_gate = MatchGate(self, links, self._subscribe_state)
+        self.diagnostics = Diagnostics(self, self._diagnostics)
         meta = self.policy.metadata
         log.info(
             f"ready: {meta.get('algo')} trained on {meta.get('train_friction')} with "
@@ -291,6 +341,24 @@ class Rl2ControllerNode(Node):
             quat = quat / norm
         return v, w, quat
 
+    def _on_cmd_raw(self, which: int, data: bytes) -> None:
+        """One /cmd_vel sample from the volatile (0) or the transient-local (1) subscription.
+
+        Teleop tools publish volatile with the default QoS, which a transient-local reader
+        cannot match; the scenario player publishes transient-local ahead of time, and only a
+        transient-local reader gets what it sent before the reader joined. Both subscriptions
+        match a transient-local writer, so its samples arrive twice: a sample equal to one
+        just seen on the other subscription is that copy and is dropped (an identical sample
+        would have the same effect anyway; dropping it keeps the counters exact).
+        """
+        other = self._cmd_seen[1 - which]
+        if data in other:
+            other.remove(data)
+            return
+        self._cmd_seen[which].append(data)
+        self.counters["cmd_vel_received"] += 1
+        self._on_cmd(deserialize_message(data, self._cmd_type))
+
     def _on_cmd(self, msg: Twist | TwistStamped) -> None:
         twist = msg.twist if isinstance(msg, TwistStamped) else msg
         cmd = np.array([twist.linear.x, twist.linear.y, twist.angular.z])
@@ -310,22 +378,40 @@ class Rl2ControllerNode(Node):
                 # The tick at valid_from already ran with the old command: the run no longer
                 # follows the scenario to the tick (a lockstep run is not reproducible).
                 self.counters["late_cmd_vel"] += 1
-                self.get_logger().warning(
+                self.log.warning(
+                    "late_cmd_vel",
                     f"cmd_vel valid from t={valid_from_ns * 1e-9:.3f} s arrived after the tick "
-                    f"at t={last_tick_ns * 1e-9:.3f} s; using it from the next tick"
+                    f"at t={last_tick_ns * 1e-9:.3f} s; using it from the next tick",
                 )
             self._cmd.push(valid_from_ns, cmd)
         else:
             self._cmd.push(0, cmd)
             self._cmd_rx_ns = self._latest_state_ns
 
+    def _on_session(self, msg: String) -> None:
+        self.reset_gate.set_session(msg.data)
+
     def _on_reset(self, msg: Header) -> None:
-        """A new episode: zero the last action; keep the GRU state (RL²) unless told not to."""
+        """A new episode: zero the last action; keep the GRU state (RL²) unless told not to.
+
+        Only the simulator's events count (safety.ResetGate); others are refused and counted.
+        """
+        refused = self.reset_gate.check(msg.frame_id, stamp_ns(msg.stamp))
+        if refused is not None:
+            self.counters["rejected_resets"] += 1
+            self.log.warning("rejected_reset", f"reset event refused: {refused}")
+            return
         self._last_action[:] = 0.0
         if not self.carry_hidden:
             self.policy.reset()
         self.counters["resets"] += 1
-        self.get_logger().info(f"episode reset ({msg.frame_id}); GRU kept: {self.carry_hidden}")
+        reason = reset_reason(msg.frame_id)
+        self.log.info("reset", f"episode reset ({reason}); GRU kept: {self.carry_hidden}")
+
+    def on_live_parameters(self, names: list[str]) -> None:
+        """A live parameter changed (declare_params wrote it into self.p); apply side effects."""
+        if "input_timeout_s" in names:
+            self._watchdog.timer_period_ns = L.seconds_to_ns(self.p.input_timeout_s)
 
     def _on_watchdog(self) -> None:
         """The tick's odometry is late: use the latest one if fresh enough, else the safe pose."""
@@ -446,7 +532,25 @@ class Rl2ControllerNode(Node):
             "tick_cpu_ms_p99": float(np.percentile(cpu, 99)) if n else None,
             "inputs": self.trouble.stats(),
             "cmd_vel": self.cmd_trouble.stats(),
+            "log_lines_held_back": self.log.held_back,
         }
+
+    def _diagnostics(self) -> tuple[int, str, dict[str, object]]:
+        """/diagnostics: counters, input trouble, safe state, tick latency (see ros_common)."""
+        safe = self.trouble.active
+        level = DIAG_WARN if safe or self.cmd_trouble.active else DIAG_OK
+        message = "safe state: default pose" if safe else "running policy"
+        if not self.input_gate.is_open:
+            message = "waiting for " + ", ".join(self.input_gate.missing())
+        n = self.counters["ticks"]
+        cmd = self._cmd.current
+        values: dict[str, object] = dict(self.counters)
+        values["cmd_vel_in_force"] = "" if cmd is None else " ".join(f"{c:.3f}" for c in cmd)
+        values["tick_ms_p50"] = percentile_ms(self._tick_ms[:, 0], n, 50)
+        values["tick_ms_p99"] = percentile_ms(self._tick_ms[:, 0], n, 99)
+        values.update(trouble_values("inputs", self.trouble))
+        values.update(trouble_values("cmd_vel", self.cmd_trouble))
+        return level, message, values
 
 
 def main(args: list[str] | None = None) -> None:

@@ -8,7 +8,9 @@ the simulator applies it at the first policy boundary >= effective_time_s, so a 
 changes friction at the same step however the processes are scheduled, as long as the message
 arrives within lead_s (the sim counts a later one as `late_friction`). The topic is reliable +
 transient-local with depth `history_depth`: a late joiner (the recorder, a restarted sim) gets
-the value in force plus the pending one.
+the value in force plus every pending one. A schedule the stack cannot deliver completely is
+refused at start-up: two changes that fall on the same policy boundary (the sim applies
+friction every 20 ms, as training does), or more changes within lead_s than history_depth.
 """
 
 from __future__ import annotations
@@ -20,7 +22,9 @@ from std_msgs.msg import Float64MultiArray
 from anymal_sim import constants as C
 from anymal_sim import lockstep as L
 from anymal_sim.ros_common import (
+    DIAG_OK,
     CountedPublisher,
+    Diagnostics,
     StartupError,
     declare_params,
     latched_qos,
@@ -46,8 +50,8 @@ class TerrainManagerNode(Node):
                 "ri_interval_s": ([5.0, 10.0], "RI redraw interval range (s)"),
                 "lead_s": (L.SCHEDULE_LEAD_S, "publish each change this long (sim s) early"),
                 "check_period_s": (0.02, "sim-time period of the schedule check"),
-                "friction_topic": ("/friction", "std_msgs/Float64MultiArray out (latched)"),
-                "history_depth": (10, "transient-local depth (current + pending values)"),
+                "friction_topic": ("friction", "std_msgs/Float64MultiArray out (latched)"),
+                "history_depth": (1000, "transient-local depth (current + pending values)"),
                 "stats_file": ("", "write counters as JSON here at exit"),
                 "executor": ("events", "events | single"),
             },
@@ -68,6 +72,7 @@ class TerrainManagerNode(Node):
             raise StartupError(f"friction condition {p.condition!r}: {exc}") from exc
         if p.lead_s < 0 or p.check_period_s <= 0:
             raise StartupError("lead_s must be >= 0 and check_period_s > 0")
+        check_deliverable(self.changes, p.lead_s + p.check_period_s, p.history_depth)
         self.pub = CountedPublisher(
             self, Float64MultiArray, p.friction_topic, latched_qos(p.history_depth)
         )
@@ -76,6 +81,7 @@ class TerrainManagerNode(Node):
         self._next = 0
         self._publish_due(0.0)
         self.create_timer(p.check_period_s, self._on_timer)  # ROS clock: sim time
+        self.diagnostics = Diagnostics(self, self._diagnostics)
         summary = ", ".join(f"{c.time_s:g} s: {c.mujoco_mu:.2f}" for c in self.changes[:6])
         more = f" (+{len(self.changes) - 6} more)" if len(self.changes) > 6 else ""
         self.get_logger().info(f"condition {p.condition}: mu {summary}{more}")
@@ -98,8 +104,46 @@ class TerrainManagerNode(Node):
         return {
             "node": self.get_name(),
             "published": published_counts(self.pub),
+            "friction_changes_scheduled": self._next,
             "changes": [[c.time_s, c.static, c.dynamic, c.mujoco_mu] for c in self.changes],
         }
+
+    def _diagnostics(self) -> tuple[int, str, dict[str, object]]:
+        """/diagnostics: changes sent so far and the next one (see ros_common.Diagnostics)."""
+        nxt = self.changes[self._next] if self._next < len(self.changes) else None
+        values: dict[str, object] = {
+            "sim_s": self.get_clock().now().nanoseconds * 1e-9,
+            "friction_changes_scheduled": self._next,
+            "friction_changes_total": len(self.changes),
+            "next_change_s": "" if nxt is None else nxt.time_s,
+        }
+        return DIAG_OK, f"condition {self.p.condition}", values
+
+
+def check_deliverable(changes: list[FrictionChange], window_s: float, depth: int) -> None:
+    """Refuse (StartupError) a schedule that the sim could not apply change by change.
+
+    The sim applies friction at the first policy boundary at or after a change's time, so two
+    changes on one boundary would leave the first never in force; and every change sent ahead
+    (up to lead_s, plus one timer period) must fit into the latched history, or a late joiner
+    (the sim itself, the recorder) would miss it.
+    """
+    boundaries = [L.snap_up_to_policy_grid_ns(L.seconds_to_ns(c.time_s)) for c in changes]
+    for a, b, c in zip(boundaries, boundaries[1:], changes[1:]):
+        if b == a:
+            raise StartupError(
+                f"friction change at t={c.time_s:g} s falls on the same {C.POLICY_DT_S * 1e3:g} ms"
+                " policy boundary as the one before it; the simulator applies friction once per"
+                " policy step, so changes must be at least one policy step apart"
+            )
+    times = np.array([c.time_s for c in changes])
+    in_window = np.searchsorted(times, times + window_s, side="right") - np.arange(times.size)
+    if times.size and int(in_window.max()) > depth:
+        raise StartupError(
+            f"{int(in_window.max())} friction changes fall within lead_s + check_period_s = "
+            f"{window_s:g} s, more than history_depth = {depth}; raise history_depth (and the "
+            "simulator's friction_depth)"
+        )
 
 
 def main(args: list[str] | None = None) -> None:
