@@ -81,7 +81,7 @@ class SlipTestNode(Node):
         self.scenario = scenario
         self.lead_ns = L.seconds_to_ns(lead_s)
         self.recorder = BagRecorder(self, bag_path, on_clock=self._on_clock)
-        self.cmd_pub = self.create_publisher(TwistStamped, "/cmd_vel", latched_qos(64))
+        self.cmd_pub = self.create_publisher(TwistStamped, "/cmd_vel", latched_qos(1000))
         self.cmd_published = 0
         self._next_cmd = 0
         self.start_client = self.create_client(Trigger, "/anymal_sim/start")

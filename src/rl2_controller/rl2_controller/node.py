@@ -70,9 +70,6 @@ from anymal_sim.safety import (
 from rl2_controller.observation import PROPRIO_OBS_DIM, build_observation
 
 DEFAULT_POLICY = "ppo_rnn_concat_rr"
-# /cmd_vel is read through a volatile and a transient-local subscription (see _on_cmd_raw); a
-# sample seen on one is recognised on the other among this many recent ones.
-CMD_DEDUP_WINDOW = 64
 
 
 def cmd_limits_ok(value: list[float]) -> str | None:
@@ -161,6 +158,7 @@ class Rl2ControllerNode(Node):
                 "odom_topic": ("odom", "nav_msgs/Odometry in (base twist in base frame)"),
                 "cmd_vel_topic": ("cmd_vel", "velocity command in (volatile or latched)"),
                 "cmd_vel_stamped": (True, "TwistStamped, valid from its stamp (else Twist)"),
+                "cmd_vel_depth": (1000, "reader depth: a schedule sent ahead must fit"),
                 "cmd_vel_timeout_s": (0.0, "zero the command if older (sim s); 0 = never"),
                 "cmd_limits": ([1.0, 1.0, 1.0], "clip |vx|, |vy|, |wz| to the training range"),
                 "absurd_cmd": (10.0, "commands beyond this are invalid (-> zero command)"),
@@ -241,9 +239,10 @@ class Rl2ControllerNode(Node):
         self.msg_hidden = Float32MultiArray()
         self._cmd_type = TwistStamped if p.cmd_vel_stamped else Twist
         self._cmd_seen: tuple[deque[bytes], deque[bytes]] = (
-            deque(maxlen=CMD_DEDUP_WINDOW), deque(maxlen=CMD_DEDUP_WINDOW)
+            deque(maxlen=p.cmd_vel_depth), deque(maxlen=p.cmd_vel_depth)
         )  # fmt: skip
-        for i, qos in enumerate((reliable_qos(64), latched_qos(64))):
+        depth = p.cmd_vel_depth
+        for i, qos in enumerate((reliable_qos(depth), latched_qos(depth))):
             self.create_subscription(
                 self._cmd_type, p.cmd_vel_topic, partial(self._on_cmd_raw, i), qos, raw=True
             )
@@ -348,7 +347,8 @@ class Rl2ControllerNode(Node):
         cannot match; the scenario player publishes transient-local ahead of time, and only a
         transient-local reader gets what it sent before the reader joined. Both subscriptions
         match a transient-local writer, so its samples arrive twice: a sample equal to one
-        just seen on the other subscription is that copy and is dropped (an identical sample
+        seen on the other subscription (among the last cmd_vel_depth) is that copy and is
+        dropped (an identical sample
         would have the same effect anyway; dropping it keeps the counters exact).
         """
         other = self._cmd_seen[1 - which]
