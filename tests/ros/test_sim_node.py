@@ -9,12 +9,13 @@ import pytest
 from nav_msgs.msg import Odometry
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
-from std_msgs.msg import Float64MultiArray, Header
+from std_msgs.msg import Float64MultiArray, Header, String
 from std_srvs.srv import Trigger
 
 from anymal_sim import constants as C
 from anymal_sim import lockstep as L
 from anymal_sim.ros_common import latched_qos, reliable_qos, set_stamp, stamp_ns
+from anymal_sim.safety import reset_frame_id, reset_reason
 
 pytestmark = pytest.mark.ros
 
@@ -58,6 +59,10 @@ class Responder:
         )
         n.create_subscription(
             Header, "/anymal_sim/reset_event", self.resets.append, latched_qos(10)
+        )
+        self.session: list[str] = []
+        n.create_subscription(
+            String, "/anymal_sim/session", lambda m: self.session.append(m.data), latched_qos(1)
         )
         self.reset_client = n.create_client(Trigger, "/anymal_sim/reset")
 
@@ -219,7 +224,10 @@ def test_reset_service_resets_the_robot_and_announces_it(sim, graph):
     graph.spin_until(future.done, 30.0)
     assert future.result().success
     r.steps(12)
-    assert r.resets and r.resets[-1].frame_id == "service"
+    assert r.resets and reset_reason(r.resets[-1].frame_id) == "service"
+    # The event carries this run's token, announced once on the latched session topic.
+    assert len(r.session) == 1 and len(r.session[0]) == 16
+    assert r.resets[-1].frame_id == reset_frame_id("service", r.session[0])
     t_reset = stamp_ns(r.resets[-1].stamp)
     assert t_reset % L.POLICY_DT_NS == 0
     after = [o for o in r.odom if stamp_ns(o.header.stamp) == t_reset]
