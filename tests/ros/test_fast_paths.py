@@ -37,6 +37,28 @@ def test_joint_state_view_matches_rclpy(seed):
     assert (view.names is KNOWN[1]) == (seed == 0)  # the fast path skips decoding
 
 
+@pytest.mark.parametrize("frame_id", ["", "b", "base", "a_longer_frame_id"])
+def test_the_cached_layout_of_the_usual_joint_state_matches_rclpy(frame_id):
+    rng = np.random.default_rng(len(frame_id))
+    arrays = [rng.standard_normal(12) for _ in range(3)]
+    msg = JointState(name=list(C.JOINT_NAMES), position=arrays[0], velocity=arrays[1])
+    msg.effort = arrays[2]
+    msg.header.frame_id = frame_id
+    msg.header.stamp.sec, msg.header.stamp.nanosec = 7, 25_000_000
+    data = bytes(serialize_message(msg))
+    for _ in range(2):  # the second read uses the cached layout
+        view = JointStateView(data, KNOWN)
+        assert view.stamp_ns == 7_025_000_000 and view.names is KNOWN[1]
+        for got, want in zip((view.position, view.velocity, view.effort), arrays):
+            np.testing.assert_array_equal(got, want)
+    renamed = JointState(name=["X", *C.JOINT_NAMES[1:]], position=arrays[0])
+    renamed.velocity, renamed.effort = arrays[1], arrays[2]
+    view = JointStateView(bytes(serialize_message(renamed)), KNOWN)  # not the usual names
+    assert list(view.names) == ["X", *C.JOINT_NAMES[1:]]
+    with pytest.raises(InputError):
+        JointStateView(data[:-8], KNOWN)  # truncated: the slow path refuses it
+
+
 @pytest.mark.parametrize("frames", [("", ""), ("odom", "base"), ("world_frame", "b")])
 def test_odometry_fields_match_rclpy(frames):
     msg = Odometry()

@@ -5,12 +5,18 @@ Deserializing a sensor_msgs/JointState or nav_msgs/Odometry into rclpy message o
 stamp, the joint names and a few float64 arrays. These functions walk the XCDR1 little-endian
 layout (4-byte encapsulation header, then fields aligned to their size relative to byte 4) and
 return numpy views into the buffer. Anything else (big-endian, XCDR2, truncated bytes) raises
-`InputError`; `tests/ros/test_cdr.py` checks them against rclpy's own deserialization.
+`InputError`; `tests/ros/test_fast_paths.py` checks them against rclpy's own deserialization.
+
+The usual message (the canonical joint names, the same frame ids as the last one) has a fixed
+layout once the frame-id lengths are known, so both readers cache it: one `struct` call checks
+every length and name of a JointState (padding is skipped, never compared: Fast-CDR leaves it
+uninitialized) and the arrays are views at known offsets; 3x cheaper than walking the fields.
 """
 
 from __future__ import annotations
 
 import struct
+from functools import lru_cache
 
 import numpy as np
 
@@ -79,6 +85,8 @@ class JointStateView:
     def __init__(
         self, data: bytes, known_names: tuple[bytes, tuple[str, ...]] | None = None
     ) -> None:
+        if known_names is not None and self._fast(data, known_names):
+            return
         r = _Reader(data)
         self.stamp_ns = r.stamp_ns()
         r.string_span()  # frame_id
@@ -99,6 +107,72 @@ class JointStateView:
         self.velocity = r.f64_sequence()
         self.effort = r.f64_sequence()
 
+    def _fast(self, data: bytes, known_names: tuple[bytes, tuple[str, ...]]) -> bool:
+        """Read a message with the known names and full arrays at cached offsets; else False."""
+        if len(data) < 16 or data[0:2] not in _CDR_LE:
+            return False
+        (frame_len,) = _U32.unpack_from(data, 12)
+        if not 1 <= frame_len <= 256:
+            return False
+        layout, expected, offsets, end = _joint_layout(frame_len, known_names[1])
+        if len(data) < end or layout.unpack_from(data) != expected:
+            return False
+        self.stamp_ns = _stamp_ns(data)
+        self.name_key, self.names = known_names
+        n = len(known_names[1])
+        self.position, self.velocity, self.effort = (
+            np.frombuffer(data, dtype=_F64, count=n, offset=o) for o in offsets
+        )
+        return True
+
+
+def _stamp_ns(data: bytes) -> int:
+    sec, nsec = _STAMP.unpack_from(data, 4)
+    return sec * 1_000_000_000 + nsec
+
+
+class _Layout:
+    """Builds a struct format along an XCDR1 walk: pads become 'x', values become fields."""
+
+    def __init__(self) -> None:
+        self.fmt, self.pos = ["<4x8x"], 12  # encapsulation, stamp
+
+    def align(self, n: int) -> None:
+        pad = (-(self.pos - 4)) % n
+        if pad:
+            self.fmt.append(f"{pad}x")
+            self.pos += pad
+
+    def add(self, code: str, size: int) -> None:
+        self.fmt.append(code)
+        self.pos += size
+
+
+@lru_cache(maxsize=64)
+def _joint_layout(
+    frame_len: int, names: tuple[str, ...]
+) -> tuple[struct.Struct, tuple[object, ...], tuple[int, ...], int]:
+    """(struct of the lengths and names, their expected values, array offsets, end)."""
+    w = _Layout()
+    w.add(f"4x{frame_len}x", 4 + frame_len)  # frame_id: length and bytes, not compared
+    w.align(4)
+    w.add("I", 4)
+    expected: list[object] = [len(names)]
+    for name in names:
+        raw = name.encode() + b"\0"
+        w.align(4)
+        w.add(f"I{len(raw)}s", 4 + len(raw))
+        expected += [len(raw), raw]
+    offsets = []
+    for _ in range(3):  # position, velocity, effort: one value per joint
+        w.align(4)
+        w.add("I", 4)
+        expected.append(len(names))
+        w.align(8)
+        offsets.append(w.pos)
+        w.add(f"{8 * len(names)}x", 8 * len(names))
+    return struct.Struct("".join(w.fmt)), tuple(expected), tuple(offsets), w.pos
+
 
 def name_key(names: tuple[str, ...]) -> bytes:
     """The key `JointStateView` compares to skip decoding a known name list."""
@@ -107,6 +181,18 @@ def name_key(names: tuple[str, ...]) -> bytes:
 
 def odometry_fields(data: bytes) -> tuple[int, np.ndarray, np.ndarray, np.ndarray]:
     """(stamp_ns, pose [x y z qx qy qz qw], linear (3), angular (3)) of a nav_msgs/Odometry."""
+    if len(data) >= 16 and data[0:2] in _CDR_LE:
+        (frame_len,) = _U32.unpack_from(data, 12)
+        child_at = 16 + frame_len + (-(12 + frame_len)) % 4
+        if 1 <= frame_len <= 256 and child_at + 4 <= len(data):
+            (child_len,) = _U32.unpack_from(data, child_at)
+            pose_at = child_at + 4 + child_len
+            pose_at += (-(pose_at - 4)) % 8
+            twist_at = pose_at + 8 * (7 + 36)
+            if 1 <= child_len <= 256 and twist_at + 8 * (6 + 36) <= len(data):
+                pose = np.frombuffer(data, dtype=_F64, count=7, offset=pose_at)
+                twist = np.frombuffer(data, dtype=_F64, count=6, offset=twist_at)
+                return _stamp_ns(data), pose, twist[0:3], twist[3:6]
     r = _Reader(data)
     stamp = r.stamp_ns()
     r.string_span()  # header.frame_id

@@ -8,6 +8,7 @@ on the 2-core target machine (docs/ROS.md, "Executor").
 
 from __future__ import annotations
 
+import gc
 import json
 import os
 import resource
@@ -478,6 +479,7 @@ def spin_node(factory: Callable[[], Node], args: list[str] | None = None) -> int
     cpu_ready = 0.0
     try:
         node = factory()
+        freeze_startup_objects()
         cpu_ready = _cpu_s()
         executor = make_executor(getattr(node, "executor_kind", "events"))
         executor.add_node(node)
@@ -504,6 +506,19 @@ def spin_node(factory: Callable[[], Node], args: list[str] | None = None) -> int
             node.destroy_node()
         rclpy.try_shutdown()
     return code
+
+
+def freeze_startup_objects() -> None:
+    """Move everything allocated at start-up out of the garbage collector's sight.
+
+    A node holds ~180 000 GC-tracked objects once torch, rclpy and the model are loaded; a
+    full collection then takes 100-300 ms (measured: 300 ms on the loaded 2-core machine),
+    a lockstep stall whenever Python decides to run one. After `gc.freeze()` collections only
+    scan what was allocated since (the tick path allocates almost nothing: 4 young
+    collections in 3000 ticks), so they take microseconds.
+    """
+    gc.collect()
+    gc.freeze()
 
 
 def _cpu_s() -> float:

@@ -19,6 +19,7 @@ before the first targets can reach the actuator.
 
 from __future__ import annotations
 
+import math
 import struct
 import time
 from collections import deque
@@ -333,7 +334,7 @@ class Rl2ControllerNode(Node):
         v = check_vector(lin, 3, bound, "v")
         w = check_vector(ang, 3, bound, "w")
         quat = check_vector(pose[[6, 3, 4, 5]], 4, 2.0, "orientation")  # xyzw -> wxyz
-        norm = float(np.linalg.norm(quat))
+        norm = math.sqrt(float(quat @ quat))  # np.linalg.norm costs 3x more here
         if abs(norm - 1.0) > 0.01:
             raise InputError(f"orientation quaternion norm {norm:.3f}", "quaternion")
         if abs(norm - 1.0) > 1e-9:
