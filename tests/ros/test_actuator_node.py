@@ -217,6 +217,24 @@ def test_learned_net_keeps_per_joint_history_across_messages(graph, tmp_path):
     assert data["published"]["/net/torques"] == 16 and data["model"] == "learned"
 
 
+def test_a_flood_of_flapping_bad_states_logs_a_bounded_number_of_lines(pd_node, graph):
+    d, proc, _ = pd_node
+    log_path = proc.log_path
+    before = len(log_path.read_text().splitlines())
+    count = len(d.torques)
+    bad_q = DEFAULT.copy()
+    bad_q[0] = np.nan
+    for i in range(200):  # bad, good, bad, ...: each bad one used to start a logged episode
+        if L.is_policy_step(d.step):
+            d.send_targets(L.step_stamp_ns(d.step), DEFAULT)
+        d.send_state(bad_q if i % 2 == 0 else DEFAULT + 0.1)
+    d.wait(count + 200)
+    graph.spin_for(0.5)
+    new = log_path.read_text().splitlines()[before:]
+    flood = [line for line in new if "joint states" in line]
+    assert len(flood) <= 4, "\n".join(flood[:10])  # was 200 lines (one per bad + recovery)
+
+
 def test_torques_stay_finite_and_limited_under_random_abuse(pd_node):
     d, proc, stats = pd_node
     rng = np.random.default_rng(2)

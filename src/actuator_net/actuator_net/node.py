@@ -359,7 +359,7 @@ class ActuatorNetNode(Node):
     def _diagnostics(self) -> tuple[int, str, dict[str, object]]:
         """/diagnostics: counters, input trouble, safe state, compute time (see ros_common)."""
         safe = self.state_trouble.active or self.target_trouble.active
-        message = "safe state: " if safe else "answering states"
+        message = "answering states"
         if self.target_trouble.active:
             message = "safe state: hold default pose"
         elif self.state_trouble.active:
