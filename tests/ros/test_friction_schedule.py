@@ -10,6 +10,7 @@ from __future__ import annotations
 import json
 
 import pytest
+from diagnostic_msgs.msg import DiagnosticArray
 from rosgraph_msgs.msg import Clock
 
 from anymal_sim import constants as C
@@ -42,13 +43,21 @@ def test_a_20_ms_schedule_for_3_s_applies_every_change(graph, tmp_path):
         "terrain_manager", "terrain_dense", condition=str(schedule),
         horizon_s=DURATION_S, stats_file=str(tm_stats),
     )  # fmt: skip
+    diagnostics: dict[str, dict[str, str]] = {}
+    graph.node.create_subscription(
+        DiagnosticArray, "/diagnostics",
+        lambda m: diagnostics.update({s.name: {kv.key: kv.value for kv in s.values}
+                                      for s in m.status}), 10,
+    )  # fmt: skip
     clock_ns = [0]
     graph.node.create_subscription(
         Clock, "/clock", lambda m: clock_ns.__setitem__(0, stamp_ns(m.clock)), reliable_qos(10)
     )
     end_ns = L.seconds_to_ns(DURATION_S + 0.1) - L.POLICY_DT_NS
     assert graph.spin_until(lambda: clock_ns[0] >= end_ns, 120.0 + 4 * DURATION_S), graph.logs()
-    graph.spin_for(0.5)
+    graph.spin_for(1.5)  # one more /diagnostics report of each node
+    assert diagnostics["/anymal_sim"]["friction_changes_applied"] == str(N_CHANGES)
+    assert diagnostics["/terrain_manager"]["friction_changes_scheduled"] == str(N_CHANGES)
     assert graph.stop(sim) == 0 and graph.stop(terrain) == 0, graph.logs()
     s, t = json.loads(sim_stats.read_text()), json.loads(tm_stats.read_text())
     assert s["sim_s"] == pytest.approx(DURATION_S + 0.1), graph.logs()

@@ -12,6 +12,7 @@ import json
 import subprocess
 
 import pytest
+from diagnostic_msgs.msg import DiagnosticArray
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Header
 from std_srvs.srv import Trigger
@@ -43,6 +44,14 @@ def robots(graph, untrained_policy, tmp_path_factory):
     stats_dir = tmp_path_factory.mktemp("stats")
     clock_ns = {ns: 0 for ns in ROBOTS}
     procs: dict[str, list] = {}
+    diagnostics: dict[str, list[dict[str, str]]] = {}
+
+    def on_diagnostics(msg: DiagnosticArray) -> None:
+        for status in msg.status:
+            values = {kv.key: kv.value for kv in status.values}
+            diagnostics.setdefault(status.name, []).append(values)
+
+    graph.node.create_subscription(DiagnosticArray, "/diagnostics", on_diagnostics, 100)
     for ns in ROBOTS:
         tag = ns.strip("/")
         stats = {pkg: str(stats_dir / f"{tag}_{pkg}.json") for pkg in
@@ -66,7 +75,7 @@ def robots(graph, untrained_policy, tmp_path_factory):
                 stats_file=stats["anymal_sim"],
             ),
         ]  # fmt: skip
-    return {"clock_ns": clock_ns, "procs": procs, "stats": stats_dir}
+    return {"clock_ns": clock_ns, "procs": procs, "stats": stats_dir, "diag": diagnostics}
 
 
 def test_two_namespaced_robots_step_without_cross_talk_and_only_the_sims_resets_count(
@@ -100,7 +109,13 @@ def test_two_namespaced_robots_step_without_cross_talk_and_only_the_sims_resets_
     end_ns = L.seconds_to_ns(DURATION_S)
     done = graph.spin_until(lambda: all(t >= end_ns for t in clock_ns.values()), 300.0)
     assert done, f"{clock_ns}\n{graph.logs()}"
-    graph.spin_for(1.0)
+    graph.spin_for(1.5)
+    diag = robots["diag"]  # every node reports its health under its own namespaced name
+    for ns in ROBOTS:
+        for node in ("anymal_sim", "actuator_net", "rl2_controller"):
+            assert len(diag.get(f"{ns}/{node}", [])) >= 2, (ns, node, sorted(diag))
+        steps = [int(v["steps"]) for v in diag[f"{ns}/anymal_sim"]]
+        assert steps[-1] > steps[0]  # the counter moved while we watched
     for ns in ROBOTS:
         for proc in robots["procs"][ns]:
             assert graph.stop(proc) == 0, graph.logs()
