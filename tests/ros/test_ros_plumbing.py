@@ -5,7 +5,12 @@ from __future__ import annotations
 import pytest
 
 from anymal_sim import lockstep as L
-from anymal_sim.ros_common import LogThrottle, StartupError
+from anymal_sim.ros_common import (
+    StartupError,
+)
+from anymal_sim.ros_health import (
+    LogThrottle,
+)
 from anymal_sim.safety import ResetGate, reset_frame_id, reset_reason
 from terrain_manager.node import check_deliverable
 from terrain_manager.timeline import FrictionChange

@@ -34,24 +34,26 @@ from anymal_sim import constants as C
 from anymal_sim import lockstep as L
 from anymal_sim.cdr import JointStateView, name_key
 from anymal_sim.ros_common import (
-    DIAG_OK,
-    DIAG_WARN,
     CountedPublisher,
-    Diagnostics,
-    LogThrottle,
     MatchGate,
     RawTemplate,
     StartupError,
     declare_params,
     latched_qos,
     non_negative,
-    percentile_ms,
     positive,
     published_counts,
     reliable_qos,
     spin_node,
     stamp_ns,
     steady_clock,
+)
+from anymal_sim.ros_health import (
+    DIAG_OK,
+    DIAG_WARN,
+    Diagnostics,
+    LogThrottle,
+    percentile_ms,
     trouble_values,
 )
 from anymal_sim.safety import (
@@ -357,7 +359,7 @@ class ActuatorNetNode(Node):
         }
 
     def _diagnostics(self) -> tuple[int, str, dict[str, object]]:
-        """/diagnostics: counters, input trouble, safe state, compute time (see ros_common)."""
+        """/diagnostics: counters, input trouble, safe state, compute time (see ros_health)."""
         safe = self.state_trouble.active or self.target_trouble.active
         message = "answering states"
         if self.target_trouble.active:

@@ -30,23 +30,25 @@ from anymal_sim.cdr import JointStateView, name_key
 from anymal_sim.model import HeightField
 from anymal_sim.randomize import ResetRandomization, sample_reset_state
 from anymal_sim.ros_common import (
-    DIAG_OK,
-    DIAG_WARN,
     CountedPublisher,
-    Diagnostics,
-    LogThrottle,
     StartupError,
     declare_params,
     latched_qos,
     non_negative,
     one_of,
-    percentile_ms,
     positive,
     published_counts,
     reliable_qos,
     set_stamp,
     spin_node,
     steady_clock,
+)
+from anymal_sim.ros_health import (
+    DIAG_OK,
+    DIAG_WARN,
+    Diagnostics,
+    LogThrottle,
+    percentile_ms,
     trouble_values,
 )
 from anymal_sim.safety import (
@@ -502,7 +504,7 @@ class AnymalSimNode(Node):
         }
 
     def _diagnostics(self) -> tuple[int, str, dict[str, object]]:
-        """/diagnostics: counters, input trouble, safe state, step timing (see ros_common)."""
+        """/diagnostics: counters, input trouble, safe state, step timing (see ros_health)."""
         n = self.counters["steps"]
         safe = self.trouble.active or self.friction_trouble.active
         level = DIAG_WARN if safe else DIAG_OK

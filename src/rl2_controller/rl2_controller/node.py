@@ -39,24 +39,26 @@ from anymal_sim import constants as C
 from anymal_sim import lockstep as L
 from anymal_sim.cdr import JointStateView, name_key, odometry_fields
 from anymal_sim.ros_common import (
-    DIAG_OK,
-    DIAG_WARN,
     CountedPublisher,
-    Diagnostics,
-    LogThrottle,
     MatchGate,
     RawTemplate,
     StartupError,
     declare_params,
     latched_qos,
     non_negative,
-    percentile_ms,
     positive,
     published_counts,
     reliable_qos,
     spin_node,
     stamp_ns,
     steady_clock,
+)
+from anymal_sim.ros_health import (
+    DIAG_OK,
+    DIAG_WARN,
+    Diagnostics,
+    LogThrottle,
+    percentile_ms,
     trouble_values,
 )
 from anymal_sim.safety import (
@@ -537,7 +539,7 @@ class Rl2ControllerNode(Node):
         }
 
     def _diagnostics(self) -> tuple[int, str, dict[str, object]]:
-        """/diagnostics: counters, input trouble, safe state, tick latency (see ros_common)."""
+        """/diagnostics: counters, input trouble, safe state, tick latency (see ros_health)."""
         safe = self.trouble.active
         level = DIAG_WARN if safe or self.cmd_trouble.active else DIAG_OK
         message = "safe state: default pose" if safe else "running policy"

@@ -22,14 +22,16 @@ from std_msgs.msg import Float64MultiArray
 from anymal_sim import constants as C
 from anymal_sim import lockstep as L
 from anymal_sim.ros_common import (
-    DIAG_OK,
     CountedPublisher,
-    Diagnostics,
     StartupError,
     declare_params,
     latched_qos,
     published_counts,
     spin_node,
+)
+from anymal_sim.ros_health import (
+    DIAG_OK,
+    Diagnostics,
 )
 from anymal_sim.state_messages import friction_layout
 from terrain_manager.timeline import FrictionChange, resolve_changes
@@ -109,7 +111,7 @@ class TerrainManagerNode(Node):
         }
 
     def _diagnostics(self) -> tuple[int, str, dict[str, object]]:
-        """/diagnostics: changes sent so far and the next one (see ros_common.Diagnostics)."""
+        """/diagnostics: changes sent so far and the next one (see ros_health.Diagnostics)."""
         nxt = self.changes[self._next] if self._next < len(self.changes) else None
         values: dict[str, object] = {
             "sim_s": self.get_clock().now().nanoseconds * 1e-9,
