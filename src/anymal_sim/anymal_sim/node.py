@@ -437,7 +437,7 @@ class AnymalSimNode(Node):
         event = Header(frame_id=reset_frame_id(reason, self.session))
         set_stamp(event.stamp, L.step_stamp_ns(self.step))
         self.pub_reset.publish(event)
-        self.get_logger().info(f"reset ({reason}) at t={self.step * C.PHYSICS_DT_S:.2f} s")
+        self.log.info("reset", f"reset ({reason}) at t={self.step * C.PHYSICS_DT_S:.2f} s")
 
     def _height_field(self) -> HeightField | None:
         """The start-up terrain: a terrain_manager tile (one level) as a MuJoCo height field."""

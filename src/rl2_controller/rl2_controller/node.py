@@ -351,8 +351,8 @@ class Rl2ControllerNode(Node):
         transient-local reader gets what it sent before the reader joined. Both subscriptions
         match a transient-local writer, so its samples arrive twice: a sample equal to one
         seen on the other subscription (among the last cmd_vel_depth) is that copy and is
-        dropped (an identical sample
-        would have the same effect anyway; dropping it keeps the counters exact).
+        dropped (an identical sample would have the same effect anyway; dropping it keeps
+        the counters exact).
         """
         other = self._cmd_seen[1 - which]
         if data in other:
