@@ -10,6 +10,7 @@ move; a flood of bad input yields a bounded number of log lines.
 from __future__ import annotations
 
 import subprocess
+import time
 
 import numpy as np
 import pytest
@@ -131,6 +132,18 @@ def test_a_default_qos_teleop_publisher_drives_the_controller(api, graph, ns, ms
     pub.publish(msg)
     graph.spin_for(0.3)
     assert in_force(api, ns) == "0.300 0.000 0.100"
+
+
+def test_a_teleop_command_stamped_with_the_wall_clock_applies_at_once(api, graph):
+    pub = graph.node.create_publisher(TwistStamped, "/api/cmd_vel", 10)
+    assert graph.spin_until(lambda: pub.get_subscription_count() >= 1, 20.0)
+    msg = TwistStamped()
+    set_stamp(msg.header.stamp, time.time_ns())  # ~1.7e9 s: never, if taken literally
+    msg.twist.linear.y = 0.25
+    pub.publish(msg)
+    graph.spin_for(0.3)
+    assert in_force(api, "/api") == "0.000 0.250 0.000"
+    assert int(api["diag"].next("/api/rl2_controller")["cmd_vel_far_future"]) == 1
 
 
 def test_a_transient_local_schedule_still_works_and_counts_once(api, graph):

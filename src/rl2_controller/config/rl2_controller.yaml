@@ -7,6 +7,7 @@
     odom_topic: odom
     cmd_vel_topic: cmd_vel            # volatile (teleop) and transient-local writers
     cmd_vel_stamped: true        # TwistStamped valid from its stamp; false: Twist, latest wins
+    cmd_vel_max_lead_s: 60.0     # a stamp further ahead of sim time (wall clock?): apply now
     cmd_vel_depth: 1000          # reader depth of both /cmd_vel subscriptions
     cmd_vel_timeout_s: 0.0       # 0 = a command holds until replaced
     cmd_limits: [1.0, 1.0, 1.0]  # the training command range

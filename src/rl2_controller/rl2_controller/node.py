@@ -161,6 +161,7 @@ class Rl2ControllerNode(Node):
                 "odom_topic": ("odom", "nav_msgs/Odometry in (base twist in base frame)"),
                 "cmd_vel_topic": ("cmd_vel", "velocity command in (volatile or latched)"),
                 "cmd_vel_stamped": (True, "TwistStamped, valid from its stamp (else Twist)"),
+                "cmd_vel_max_lead_s": (60.0, "a stamp further ahead of sim time: apply now"),
                 "cmd_vel_depth": (1000, "reader depth: a schedule sent ahead must fit"),
                 "cmd_vel_timeout_s": (0.0, "zero the command if older (sim s); 0 = never"),
                 "cmd_limits": ([1.0, 1.0, 1.0], "clip |vx|, |vy|, |wz| to the training range"),
@@ -186,6 +187,7 @@ class Rl2ControllerNode(Node):
             },
             live={
                 "cmd_vel_timeout_s": non_negative,
+                "cmd_vel_max_lead_s": positive,
                 "cmd_limits": cmd_limits_ok,
                 "absurd_cmd": positive,
                 "input_timeout_s": positive,
@@ -219,6 +221,7 @@ class Rl2ControllerNode(Node):
         self._state_parse = (0.0, 0.0)
         self.counters = {"ticks": 0, "safe_ticks": 0, "timeouts": 0, "resets": 0}
         self.counters.update({"late_cmd_vel": 0, "cmd_vel_received": 0, "rejected_resets": 0})
+        self.counters["cmd_vel_far_future"] = 0
         self.reset_gate = ResetGate()
         log = self.get_logger()
         self.log = LogThrottle(log, p.log_throttle_s)
@@ -375,7 +378,7 @@ class Rl2ControllerNode(Node):
             lim = np.asarray(self.p.cmd_limits)
             cmd = np.clip(cmd, -lim, lim)
         if isinstance(msg, TwistStamped):
-            valid_from_ns = stamp_ns(msg.header.stamp)
+            valid_from_ns = self._valid_from_ns(msg)
             last_tick_ns = L.step_stamp_ns(self._last_tick * C.DECIMATION)
             if 0 < valid_from_ns <= last_tick_ns and self._last_tick >= 0:
                 # The tick at valid_from already ran with the old command: the run no longer
@@ -390,6 +393,25 @@ class Rl2ControllerNode(Node):
         else:
             self._cmd.push(0, cmd)
             self._cmd_rx_ns = self._latest_state_ns
+
+    def _valid_from_ns(self, msg: TwistStamped) -> int:
+        """The command's stamp, or 0 (now) if it is far ahead of sim time.
+
+        A teleop tool that stamps with its wall clock (ROS 2 Jazzy teleop_twist_keyboard with
+        `stamped: true` and no sim time) sends stamps ~1.7e9 s ahead of sim time: "valid from
+        its stamp" would mean never. A schedule is sent `lockstep.SCHEDULE_LEAD_S` ahead.
+        """
+        valid_from_ns = stamp_ns(msg.header.stamp)
+        if valid_from_ns - self._latest_state_ns <= L.seconds_to_ns(self.p.cmd_vel_max_lead_s):
+            return valid_from_ns
+        self.counters["cmd_vel_far_future"] += 1
+        self.log.warning(
+            "cmd_vel_far_future",
+            f"cmd_vel stamped {valid_from_ns * 1e-9:.3f} s, more than cmd_vel_max_lead_s ahead "
+            f"of sim time {self._latest_state_ns * 1e-9:.3f} s (a wall-clock stamp?): applied "
+            "from the next tick",
+        )
+        return 0
 
     def _on_session(self, msg: String) -> None:
         self.reset_gate.set_session(msg.data)
