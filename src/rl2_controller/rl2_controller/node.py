@@ -22,16 +22,12 @@ from __future__ import annotations
 import math
 import struct
 import time
-from collections import deque
-from functools import partial
 from pathlib import Path
 
 import numpy as np
 import torch
-from geometry_msgs.msg import Twist, TwistStamped
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
-from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float32MultiArray, Header, MultiArrayDimension, String
 
@@ -70,6 +66,7 @@ from anymal_sim.safety import (
     check_vector,
     reset_reason,
 )
+from rl2_controller.command_input import CommandInput
 from rl2_controller.observation import PROPRIO_OBS_DIM, build_observation
 
 DEFAULT_POLICY = "ppo_rnn_concat_rr"
@@ -209,9 +206,6 @@ class Rl2ControllerNode(Node):
         self._last_tick = -1
         self._state: tuple[int, np.ndarray, np.ndarray] | None = None
         self._odom: tuple[int, bytes] | None = None  # latest odometry (stamp, raw CDR)
-        self._cmd: L.StampedQueue[np.ndarray] = L.StampedQueue(np.zeros(3))
-        self._cmd_rx_ns = 0
-        self._latest_state_ns = 0
         self._names = JointNameMap()
         self._known_names = (name_key(C.JOINT_NAMES), self._names.known)
         self._state_stamps = StampGuard(max_forward_ns=L.seconds_to_ns(1.0))
@@ -243,15 +237,7 @@ class Rl2ControllerNode(Node):
             {"position": "position"},
         )
         self.msg_hidden = Float32MultiArray()
-        self._cmd_type = TwistStamped if p.cmd_vel_stamped else Twist
-        self._cmd_seen: tuple[deque[bytes], deque[bytes]] = (
-            deque(maxlen=p.cmd_vel_depth), deque(maxlen=p.cmd_vel_depth)
-        )  # fmt: skip
-        depth = p.cmd_vel_depth
-        for i, qos in enumerate((reliable_qos(depth), latched_qos(depth))):
-            self.create_subscription(
-                self._cmd_type, p.cmd_vel_topic, partial(self._on_cmd_raw, i), qos, raw=True
-            )
+        self.cmd = CommandInput(self, p, self.counters, self.log, self.cmd_trouble)
         self.create_subscription(Header, p.reset_event_topic, self._on_reset, latched_qos(10))
         self.create_subscription(String, p.session_topic, self._on_session, latched_qos(1))
         self._watchdog = self.create_timer(
@@ -297,10 +283,11 @@ class Rl2ControllerNode(Node):
             t_ns = raw_stamp_ns(data)
             if self._state_stamps.check(t_ns):  # the sim restarted: follow its new clock
                 self._last_tick, self._state, self._odom = -1, None, None
+                self.cmd.last_tick_ns = None
         except InputError as exc:  # nothing to answer: the stamp itself is wrong
             self.trouble.report(f"joint state: {exc}", exc.kind)
             return
-        self._latest_state_ns = t_ns
+        self.cmd.latest_state_ns = t_ns
         if not self._is_new_tick(t_ns):
             return
         t0, c0 = time.perf_counter(), time.thread_time()
@@ -345,73 +332,6 @@ class Rl2ControllerNode(Node):
         if abs(norm - 1.0) > 1e-9:
             quat = quat / norm
         return v, w, quat
-
-    def _on_cmd_raw(self, which: int, data: bytes) -> None:
-        """One /cmd_vel sample from the volatile (0) or the transient-local (1) subscription.
-
-        Teleop tools publish volatile with the default QoS, which a transient-local reader
-        cannot match; the scenario player publishes transient-local ahead of time, and only a
-        transient-local reader gets what it sent before the reader joined. Both subscriptions
-        match a transient-local writer, so its samples arrive twice: a sample equal to one
-        seen on the other subscription (among the last cmd_vel_depth) is that copy and is
-        dropped (an identical sample would have the same effect anyway; dropping it keeps
-        the counters exact).
-        """
-        other = self._cmd_seen[1 - which]
-        if data in other:
-            other.remove(data)
-            return
-        self._cmd_seen[which].append(data)
-        self.counters["cmd_vel_received"] += 1
-        self._on_cmd(deserialize_message(data, self._cmd_type))
-
-    def _on_cmd(self, msg: Twist | TwistStamped) -> None:
-        twist = msg.twist if isinstance(msg, TwistStamped) else msg
-        cmd = np.array([twist.linear.x, twist.linear.y, twist.angular.z])
-        try:
-            check_vector(cmd, 3, self.p.absurd_cmd, "cmd_vel")
-        except InputError as exc:
-            self.cmd_trouble.report(str(exc), exc.kind)
-            cmd = np.zeros(3)
-        else:
-            self.cmd_trouble.clear()
-            lim = np.asarray(self.p.cmd_limits)
-            cmd = np.clip(cmd, -lim, lim)
-        if isinstance(msg, TwistStamped):
-            valid_from_ns = self._valid_from_ns(msg)
-            last_tick_ns = L.step_stamp_ns(self._last_tick * C.DECIMATION)
-            if 0 < valid_from_ns <= last_tick_ns and self._last_tick >= 0:
-                # The tick at valid_from already ran with the old command: the run no longer
-                # follows the scenario to the tick (a lockstep run is not reproducible).
-                self.counters["late_cmd_vel"] += 1
-                self.log.warning(
-                    "late_cmd_vel",
-                    f"cmd_vel valid from t={valid_from_ns * 1e-9:.3f} s arrived after the tick "
-                    f"at t={last_tick_ns * 1e-9:.3f} s; using it from the next tick",
-                )
-            self._cmd.push(valid_from_ns, cmd)
-        else:
-            self._cmd.push(0, cmd)
-            self._cmd_rx_ns = self._latest_state_ns
-
-    def _valid_from_ns(self, msg: TwistStamped) -> int:
-        """The command's stamp, or 0 (now) if it is far ahead of sim time.
-
-        A teleop tool that stamps with its wall clock (ROS 2 Jazzy teleop_twist_keyboard with
-        `stamped: true` and no sim time) sends stamps ~1.7e9 s ahead of sim time: "valid from
-        its stamp" would mean never. A schedule is sent `lockstep.SCHEDULE_LEAD_S` ahead.
-        """
-        valid_from_ns = stamp_ns(msg.header.stamp)
-        if valid_from_ns - self._latest_state_ns <= L.seconds_to_ns(self.p.cmd_vel_max_lead_s):
-            return valid_from_ns
-        self.counters["cmd_vel_far_future"] += 1
-        self.log.warning(
-            "cmd_vel_far_future",
-            f"cmd_vel stamped {valid_from_ns * 1e-9:.3f} s, more than cmd_vel_max_lead_s ahead "
-            f"of sim time {self._latest_state_ns * 1e-9:.3f} s (a wall-clock stamp?): applied "
-            "from the next tick",
-        )
-        return 0
 
     def _on_session(self, msg: String) -> None:
         self.reset_gate.set_session(msg.data)
@@ -484,20 +404,10 @@ class Rl2ControllerNode(Node):
             return
         self._tick(t_ns, *self._state[1:], v, w, quat)
 
-    def _command(self, t_ns: int) -> np.ndarray:
-        cmd = self._cmd.value_at(t_ns)
-        timeout = self.p.cmd_vel_timeout_s
-        if timeout > 0:
-            since = self._cmd.current_ns if self.p.cmd_vel_stamped else self._cmd_rx_ns
-            if self._cmd.current_ns is None or t_ns - (since or 0) > L.seconds_to_ns(timeout):
-                self.cmd_trouble.report("no recent velocity command", "stale")
-                return np.zeros(3)
-        return cmd
-
     def _tick(self, t_ns, q, qd, v, w, quat) -> None:
         gravity_b = projected_gravity(quat)
         obs = build_observation(
-            v[None], w[None], gravity_b, self._command(t_ns)[None], q[None], qd[None],
+            v[None], w[None], gravity_b, self.cmd.at(t_ns)[None], q[None], qd[None],
             self._last_action[None],
         )[0]  # fmt: skip
         action = np.asarray(self.policy.act(obs), dtype=np.float64)
@@ -517,6 +427,7 @@ class Rl2ControllerNode(Node):
 
     def _publish(self, t_ns: int, targets: np.ndarray, timed: bool = False) -> None:
         self._last_tick = L.step_index(t_ns) // C.DECIMATION
+        self.cmd.last_tick_ns = t_ns
         self._state = None
         self.raw_targets.set_stamp(t_ns)
         self.raw_targets.views["position"][:] = targets
@@ -568,7 +479,7 @@ class Rl2ControllerNode(Node):
         if not self.input_gate.is_open:
             message = "waiting for " + ", ".join(self.input_gate.missing())
         n = self.counters["ticks"]
-        cmd = self._cmd.current
+        cmd = self.cmd.queue.current
         values: dict[str, object] = dict(self.counters)
         values["cmd_vel_in_force"] = "" if cmd is None else " ".join(f"{c:.3f}" for c in cmd)
         values["tick_ms_p50"] = percentile_ms(self._tick_ms[:, 0], n, 50)
