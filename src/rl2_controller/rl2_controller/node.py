@@ -70,6 +70,9 @@ from rl2_controller.command_input import CommandInput
 from rl2_controller.observation import PROPRIO_OBS_DIM, build_observation
 
 DEFAULT_POLICY = "ppo_rnn_concat_rr"
+# The odometry deadline is checked this many times per input_timeout_s (a timeout fires after
+# 1 to 1 + 1/WATCHDOG_CHECKS timeouts).
+WATCHDOG_CHECKS = 4
 
 
 def cmd_limits_ok(value: list[float]) -> str | None:
@@ -240,8 +243,11 @@ class Rl2ControllerNode(Node):
         self.cmd = CommandInput(self, p, self.counters, self.log, self.cmd_trouble)
         self.create_subscription(Header, p.reset_event_topic, self._on_reset, latched_qos(10))
         self.create_subscription(String, p.session_topic, self._on_session, latched_qos(1))
+        # The odometry watchdog is a deadline checked WATCHDOG_CHECKS times per timeout by a
+        # periodic timer: re-arming and cancelling an rcl timer on every tick cost ~20 us.
+        self._odom_wait: tuple[int, float] | None = None  # (tick stamp, wall deadline)
         self._watchdog = self.create_timer(
-            p.input_timeout_s, self._on_watchdog, clock=steady_clock(), autostart=False
+            p.input_timeout_s / WATCHDOG_CHECKS, self._on_watchdog, clock=steady_clock()
         )
         # The state is subscribed only once the targets' readers are matched (see MatchGate):
         # the sim, which counts our state readers, then cannot start before the targets of
@@ -356,14 +362,16 @@ class Rl2ControllerNode(Node):
     def on_live_parameters(self, names: list[str]) -> None:
         """A live parameter changed (declare_params wrote it into self.p); apply side effects."""
         if "input_timeout_s" in names:
-            self._watchdog.timer_period_ns = L.seconds_to_ns(self.p.input_timeout_s)
+            period_s = self.p.input_timeout_s / WATCHDOG_CHECKS
+            self._watchdog.timer_period_ns = L.seconds_to_ns(period_s)
 
     def _on_watchdog(self) -> None:
         """The tick's odometry is late: use the latest one if fresh enough, else the safe pose."""
-        self._watchdog.cancel()
-        if self._state is None:
+        wait, state = self._odom_wait, self._state
+        if state is None or wait is None or wait[0] != state[0] or time.monotonic() < wait[1]:
             return
-        t_ns = self._state[0]
+        self._odom_wait = None
+        t_ns = state[0]
         self.counters["timeouts"] += 1
         odom = self._odom
         max_age = L.seconds_to_ns(self.p.max_input_age_s)
@@ -379,9 +387,9 @@ class Rl2ControllerNode(Node):
         t_ns = self._state[0]
         odom = self._odom
         if odom is None or odom[0] < t_ns:
-            self._watchdog.reset()  # wait for the odometry of this tick
+            if self._odom_wait is None or self._odom_wait[0] != t_ns:  # wait for its odometry
+                self._odom_wait = (t_ns, time.monotonic() + self.p.input_timeout_s)
             return
-        self._watchdog.cancel()
         if odom[0] > t_ns:  # the state of this tick was skipped in between: odometry is newer
             self.trouble.report("odometry newer than the joint state", "stamp_mismatch")
             self._publish_safe(t_ns)
