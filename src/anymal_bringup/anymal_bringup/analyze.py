@@ -30,6 +30,7 @@ from rosbags.typesys import Stores, get_typestore
 
 from anymal_sim import constants as C
 from anymal_sim import lockstep as L
+from anymal_sim.safety import reset_reason
 from rl2_controller import rewards as rew
 
 ADAPT_THRESHOLD_M_S = 0.25
@@ -221,7 +222,7 @@ def read_bag(path: str | Path) -> BagData:
     data.friction = sorted(dict((r[0], r) for r in data.friction).values())
     for m in rows["reset_event"]:
         if _on_grid(_ns(m.stamp), end_ns) and _ns(m.stamp) not in {t for t, _ in data.resets}:
-            data.resets.append((_ns(m.stamp), m.frame_id))
+            data.resets.append((_ns(m.stamp), reset_reason(m.frame_id)))
         else:  # no sim time, or a second reset of the same step
             skip(TOPICS["reset_event"])
     data.resets.sort()

@@ -1,6 +1,7 @@
 """rclpy plumbing shared by the four nodes: parameters, QoS, stamps, counters, the main loop.
 
-Kept apart from the ROS-free cores. Everything on the 200 Hz path here is measured to be cheap:
+Kept apart from the ROS-free cores; the health side (/diagnostics, throttled logs) is in
+`ros_health.py`. Everything on the 200 Hz path here is measured to be cheap:
 the nodes spin rclpy's C++ EventsExecutor with `spin_once` (a Python loop, so SIGINT/SIGTERM
 end it cleanly) because the Python SingleThreadedExecutor costs ~0.5 ms per message round trip
 on the 2-core target machine (docs/ROS.md, "Executor").
@@ -8,6 +9,7 @@ on the 2-core target machine (docs/ROS.md, "Executor").
 
 from __future__ import annotations
 
+import gc
 import json
 import os
 import resource
@@ -22,10 +24,11 @@ from typing import Any
 
 import numpy as np
 import rclpy
-from rcl_interfaces.msg import ParameterDescriptor
+from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 from rclpy.task import Future
@@ -38,17 +41,72 @@ class StartupError(RuntimeError):
     """A node cannot start; the message says why and main() exits with EXIT_STARTUP_ERROR."""
 
 
-def declare_params(node: Node, spec: dict[str, tuple[Any, str]]) -> SimpleNamespace:
+# A live-parameter check: value -> None if acceptable, else the reason it is refused.
+Validator = Callable[[Any], "str | None"]
+
+
+def declare_params(
+    node: Node, spec: dict[str, tuple[Any, str]], live: dict[str, Validator] | None = None
+) -> SimpleNamespace:
     """Declare `name: (default, description)` parameters and return their values.
 
     Every parameter has a typed default, so a YAML value of the wrong type is refused by rcl
-    at start-up instead of misbehaving later.
+    at start-up instead of misbehaving later. Parameters named in `live` may be changed while
+    the node runs: each new value is checked by its validator (a refusal carries the reason
+    back to the caller of SetParameters) and, once accepted, written into the returned
+    namespace, which the node reads on every use. All others are read-only: they shaped the
+    node at start-up (topics, QoS, files), and changing them later would silently do nothing.
     """
+    live = live or {}
+    unknown = set(live) - set(spec)
+    if unknown:
+        raise StartupError(f"live parameters {sorted(unknown)} are not declared")
     values = {}
     for name, (default, description) in spec.items():
-        param = node.declare_parameter(name, default, ParameterDescriptor(description=description))
-        values[name] = param.value
-    return SimpleNamespace(**values)
+        descriptor = ParameterDescriptor(
+            description=description + ("" if name in live else " (start-up only)"),
+            read_only=name not in live,
+        )
+        values[name] = node.declare_parameter(name, default, descriptor).value
+    for name, check in live.items():
+        reason = check(values[name])
+        if reason is not None:
+            raise StartupError(f"parameter {name} = {values[name]!r}: {reason}")
+    namespace = SimpleNamespace(**values)
+
+    def on_set(params: list[Parameter]) -> SetParametersResult:
+        for param in params:
+            if param.name in live:
+                reason = live[param.name](param.value)
+                if reason is not None:
+                    return SetParametersResult(
+                        successful=False, reason=f"{param.name} = {param.value!r}: {reason}"
+                    )
+        for param in params:
+            if param.name in live:
+                setattr(namespace, param.name, param.value)
+        hook = getattr(node, "on_live_parameters", None)
+        if hook is not None:
+            hook([p.name for p in params if p.name in live])
+        return SetParametersResult(successful=True)
+
+    node.add_on_set_parameters_callback(on_set)
+    return namespace
+
+
+def positive(value: Any) -> str | None:
+    """Validator: a number > 0."""
+    return None if value > 0 else "must be > 0"
+
+
+def non_negative(value: Any) -> str | None:
+    """Validator: a number >= 0."""
+    return None if value >= 0 else "must be >= 0"
+
+
+def one_of(*choices: str) -> Validator:
+    """Validator: one of `choices`."""
+    return lambda value: None if value in choices else f"must be one of {list(choices)}"
 
 
 def reliable_qos(depth: int) -> QoSProfile:
@@ -293,6 +351,7 @@ def spin_node(factory: Callable[[], Node], args: list[str] | None = None) -> int
     cpu_ready = 0.0
     try:
         node = factory()
+        freeze_startup_objects()
         cpu_ready = _cpu_s()
         executor = make_executor(getattr(node, "executor_kind", "events"))
         executor.add_node(node)
@@ -319,6 +378,19 @@ def spin_node(factory: Callable[[], Node], args: list[str] | None = None) -> int
             node.destroy_node()
         rclpy.try_shutdown()
     return code
+
+
+def freeze_startup_objects() -> None:
+    """Move everything allocated at start-up out of the garbage collector's sight.
+
+    A node holds ~180 000 GC-tracked objects once torch, rclpy and the model are loaded; a
+    full collection then takes 100-300 ms (measured: 300 ms on the loaded 2-core machine),
+    a lockstep stall whenever Python decides to run one. After `gc.freeze()` collections only
+    scan what was allocated since (the tick path allocates almost nothing: 4 young
+    collections in 3000 ticks), so they take microseconds.
+    """
+    gc.collect()
+    gc.freeze()
 
 
 def _cpu_s() -> float:

@@ -19,17 +19,17 @@ before the first targets can reach the actuator.
 
 from __future__ import annotations
 
+import math
 import struct
 import time
 from pathlib import Path
 
 import numpy as np
 import torch
-from geometry_msgs.msg import Twist, TwistStamped
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float32MultiArray, Header, MultiArrayDimension
+from std_msgs.msg import Float32MultiArray, Header, MultiArrayDimension, String
 
 from anymal_sim import constants as C
 from anymal_sim import lockstep as L
@@ -41,16 +41,43 @@ from anymal_sim.ros_common import (
     StartupError,
     declare_params,
     latched_qos,
+    non_negative,
+    positive,
     published_counts,
     reliable_qos,
     spin_node,
     stamp_ns,
     steady_clock,
 )
-from anymal_sim.safety import InputError, JointNameMap, StampGuard, TroubleTracker, check_vector
+from anymal_sim.ros_health import (
+    DIAG_OK,
+    DIAG_WARN,
+    Diagnostics,
+    LogThrottle,
+    percentile_ms,
+    trouble_values,
+)
+from anymal_sim.safety import (
+    InputError,
+    JointNameMap,
+    ResetGate,
+    StampGuard,
+    TroubleTracker,
+    check_vector,
+    reset_reason,
+)
+from rl2_controller.command_input import CommandInput
 from rl2_controller.observation import PROPRIO_OBS_DIM, build_observation
 
 DEFAULT_POLICY = "ppo_rnn_concat_rr"
+# The odometry deadline is checked this many times per input_timeout_s (a timeout fires after
+# 1 to 1 + 1/WATCHDOG_CHECKS timeouts).
+WATCHDOG_CHECKS = 4
+
+
+def cmd_limits_ok(value: list[float]) -> str | None:
+    """Validator of cmd_limits: three limits >= 0 (|vx|, |vy|, |wz|)."""
+    return None if len(value) == 3 and min(value) >= 0 else "must be 3 values >= 0"
 
 
 _STAMP = struct.Struct("<iI")
@@ -130,18 +157,21 @@ class Rl2ControllerNode(Node):
             self,
             {
                 "policy_path": ("", "policy dir or policy.pt (empty: the shipped RR policy)"),
-                "joint_states_topic": ("/joint_states", "sensor_msgs/JointState in"),
-                "odom_topic": ("/odom", "nav_msgs/Odometry in (base twist in base frame)"),
-                "cmd_vel_topic": ("/cmd_vel", "velocity command in"),
+                "joint_states_topic": ("joint_states", "sensor_msgs/JointState in"),
+                "odom_topic": ("odom", "nav_msgs/Odometry in (base twist in base frame)"),
+                "cmd_vel_topic": ("cmd_vel", "velocity command in (volatile or latched)"),
                 "cmd_vel_stamped": (True, "TwistStamped, valid from its stamp (else Twist)"),
+                "cmd_vel_max_lead_s": (60.0, "a stamp further ahead of sim time: apply now"),
+                "cmd_vel_depth": (1000, "reader depth: a schedule sent ahead must fit"),
                 "cmd_vel_timeout_s": (0.0, "zero the command if older (sim s); 0 = never"),
                 "cmd_limits": ([1.0, 1.0, 1.0], "clip |vx|, |vy|, |wz| to the training range"),
                 "absurd_cmd": (10.0, "commands beyond this are invalid (-> zero command)"),
-                "joint_targets_topic": ("/joint_targets", "sensor_msgs/JointState out"),
+                "joint_targets_topic": ("joint_targets", "sensor_msgs/JointState out"),
                 "min_target_subscribers": (1, "state subscribed once this many target readers"),
                 "publish_hidden": (False, "publish the GRU state (analysis)"),
                 "hidden_topic": ("~/hidden_state", "std_msgs/Float32MultiArray out"),
-                "reset_event_topic": ("/anymal_sim/reset_event", "std_msgs/Header in"),
+                "reset_event_topic": ("anymal_sim/reset_event", "std_msgs/Header in"),
+                "session_topic": ("anymal_sim/session", "std_msgs/String in: sim's reset token"),
                 "input_timeout_s": (0.5, "wall time to wait for the tick's odometry"),
                 "max_input_age_s": (0.01, "after the timeout, older odometry is stale (sim s)"),
                 "max_joint_pos_rad": (10.0, "|q| beyond this: invalid"),
@@ -151,15 +181,26 @@ class Rl2ControllerNode(Node):
                 "torch_threads": (1, "torch intra-op threads (1: lowest latency here)"),
                 "policy_backend": ("auto", "auto | numpy | torchscript (see policy.py)"),
                 "qos_depth": (1000, "history depth of the 200 Hz topics"),
+                "log_throttle_s": (10.0, "repeated warnings: at most one line per this (wall s)"),
                 "stats_file": ("", "write counters as JSON here at exit"),
                 "executor": ("events", "events | single"),
+            },
+            live={
+                "cmd_vel_timeout_s": non_negative,
+                "cmd_vel_max_lead_s": positive,
+                "cmd_limits": cmd_limits_ok,
+                "absurd_cmd": positive,
+                "input_timeout_s": positive,
+                "max_input_age_s": non_negative,
+                "max_joint_pos_rad": positive,
+                "max_joint_vel_rad_s": positive,
+                "max_base_vel": positive,
+                "action_clip": positive,
             },
         )
         self.p = p
         self.stats_file = p.stats_file
         self.executor_kind = p.executor
-        if len(p.cmd_limits) != 3 or min(p.cmd_limits) < 0:
-            raise StartupError(f"cmd_limits must be 3 values >= 0, got {p.cmd_limits}")
         torch.set_num_threads(max(1, p.torch_threads))
         self.policy = load_policy(p.policy_path, p.policy_backend)
         self.carry_hidden = bool(self.policy.metadata.get("rl2_carry_hidden", True))
@@ -168,9 +209,6 @@ class Rl2ControllerNode(Node):
         self._last_tick = -1
         self._state: tuple[int, np.ndarray, np.ndarray] | None = None
         self._odom: tuple[int, bytes] | None = None  # latest odometry (stamp, raw CDR)
-        self._cmd: L.StampedQueue[np.ndarray] = L.StampedQueue(np.zeros(3))
-        self._cmd_rx_ns = 0
-        self._latest_state_ns = 0
         self._names = JointNameMap()
         self._known_names = (name_key(C.JOINT_NAMES), self._names.known)
         self._state_stamps = StampGuard(max_forward_ns=L.seconds_to_ns(1.0))
@@ -179,10 +217,15 @@ class Rl2ControllerNode(Node):
         self._tick_t0 = (0.0, 0.0)
         self._state_parse = (0.0, 0.0)
         self.counters = {"ticks": 0, "safe_ticks": 0, "timeouts": 0, "resets": 0}
-        self.counters["late_cmd_vel"] = 0
+        self.counters.update({"late_cmd_vel": 0, "cmd_vel_received": 0, "rejected_resets": 0})
+        self.counters["cmd_vel_far_future"] = 0
+        self.reset_gate = ResetGate()
         log = self.get_logger()
-        self.trouble = TroubleTracker("controller inputs", log.warning, log.info, "default pose")
-        self.cmd_trouble = TroubleTracker("cmd_vel", log.warning, log.info, "zero command")
+        self.log = LogThrottle(log, p.log_throttle_s)
+        self.trouble = TroubleTracker(
+            "controller inputs", *self.log.bind("inputs"), "default pose"
+        )
+        self.cmd_trouble = TroubleTracker("cmd_vel", *self.log.bind("cmd_vel"), "zero command")
 
         hot = reliable_qos(p.qos_depth)
         self.pub_targets = CountedPublisher(self, JointState, p.joint_targets_topic, hot)
@@ -197,11 +240,14 @@ class Rl2ControllerNode(Node):
             {"position": "position"},
         )
         self.msg_hidden = Float32MultiArray()
-        cmd_type = TwistStamped if p.cmd_vel_stamped else Twist
-        self.create_subscription(cmd_type, p.cmd_vel_topic, self._on_cmd, latched_qos(64))
+        self.cmd = CommandInput(self, p, self.counters, self.log, self.cmd_trouble)
         self.create_subscription(Header, p.reset_event_topic, self._on_reset, latched_qos(10))
+        self.create_subscription(String, p.session_topic, self._on_session, latched_qos(1))
+        # The odometry watchdog is a deadline checked WATCHDOG_CHECKS times per timeout by a
+        # periodic timer: re-arming and cancelling an rcl timer on every tick cost ~20 us.
+        self._odom_wait: tuple[int, float] | None = None  # (tick stamp, wall deadline)
         self._watchdog = self.create_timer(
-            p.input_timeout_s, self._on_watchdog, clock=steady_clock(), autostart=False
+            p.input_timeout_s / WATCHDOG_CHECKS, self._on_watchdog, clock=steady_clock()
         )
         # The state is subscribed only once the targets' readers are matched (see MatchGate):
         # the sim, which counts our state readers, then cannot start before the targets of
@@ -210,6 +256,7 @@ class Rl2ControllerNode(Node):
         links = [(f"{targets.topic} readers", targets.publisher.get_subscription_count,
                   p.min_target_subscribers)]  # fmt: skip
         self.input_gate = MatchGate(self, links, self._subscribe_state)
+        self.diagnostics = Diagnostics(self, self._diagnostics)
         meta = self.policy.metadata
         log.info(
             f"ready: {meta.get('algo')} trained on {meta.get('train_friction')} with "
@@ -242,10 +289,11 @@ class Rl2ControllerNode(Node):
             t_ns = raw_stamp_ns(data)
             if self._state_stamps.check(t_ns):  # the sim restarted: follow its new clock
                 self._last_tick, self._state, self._odom = -1, None, None
+                self.cmd.last_tick_ns = None
         except InputError as exc:  # nothing to answer: the stamp itself is wrong
             self.trouble.report(f"joint state: {exc}", exc.kind)
             return
-        self._latest_state_ns = t_ns
+        self.cmd.latest_state_ns = t_ns
         if not self._is_new_tick(t_ns):
             return
         t0, c0 = time.perf_counter(), time.thread_time()
@@ -284,55 +332,46 @@ class Rl2ControllerNode(Node):
         v = check_vector(lin, 3, bound, "v")
         w = check_vector(ang, 3, bound, "w")
         quat = check_vector(pose[[6, 3, 4, 5]], 4, 2.0, "orientation")  # xyzw -> wxyz
-        norm = float(np.linalg.norm(quat))
+        norm = math.sqrt(float(quat @ quat))  # np.linalg.norm costs 3x more here
         if abs(norm - 1.0) > 0.01:
             raise InputError(f"orientation quaternion norm {norm:.3f}", "quaternion")
         if abs(norm - 1.0) > 1e-9:
             quat = quat / norm
         return v, w, quat
 
-    def _on_cmd(self, msg: Twist | TwistStamped) -> None:
-        twist = msg.twist if isinstance(msg, TwistStamped) else msg
-        cmd = np.array([twist.linear.x, twist.linear.y, twist.angular.z])
-        try:
-            check_vector(cmd, 3, self.p.absurd_cmd, "cmd_vel")
-        except InputError as exc:
-            self.cmd_trouble.report(str(exc), exc.kind)
-            cmd = np.zeros(3)
-        else:
-            self.cmd_trouble.clear()
-            lim = np.asarray(self.p.cmd_limits)
-            cmd = np.clip(cmd, -lim, lim)
-        if isinstance(msg, TwistStamped):
-            valid_from_ns = stamp_ns(msg.header.stamp)
-            last_tick_ns = L.step_stamp_ns(self._last_tick * C.DECIMATION)
-            if 0 < valid_from_ns <= last_tick_ns and self._last_tick >= 0:
-                # The tick at valid_from already ran with the old command: the run no longer
-                # follows the scenario to the tick (a lockstep run is not reproducible).
-                self.counters["late_cmd_vel"] += 1
-                self.get_logger().warning(
-                    f"cmd_vel valid from t={valid_from_ns * 1e-9:.3f} s arrived after the tick "
-                    f"at t={last_tick_ns * 1e-9:.3f} s; using it from the next tick"
-                )
-            self._cmd.push(valid_from_ns, cmd)
-        else:
-            self._cmd.push(0, cmd)
-            self._cmd_rx_ns = self._latest_state_ns
+    def _on_session(self, msg: String) -> None:
+        self.reset_gate.set_session(msg.data)
 
     def _on_reset(self, msg: Header) -> None:
-        """A new episode: zero the last action; keep the GRU state (RL²) unless told not to."""
+        """A new episode: zero the last action; keep the GRU state (RL²) unless told not to.
+
+        Only the simulator's events count (safety.ResetGate); others are refused and counted.
+        """
+        refused = self.reset_gate.check(msg.frame_id, stamp_ns(msg.stamp))
+        if refused is not None:
+            self.counters["rejected_resets"] += 1
+            self.log.warning("rejected_reset", f"reset event refused: {refused}")
+            return
         self._last_action[:] = 0.0
         if not self.carry_hidden:
             self.policy.reset()
         self.counters["resets"] += 1
-        self.get_logger().info(f"episode reset ({msg.frame_id}); GRU kept: {self.carry_hidden}")
+        reason = reset_reason(msg.frame_id)
+        self.log.info("reset", f"episode reset ({reason}); GRU kept: {self.carry_hidden}")
+
+    def on_live_parameters(self, names: list[str]) -> None:
+        """A live parameter changed (declare_params wrote it into self.p); apply side effects."""
+        if "input_timeout_s" in names:
+            period_s = self.p.input_timeout_s / WATCHDOG_CHECKS
+            self._watchdog.timer_period_ns = L.seconds_to_ns(period_s)
 
     def _on_watchdog(self) -> None:
         """The tick's odometry is late: use the latest one if fresh enough, else the safe pose."""
-        self._watchdog.cancel()
-        if self._state is None:
+        wait, state = self._odom_wait, self._state
+        if state is None or wait is None or wait[0] != state[0] or time.monotonic() < wait[1]:
             return
-        t_ns = self._state[0]
+        self._odom_wait = None
+        t_ns = state[0]
         self.counters["timeouts"] += 1
         odom = self._odom
         max_age = L.seconds_to_ns(self.p.max_input_age_s)
@@ -348,9 +387,9 @@ class Rl2ControllerNode(Node):
         t_ns = self._state[0]
         odom = self._odom
         if odom is None or odom[0] < t_ns:
-            self._watchdog.reset()  # wait for the odometry of this tick
+            if self._odom_wait is None or self._odom_wait[0] != t_ns:  # wait for its odometry
+                self._odom_wait = (t_ns, time.monotonic() + self.p.input_timeout_s)
             return
-        self._watchdog.cancel()
         if odom[0] > t_ns:  # the state of this tick was skipped in between: odometry is newer
             self.trouble.report("odometry newer than the joint state", "stamp_mismatch")
             self._publish_safe(t_ns)
@@ -373,20 +412,10 @@ class Rl2ControllerNode(Node):
             return
         self._tick(t_ns, *self._state[1:], v, w, quat)
 
-    def _command(self, t_ns: int) -> np.ndarray:
-        cmd = self._cmd.value_at(t_ns)
-        timeout = self.p.cmd_vel_timeout_s
-        if timeout > 0:
-            since = self._cmd.current_ns if self.p.cmd_vel_stamped else self._cmd_rx_ns
-            if self._cmd.current_ns is None or t_ns - (since or 0) > L.seconds_to_ns(timeout):
-                self.cmd_trouble.report("no recent velocity command", "stale")
-                return np.zeros(3)
-        return cmd
-
     def _tick(self, t_ns, q, qd, v, w, quat) -> None:
         gravity_b = projected_gravity(quat)
         obs = build_observation(
-            v[None], w[None], gravity_b, self._command(t_ns)[None], q[None], qd[None],
+            v[None], w[None], gravity_b, self.cmd.at(t_ns)[None], q[None], qd[None],
             self._last_action[None],
         )[0]  # fmt: skip
         action = np.asarray(self.policy.act(obs), dtype=np.float64)
@@ -406,6 +435,7 @@ class Rl2ControllerNode(Node):
 
     def _publish(self, t_ns: int, targets: np.ndarray, timed: bool = False) -> None:
         self._last_tick = L.step_index(t_ns) // C.DECIMATION
+        self.cmd.last_tick_ns = t_ns
         self._state = None
         self.raw_targets.set_stamp(t_ns)
         self.raw_targets.views["position"][:] = targets
@@ -446,7 +476,25 @@ class Rl2ControllerNode(Node):
             "tick_cpu_ms_p99": float(np.percentile(cpu, 99)) if n else None,
             "inputs": self.trouble.stats(),
             "cmd_vel": self.cmd_trouble.stats(),
+            "log_lines_held_back": self.log.held_back,
         }
+
+    def _diagnostics(self) -> tuple[int, str, dict[str, object]]:
+        """/diagnostics: counters, input trouble, safe state, tick latency (see ros_health)."""
+        safe = self.trouble.active
+        level = DIAG_WARN if safe or self.cmd_trouble.active else DIAG_OK
+        message = "safe state: default pose" if safe else "running policy"
+        if not self.input_gate.is_open:
+            message = "waiting for " + ", ".join(self.input_gate.missing())
+        n = self.counters["ticks"]
+        cmd = self.cmd.queue.current
+        values: dict[str, object] = dict(self.counters)
+        values["cmd_vel_in_force"] = "" if cmd is None else " ".join(f"{c:.3f}" for c in cmd)
+        values["tick_ms_p50"] = percentile_ms(self._tick_ms[:, 0], n, 50)
+        values["tick_ms_p99"] = percentile_ms(self._tick_ms[:, 0], n, 99)
+        values.update(trouble_values("inputs", self.trouble))
+        values.update(trouble_values("cmd_vel", self.cmd_trouble))
+        return level, message, values
 
 
 def main(args: list[str] | None = None) -> None:
