@@ -86,7 +86,7 @@ def test_launch_arguments_set_parameters_the_node_yaml_declares():
     module = _load()
     for arg, (package, param, default, _text) in module.ARGUMENTS.items():
         name = NODES[package][0]
-        params = yaml.safe_load(config_path(package).read_text())[name]["ros__parameters"]
+        params = yaml.safe_load(config_path(package).read_text())[f"/**/{name}"]["ros__parameters"]
         assert param in params, (arg, package, param)
         assert isinstance(default, str)  # launch argument defaults are strings
 

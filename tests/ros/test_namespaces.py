@@ -82,8 +82,22 @@ def test_two_namespaced_robots_step_without_cross_talk_and_only_the_sims_resets_
     robots, graph
 ):
     clock_ns = robots["clock_ns"]
+    client = graph.node.create_client(Trigger, "/robot1/anymal_sim/reset")
+    assert client.wait_for_service(timeout_sec=180.0)
+    # The resets go first: 3 s of sim end within seconds, a reset asked later may miss the run.
     started = graph.spin_until(lambda: all(t > 0 for t in clock_ns.values()), 180.0)
     assert started, f"{clock_ns}\n{graph.logs()}"
+
+    # A forged reset (no session token) and the sim's own reset, both for robot1 only.
+    forged_pub = graph.node.create_publisher(
+        Header, "/robot1/anymal_sim/reset_event", latched_qos(10)
+    )
+    for k in range(1, 6):
+        forged = Header(frame_id="fall")
+        set_stamp(forged.stamp, k * L.POLICY_DT_NS)
+        forged_pub.publish(forged)
+    future = client.call_async(Trigger.Request())
+    assert graph.spin_until(future.done, 30.0) and future.result().success
 
     def writers(topic: str) -> int:
         return graph.node.count_publishers(topic)
@@ -94,23 +108,14 @@ def test_two_namespaced_robots_step_without_cross_talk_and_only_the_sims_resets_
             graph.spin_until(lambda name=name: writers(name) >= 1, 10.0)  # discovery
             assert writers(name) == 1, name
     assert writers("/joint_states") == 0 and writers("/clock") == 0
-    # A forged reset (no session token) and the sim's own reset, both for robot1 only.
-    forged_pub = graph.node.create_publisher(
-        Header, "/robot1/anymal_sim/reset_event", latched_qos(10)
-    )
-    for k in range(1, 6):
-        forged = Header(frame_id="fall")
-        set_stamp(forged.stamp, k * L.POLICY_DT_NS)
-        forged_pub.publish(forged)
-    client = graph.node.create_client(Trigger, "/robot1/anymal_sim/reset")
-    assert client.wait_for_service(timeout_sec=30.0)
-    future = client.call_async(Trigger.Request())
-    assert graph.spin_until(future.done, 30.0) and future.result().success
     end_ns = L.seconds_to_ns(DURATION_S)
     done = graph.spin_until(lambda: all(t >= end_ns for t in clock_ns.values()), 300.0)
     assert done, f"{clock_ns}\n{graph.logs()}"
-    graph.spin_for(1.5)
     diag = robots["diag"]  # every node reports its health under its own namespaced name
+    names = [f"{ns}/{node}" for ns in ROBOTS for node in ("anymal_sim", "actuator_net",
+                                                          "rl2_controller")]  # fmt: skip
+    # /diagnostics runs on wall time (1 Hz): wait for two reports of each, not a fixed sleep
+    graph.spin_until(lambda: all(len(diag.get(n, [])) >= 2 for n in names), 15.0)
     for ns in ROBOTS:
         for node in ("anymal_sim", "actuator_net", "rl2_controller"):
             assert len(diag.get(f"{ns}/{node}", [])) >= 2, (ns, node, sorted(diag))

@@ -34,6 +34,7 @@ ROSDEP_KEYS = {
     "torch": "python3-pytorch-pip",
     "mujoco": "python3-mujoco-pip",
     "rosbags": "python3-rosbags-pip",
+    "PIL": "python3-pil",
 }
 ROS_MODULE = re.compile(
     r"(rclpy|launch|launch_ros|ament_index_python|\w+_(msgs|srvs|interfaces))$"
@@ -44,6 +45,10 @@ UNDECLARED = {
     ("anymal_sim", "terrain_manager"),
     # --sim2sim only; not a ROS package: refused with a clear message on a colcon install
     ("anymal_bringup", "training"),
+    # optional extras ([video], [onnx]), imported lazily; a missing one is a one-line error
+    ("anymal_bringup", "imageio_ffmpeg"),
+    ("rl2_controller", "onnx"),
+    ("rl2_controller", "onnxruntime"),
 }
 
 

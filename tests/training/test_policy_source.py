@@ -19,7 +19,9 @@ def shipped(tmp_path_factory):
 def test_the_loader_reads_a_policy_dir_and_its_pt_alike(shipped):
     a, b = load_policy(shipped), load_policy(shipped / "policy.pt")
     assert a.checkpoint is None and a.module is not None and a.metadata == b.metadata
-    assert a.train_config == {"env": {"friction": "1.0", "height_scan": False}}
+    assert a.train_config == {
+        "env": {"friction": "1.0", "observation": "with_lin_vel", "height_scan": False}
+    }
     assert a.actuator == "ideal_pd"  # an untrained export says "none"
 
 

@@ -33,7 +33,7 @@ def test_smoke_run_writes_checkpoint_export_and_logs(tmp_path):
     data = load_checkpoint(out / "checkpoints" / "last.pt")
     assert data["counters"]["iteration"] == 2
     assert data["metadata"]["train_friction"] == "RR"
-    assert data["metadata"]["actuator"] == "ideal_pd"
+    assert data["metadata"]["actuator"] == "learned"  # the default since v2
     rows = (out / "progress.csv").read_text().strip().splitlines()
     assert len(rows) == 3 and "episode_return" in rows[0] and "term/feet_air_time" in rows[0]
     assert any((out / "tb").iterdir())
