@@ -44,6 +44,7 @@ import subprocess
 import sys
 import time
 from collections import defaultdict
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -288,6 +289,8 @@ class Campaign:
         # and those of experiments that ask for it (`keep_final: true`).
         self.keeps_final = {s.base.name for e in experiments for s in e.runs if s.base is not None}
         self.keeps_final |= {s.name for e in experiments if e.keep_final for s in e.runs}
+        # Run in train.py's process before it execs (training/ray_campaign.py: die with the trial).
+        self.child_preexec: Callable[[], None] | None = None
 
     # ------------------------------------------------------------------ state of one run
     def summary_dir(self, spec: RunSpec) -> Path:
@@ -457,7 +460,9 @@ class Campaign:
         with (self.runs_dir / f"{spec.name}.log").open("a") as log:
             log.write(f"\n$ {' '.join(cmd)}\n")
             log.flush()
-            proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, cwd=REPO)
+            proc = subprocess.Popen(
+                cmd, stdout=log, stderr=subprocess.STDOUT, cwd=REPO, preexec_fn=self.child_preexec
+            )
             try:
                 while proc.poll() is None:
                     if deadline is not None and time.monotonic() > deadline:
@@ -755,6 +760,16 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument(
         "--parked-dir", type=Path, default=None, help="default: in_progress/ beside --results-dir"
     )
+    p.add_argument(
+        "--ray",
+        action="store_true",
+        help="run each run as a Ray Tune trial: a local Ray runtime, one trial at a time",
+    )
+    p.add_argument(
+        "--address",
+        default=None,
+        help="with --ray: an existing Ray cluster (HOST:PORT or auto), concurrent trials",
+    )
     a = p.parse_args(argv)
     old_handler = signal.signal(signal.SIGTERM, _raise_terminated)
     try:
@@ -772,7 +787,11 @@ def main(argv: list[str] | None = None) -> int:
             for path in campaign.park_stopped(a.only):
                 print(f"[campaign] parked {path}")
             return 0
-        if not a.tables:
+        if not a.tables and (a.ray or a.address):
+            from training.ray_campaign import run_on_ray
+
+            run_on_ray(campaign, a.config, a.only, a.max_runs, a.stop_after_minutes, a.address)
+        elif not a.tables:
             campaign.run(a.only, a.max_runs, a.stop_after_minutes)
         for path in campaign.tables():
             print(f"[campaign] wrote {path}")
