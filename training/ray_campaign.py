@@ -80,7 +80,9 @@ def check_address(address: str, timeout_s: float = 5.0) -> None:
         return
     host, _, port = address.rpartition(":")
     if not host or not port.isdigit():
-        raise RayUnavailableError(f"--address {address!r}: expected HOST:PORT, auto or ray://HOST:PORT")
+        raise RayUnavailableError(
+            f"--address {address!r}: expected HOST:PORT, auto or ray://HOST:PORT"
+        )
     try:
         socket.create_connection((host, int(port)), timeout=timeout_s).close()
     except OSError as exc:
