@@ -89,6 +89,17 @@ def check_address(address: str, timeout_s: float = 5.0) -> None:
         raise RayUnavailableError(f"no Ray cluster reachable at {address}: {exc}") from None
 
 
+def require_ray() -> None:
+    """RayUnavailableError (one line) unless the optional `cluster` extra is installed."""
+    import importlib.util
+
+    missing = [m for m in ("ray", "optuna") if importlib.util.find_spec(m) is None]
+    if missing:
+        raise RayUnavailableError(
+            f"{' and '.join(missing)} not installed: pip install -e .[cluster]"
+        )
+
+
 @contextlib.contextmanager
 def ray_runtime(address: str | None) -> Iterator[bool]:
     """Connect to `address`, or start a private local runtime; yields True when local.
@@ -96,12 +107,9 @@ def ray_runtime(address: str | None) -> Iterator[bool]:
     The local runtime has its own temp dir (no clash with anyone else's Ray on the machine) and
     one logical CPU, and is shut down on exit, Ctrl-C included.
     """
-    try:
-        import ray
-    except ImportError:
-        raise RayUnavailableError(
-            "Ray is not installed: pip install -e .[cluster] (ray[tune], optuna)"
-        ) from None
+    require_ray()
+    import ray
+
     temp_dir = None
     if address:
         check_address(address)
@@ -206,6 +214,7 @@ def run_on_ray(
         RuntimeError: a trial failed (its error's last line, and where its log is).
 
     """
+    require_ray()
     from ray import tune
 
     resources = resources_per_trial(ray_config)

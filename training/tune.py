@@ -36,9 +36,11 @@ import yaml
 from training.campaign import _trim_curve
 from training.ray_campaign import (
     RayUnavailableError,
+    check_address,
     die_with_parent,
     parse_resources,
     ray_runtime,
+    require_ray,
     tune_run_config,
 )
 from training.train import FRICTIONS, build_config, deep_merge, model_algo
@@ -207,11 +209,14 @@ def tune_trial(config: dict[str, Any], setup: TuneSetup, runs_dir: Path) -> None
 # ---------------------------------------------------------------------------- the search
 def search(setup: TuneSetup, runs_dir: Path, address: str | None) -> None:
     """Run the whole search (what is already finished replays in seconds)."""
+    require_ray()
     from ray import tune
     from ray.tune.schedulers import ASHAScheduler
     from ray.tune.search import Repeater
     from ray.tune.search.optuna import OptunaSearch
 
+    if address:
+        check_address(address)  # in one line, before anything is built
     lo, hi, step = setup.hidden
     lr_lo, lr_hi, log = setup.lr
     space = {
@@ -222,7 +227,7 @@ def search(setup: TuneSetup, runs_dir: Path, address: str | None) -> None:
     }
     # ASHA's clock is samples, not iterations: a 256-step sequence makes iterations twice as long.
     base = build_config(model_algo(setup.algo), overrides=setup.config).runner
-    grace = setup.grace_iterations * base.num_envs * base.num_steps_per_env
+    grace = min(setup.steps, setup.grace_iterations * base.num_envs * base.num_steps_per_env)
     import optuna
 
     optuna.logging.set_verbosity(optuna.logging.WARNING)
