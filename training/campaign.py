@@ -15,6 +15,7 @@ PNGs) from the committed summaries alone, so anyone can regenerate the published
     python training/campaign.py --list                # done / partial / missing per run
     python training/campaign.py --only rr --max-runs 1 --stop-after-minutes 170
     python training/campaign.py --tables              # tables and plots only, no training
+    python training/campaign.py --ray [--address auto]  # each run a Ray Tune trial (CLUSTER.md)
 
 Ctrl-C, a SIGTERM to the driver (`kill`) or the --stop-after-minutes deadline stops the training
 process, which saves a checkpoint; the next invocation resumes it. `runs/` is scratch that does not
