@@ -176,9 +176,8 @@ def campaign_trial(config: dict[str, Any]) -> None:
     sub.child_preexec = die_with_parent
     deadline = config["deadline"]  # epoch seconds: the monotonic clock is per machine
     minutes = None if deadline is None else (deadline - time.time()) / 60.0
-    finished = minutes is None or minutes > 0
-    if finished:
-        finished = run in sub.run(stop_after_minutes=minutes)
+    # Past the deadline, run() trains nothing but still evaluates a run whose budget is spent.
+    finished = run in sub.run(stop_after_minutes=minutes)
     tune.report({"run": run, "finished": finished})
 
 

@@ -98,3 +98,51 @@ def test_the_ray_trial_resumes_a_run_the_plain_driver_left_partial(tmp_path):
     assert sub.tests_of(exp.runs[0]) == ("1.0", "0.1")
     assert sub.run() == ["ppo_rr_s0"]
     assert "--resume" in (tmp_path / "runs" / "ppo_rr_s0.log").read_text()
+
+
+@needs_ray
+@pytest.mark.slow
+def test_a_killed_ray_driver_leaves_a_checkpoint_that_the_next_call_resumes(tmp_path):
+    import json
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    cfg = yaml.safe_load(_campaign_yaml(tmp_path, algos=("ppo",)).read_text())
+    cfg["defaults"]["steps"] = 40 * 64
+    cfg["defaults"]["test"] = ["1.0"]
+    path = tmp_path / "campaign.yaml"
+    path.write_text(yaml.safe_dump(cfg))
+    run = tmp_path / "runs" / "ppo_rr_s0"
+    cmd = [sys.executable, campaign_mod.__file__, "--config", str(path), "--ray",
+           *_dirs(tmp_path)]  # fmt: skip
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)}
+    driver = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        deadline = time.monotonic() + 240
+        while time.monotonic() < deadline:
+            curve = run / "progress.csv"
+            if curve.exists() and len(curve.read_text().splitlines()) > 3:
+                break
+            assert driver.poll() is None, "the campaign ended before it could be killed"
+            time.sleep(0.2)
+        else:
+            pytest.fail("the run did not start in 240 s")
+    finally:
+        driver.send_signal(signal.SIGKILL)
+        driver.wait()
+    deadline = time.monotonic() + 60  # train.py gets SIGTERM, saves and exports
+    while not (run / "policy").exists() and time.monotonic() < deadline:
+        time.sleep(0.5)
+    assert (run / "checkpoints" / "last.pt").exists()
+    c = Campaign(load_campaign(path), tmp_path / "runs", tmp_path / "results", tmp_path / "docs")
+    assert [state for _, _, state in c.plan()] == ["resume"]
+    done = subprocess.run(cmd, env=env, capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr[-2000:]
+    summary = json.loads((tmp_path / "results" / "ppo_rr_s0" / "summary.json").read_text())
+    assert summary["iterations"] == 40
+    assert "--resume" in (tmp_path / "runs" / "ppo_rr_s0.log").read_text()
+    rows = (tmp_path / "results" / "ppo_rr_s0" / "curve.csv").read_text().splitlines()[1:]
+    assert [int(r.split(",")[0]) for r in rows] == list(range(1, 41))  # no iteration twice
