@@ -74,13 +74,14 @@ class TuneSetup:
     hidden: tuple[int, int, int]  # low, high, step
     seq_lens: tuple[int, ...]
     lr: tuple[float, float, bool]  # low, high, log
+    note: str = ""  # printed under the table's title (e.g. "a smoke run, not a result")
 
 
 def load_setup(path: Path = DEFAULT_CONFIG) -> TuneSetup:
     """Read and check tune.yaml; ValueError with a one-line reason for a bad search space."""
     d = yaml.safe_load(Path(path).read_text()) or {}
-    if set(d) - TOP_KEYS or TOP_KEYS - set(d):
-        raise ValueError(f"{path}: unknown keys {sorted(set(d) - TOP_KEYS)}, "
+    if set(d) - TOP_KEYS - {"note"} or TOP_KEYS - set(d):
+        raise ValueError(f"{path}: unknown keys {sorted(set(d) - TOP_KEYS - {'note'})}, "
                          f"missing {sorted(TOP_KEYS - set(d))}")  # fmt: skip
     s = d["search"] or {}
     if set(s) != set(PARAMS):
@@ -117,7 +118,7 @@ def load_setup(path: Path = DEFAULT_CONFIG) -> TuneSetup:
         ints["steps"], float(d["max_minutes"]), int(d["sampler_seed"]),
         int(asha["grace_iterations"]), int(asha["reduction_factor"]),
         parse_resources(d["resources_per_trial"] or {}, str(path)), d["config"] or {},
-        layers, hidden, seqs, lrs,
+        layers, hidden, seqs, lrs, str(d.get("note", "")),
     )  # fmt: skip
 
 

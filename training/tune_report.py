@@ -65,18 +65,19 @@ def table_md(setup: TuneSetup, trials: list[dict]) -> str:
     for key, ts in groups.items():
         params = dict(zip(PARAMS, key))
         m, ci = mean_ci([t["max_return"] for t in ts])
-        steps = "/".join(
-            f"{t['env_steps'] / 1e6:.1f}" for t in sorted(ts, key=lambda t: t["seed"])
-        )
+        steps = " / ".join(_samples(t["env_steps"]) for t in sorted(ts, key=lambda t: t["seed"]))
+        spread = "–" if np.isnan(ci) else f"{ci:.2f}"
         rows.append((m, f"| {config_label(params)} | {params['learning_rate']:.2e} | {len(ts)} | "
-                        f"{m:.2f} ± {ci:.2f} | {steps} M |"))  # fmt: skip
+                        f"{m:.2f} ± {spread} | {steps} |"))  # fmt: skip
     lines = [
         f"# GRU search {setup.name}: {setup.algo}, train {setup.train}\n",
+        *([f"**{setup.note}**\n"] if setup.note else []),
         f"{len(groups)} configurations, {len(trials)} trials ({setup.seeds} seeds a configuration,"
         f" budget {_samples(setup.steps)} samples a trial; ASHA stops trailing trials early)."
         " Max of each seed's training return (mean over"
         f" {RETURN_WINDOW} iterations, thesis reward scale), mean ± 95 % CI over seeds. "
-        "Regenerate with `python training/tune.py --tables`.\n",
+        "A seed with fewer samples than the budget was stopped by ASHA. Regenerate with"
+        " `python training/tune.py --tables`.\n",
         "| GRU (layers c - hidden h - sequence s) | learning rate | seeds | max return |"
         " samples per seed |",
         "|---|---|---|---|---|",
@@ -93,12 +94,13 @@ def table_md(setup: TuneSetup, trials: list[dict]) -> str:
 
 
 def _samples(n: int) -> str:
-    return f"{n / 1e6:.1f} M" if n >= 100_000 else str(n)
+    return f"{n / 1e6:.1f} M" if n >= 1_000_000 else f"{n / 1e3:.0f} k"
 
 
 def plot(trials: list[dict], png: Path) -> None:
     """Max return of every trial against each searched parameter (one panel each)."""
     import matplotlib
+    import matplotlib.ticker
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -106,10 +108,17 @@ def plot(trials: list[dict], png: Path) -> None:
     fig, axes = plt.subplots(1, len(PARAMS), figsize=(4 * len(PARAMS), 3.2), sharey=True)
     y = [t["max_return"] for t in trials]
     for ax, k in zip(axes, PARAMS):
-        ax.scatter([t[k] for t in trials], y, alpha=0.7)
+        x = [t[k] for t in trials]
+        ax.scatter(x, y, alpha=0.7)
         ax.set_xlabel(k)
-        if k in ("learning_rate", "seq_len"):
-            ax.set_xscale("log", base=10 if k == "learning_rate" else 2)
+        if k == "learning_rate":
+            ax.set_xscale("log")
+            ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
+        elif k in ("gru_layers", "seq_len"):
+            if k == "seq_len":
+                ax.set_xscale("log", base=2)
+            ax.set_xticks(sorted(set(x)), [str(v) for v in sorted(set(x))])
+            ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
         ax.grid(alpha=0.3)
     axes[0].set_ylabel("max training return")
     fig.tight_layout()

@@ -3,6 +3,7 @@
 # trials.csv, table and plot - works. `python training/tune.py --config
 # training/configs/tune_smoke.yaml`; the real search is training/configs/tune.yaml.
 name: smoke
+note: A smoke run of the pipeline at 65 k samples a trial, not a result.
 algo: ppo-rnn-concat
 train: RR
 configurations: 2
