@@ -9,7 +9,6 @@ from rosbags.typesys import Stores, get_typestore
 
 from anymal_bringup.analyze import (
     BagData,
-    adaptation_time_s,
     format_summary,
     main,
     policy_steps,
@@ -37,8 +36,14 @@ def _vec(x, y, z):
     return T["geometry_msgs/msg/Vector3"](x=float(x), y=float(y), z=float(z))
 
 
-def write_synthetic_bag(path, steps=2000, fall_at_s=None, pad_joint_states=False, foreign=False):
-    """A 200 Hz run: forward speed 0.5 m/s under a 0.6 m/s command, friction change at 5 s."""
+def write_synthetic_bag(
+    path, steps=2000, fall_at_s=None, pad_joint_states=False, foreign=False, estimate_lag_s=None
+):
+    """A 200 Hz run: forward speed 0.5 m/s under a 0.6 m/s command, friction change at 5 s.
+
+    `estimate_lag_s`: also a controller ground estimate, μ̂ = the old μ until that long after
+    the change, then the new one.
+    """
     rng = np.random.default_rng(0)
     js_t, od_t = T["sensor_msgs/msg/JointState"], T["nav_msgs/msg/Odometry"]
     arr_t, dim_t = T["std_msgs/msg/Float64MultiArray"], T["std_msgs/msg/MultiArrayDimension"]
@@ -54,6 +59,7 @@ def write_synthetic_bag(path, steps=2000, fall_at_s=None, pad_joint_states=False
                 ("/cmd_vel", "geometry_msgs/msg/TwistStamped"),
                 ("/anymal_sim/applied_friction", "std_msgs/msg/Float64MultiArray"),
                 ("/anymal_sim/reset_event", "std_msgs/msg/Header"),
+                ("/rl2_controller/ground_estimate", "sensor_msgs/msg/JointState"),
             ]
         }
 
@@ -102,6 +108,12 @@ def write_synthetic_bag(path, steps=2000, fall_at_s=None, pad_joint_states=False
                     header=_header(ns), name=names, position=tg, velocity=zero, effort=zero
                 )
                 put("/joint_targets", ns, target)
+                if estimate_lag_s is not None:
+                    mu_hat = 1.0 if k * 0.005 < 5.0 + estimate_lag_s else 0.2
+                    est = js_t(header=_header(ns), name=["mu", "base_lin_vel_x"],
+                               position=np.array([mu_hat, 0.5]), velocity=np.zeros(0),
+                               effort=np.zeros(0))  # fmt: skip
+                    put("/rl2_controller/ground_estimate", ns, est)
             if fall_at_s is not None and k == round(fall_at_s / 0.005):
                 put("/anymal_sim/reset_event", ns, _header(ns, "fall"))
         if foreign:  # what other participants of the domain publish into the bag
@@ -172,13 +184,9 @@ def test_policy_step_rewards_equal_the_training_kernels(bag):
     assert steps.lin_err[i] == pytest.approx(0.1)
 
 
-def test_adaptation_time_is_the_start_of_the_first_good_window():
+def test_time_above_threshold_uses_the_centred_window():
     t = np.arange(0, 10, C.POLICY_DT_S)
     err = np.where((t >= 5.0) & (t < 6.0), 0.6, 0.05)
-    # change at 5 s: the error is high for 1 s; the centred average crosses 0.25 just after 6 s.
-    assert adaptation_time_s(t, err, 5.0, 10.0, 0.25, 0.5) == pytest.approx(1.07, abs=0.03)
-    assert adaptation_time_s(t, err, 0.0, 5.0, 0.25, 0.5) == pytest.approx(0.0)
-    assert adaptation_time_s(t, np.full_like(t, 0.6), 5.0, 10.0, 0.25, 0.5) is None
     assert time_above_s(t, err, 5.0, 10.0, 0.25, 0.5) == pytest.approx(1.06, abs=0.05)
     assert time_above_s(t, err, 0.0, 5.0, 0.25, 0.5) == 0.0
 
@@ -187,14 +195,35 @@ def test_summary_segments_falls_slip_and_return(bag):
     s = summarize(read_bag(bag))
     first, second = s["segments"]
     assert (first["start_s"], first["end_s"], second["start_s"]) == (0.0, 5.0, 5.0)
-    assert second["mujoco_mu"] == 0.2 and first["adaptation_time_s"] is None
-    assert second["adaptation_time_s"] == pytest.approx(1.05, abs=0.05)  # (speed lags a step)
+    assert second["mujoco_mu"] == 0.2 and not first["friction_change"]
+    assert first["recovery_time_s"] is None and second["friction_change"]
+    # error 0.6 m/s for 1 s after the change, then tracking held: ~1 s (speed lags a step)
+    assert second["recovery_time_s"] == pytest.approx(1.0, abs=0.05)
+    assert second["identification_time_s"] is None  # no estimator in this bag
+    assert s["adaptation"]["friction_changes"] == 1 and s["adaptation"]["identified"] is None
     assert first["falls"] == 0 and second["falls"] == 1 and s["falls"] == 1
     assert first["foot_slip_m"] == pytest.approx(1000 * 0.4 * C.PHYSICS_DT_S)
     assert s["return"] == pytest.approx(first["return"] + second["return"])
     assert first["return_per_20s"] == pytest.approx(first["return"] * 4)
     text = format_summary(s)
     assert "0.20" in text and "1.0" in text and "falls" in text
+
+
+def test_the_ground_estimate_gives_the_identification_time_and_its_columns(tmp_path):
+    write_synthetic_bag(tmp_path / "bag", estimate_lag_s=0.3)
+    data = read_bag(tmp_path / "bag")
+    assert data.estimate_ns.size == 2001 // 4 + 1 and set(data.estimate) == {
+        "mu",
+        "base_lin_vel_x",
+    }
+    s = summarize(data)
+    first, second = s["segments"]
+    assert second["identification_time_s"] == pytest.approx(0.3, abs=0.021)
+    assert first["mu_estimate_mean"] == pytest.approx(1.0)
+    assert s["adaptation"]["identified"] == 1
+    assert s["adaptation"]["identification_median_s"] == pytest.approx(0.3, abs=0.021)
+    text = format_summary(s)
+    assert "mu_hat" in text and "ident s" in text and "identified 1" in text
 
 
 def test_padded_cdr_from_other_writers_is_read(tmp_path):
@@ -224,3 +253,17 @@ def test_foreign_messages_are_skipped_and_counted_not_fatal(bag, tmp_path):
 def test_empty_data_is_an_error_not_a_crash():
     with pytest.raises(ValueError):
         policy_steps(BagData())
+
+
+def test_the_slip_test_plot_draws_the_estimate_beside_the_true_mu(tmp_path, bag):
+    from PIL import Image
+
+    from anymal_bringup.plot import plot_run
+
+    write_synthetic_bag(tmp_path / "est", estimate_lag_s=0.3)
+    heights = []
+    for path in (bag, tmp_path / "est"):
+        data = read_bag(path)
+        png = plot_run(data, summarize(data), tmp_path / f"{path.name}.png")
+        heights.append(Image.open(png).size[1])
+    assert heights[1] > heights[0]  # one more panel: mu_hat vs mu

@@ -29,20 +29,22 @@ SESSION = "0123456789abcdef"  # the fake sim's reset token
 class FakeSim:
     """Publishes joint states and odometry every 5 ms of sim time; collects targets."""
 
-    def __init__(self, graph) -> None:
+    def __init__(self, graph, prefix: str = "/c") -> None:
         n = graph.node
         self.graph = graph
         self.targets: list[JointState] = []
         self.hidden: list[Float32MultiArray] = []
-        self.js_pub = n.create_publisher(JointState, "/c/joint_states", reliable_qos(100))
-        self.odom_pub = n.create_publisher(Odometry, "/c/odom", reliable_qos(100))
-        self.cmd_pub = n.create_publisher(TwistStamped, "/c/cmd_vel", latched_qos(64))
-        self.reset_pub = n.create_publisher(Header, "/c/reset_event", latched_qos(10))
-        self.session_pub = n.create_publisher(String, "/c/session", latched_qos(1))
+        self.js_pub = n.create_publisher(JointState, f"{prefix}/joint_states", reliable_qos(100))
+        self.odom_pub = n.create_publisher(Odometry, f"{prefix}/odom", reliable_qos(100))
+        self.cmd_pub = n.create_publisher(TwistStamped, f"{prefix}/cmd_vel", latched_qos(64))
+        self.reset_pub = n.create_publisher(Header, f"{prefix}/reset_event", latched_qos(10))
+        self.session_pub = n.create_publisher(String, f"{prefix}/session", latched_qos(1))
         self.session_pub.publish(String(data=SESSION))
-        n.create_subscription(JointState, "/c/targets", self.targets.append, reliable_qos(1000))
         n.create_subscription(
-            Float32MultiArray, "/c/hidden", self.hidden.append, reliable_qos(1000)
+            JointState, f"{prefix}/targets", self.targets.append, reliable_qos(1000)
+        )
+        n.create_subscription(
+            Float32MultiArray, f"{prefix}/hidden", self.hidden.append, reliable_qos(1000)
         )
         self.step = 0
         self.inputs: dict[int, tuple] = {}  # tick stamp -> what the policy should have seen
@@ -258,3 +260,68 @@ def test_missing_corrupt_or_incompatible_policy_stops_at_start_up(
     code, out = run_to_exit("rl2_controller", {"policy_path": str(path)})
     assert code == 2, out
     assert "cannot start" in out and str(path) in out
+
+
+@pytest.fixture(scope="module")
+def blind_estimator_policy(tmp_path_factory):
+    from rl2_controller.policy import export_untrained_policy
+
+    return export_untrained_policy(
+        tmp_path_factory.mktemp("blind") / "pol", "ppo-rnn-concat",
+        observation="no_lin_vel", estimator=True,
+    )  # fmt: skip
+
+
+def test_a_45d_estimator_policy_gets_its_observation_and_publishes_its_ground_estimate(
+    graph, blind_estimator_policy
+):
+    estimates: list[JointState] = []
+    graph.node.create_subscription(JointState, "/e/estimate", estimates.append, reliable_qos(100))
+    proc = graph.start(
+        "rl2_controller", "rl2_controller_blind", policy_path=str(blind_estimator_policy),
+        joint_states_topic="/e/joint_states", odom_topic="/e/odom", cmd_vel_topic="/e/cmd_vel",
+        joint_targets_topic="/e/targets", ground_estimate_topic="/e/estimate",
+        reset_event_topic="/e/reset_event", session_topic="/e/session",
+    )  # fmt: skip
+    graph.wait_for_topic("/e/targets", timeout_s=90.0)
+    sim = FakeSim(graph, prefix="/e")
+    graph.wait_for_subscriber("/e/joint_states", timeout_s=90.0)
+    graph.wait_for_subscriber("/e/odom")
+    graph.spin_for(0.5)
+    rng = np.random.default_rng(1)
+    offline = DeployedPolicy.load(blind_estimator_policy)
+    last_action, expected, expected_mu = np.zeros(12), [], []
+    for k in range(20):
+        q, qd, v, w, quat = sim.state(rng)
+        sim.publish(q, qd, v, w, quat)
+        if k % 4 == 0:
+            g = -_quat_to_rotmat(quat[None])[:, 2, :]
+            obs = build_observation(
+                v[None], w[None], g, np.zeros((1, 3)), q[None], qd[None], last_action[None],
+                observation="no_lin_vel",
+            )  # fmt: skip
+            assert obs.shape == (1, 45)
+            last_action = offline.act(obs[0])
+            expected.append(DEFAULT + C.ACTION_SCALE * last_action)
+            expected_mu.append(offline.ground_estimate["mu"])
+            sim.wait(len(expected))
+    assert graph.spin_until(lambda: len(estimates) >= len(expected), 10.0)
+    got = np.array([m.position for m in sim.targets[: len(expected)]])
+    np.testing.assert_allclose(got, np.array(expected), atol=1e-6)
+    assert list(estimates[0].name) == ["mu", "base_lin_vel_x", "base_lin_vel_y", "base_lin_vel_z"]
+    assert [stamp_ns(m.header.stamp) for m in estimates] == [
+        stamp_ns(m.header.stamp) for m in sim.targets[: len(estimates)]
+    ]
+    np.testing.assert_allclose([m.position[0] for m in estimates], expected_mu, atol=1e-5)
+    assert graph.stop(proc) == 0, graph.logs()
+
+
+def test_an_observation_parameter_that_disagrees_with_the_export_stops_at_start_up(
+    blind_estimator_policy, run_to_exit
+):
+    code, out = run_to_exit(
+        "rl2_controller",
+        {"policy_path": str(blind_estimator_policy), "observation": "with_lin_vel"},
+    )
+    assert code == 2, out
+    assert "trained on observation 'no_lin_vel'" in out and "with_lin_vel" in out

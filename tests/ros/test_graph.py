@@ -75,7 +75,8 @@ def test_sim_friction_follows_the_terrain_manager_schedule(run):
     assert starts == [0.0, 3.0, 6.52]
     assert [s["mujoco_mu"] for s in segments] == [1.0, 0.5, 0.3]
     assert all(s["foot_slip_m"] is not None and s["return"] is not None for s in segments)
-    assert segments[1]["adaptation_time_s"] is None or segments[1]["adaptation_time_s"] >= 0
+    assert segments[1]["friction_change"]
+    assert segments[1]["recovery_time_s"] is None or segments[1]["recovery_time_s"] >= 0
 
 
 def test_lockstep_run_kept_the_schedule_and_matches_the_training_env(run):

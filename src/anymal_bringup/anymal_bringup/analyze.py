@@ -1,12 +1,15 @@
 """`anymal_analyze BAG`: the slip-test summary recomputed from a recorded bag (ROS-free).
 
 Everything comes from the bag: joint states, odometry, contacts, joint targets, /cmd_vel, the
-friction actually applied by the sim (or the terrain manager's schedule) and reset events.
+friction actually applied by the sim (or the terrain manager's schedule), reset events and, for
+a policy with a ground estimator, the controller's ~/ground_estimate (μ̂ beside the true μ).
 Per policy step (20 ms) it rebuilds what the training env would have scored, with the training
 reward kernels (`rl2_controller.rewards.reward_terms`), so "return" is on the thesis's scale.
 Per friction segment it reports the mean velocity-tracking error, falls, foot-slip distance,
-return, and the adaptation time after the change: the time from the change until the centred
-`window_s` moving average of the tracking error is below `threshold_m_s`.
+return, and at each change of μ (`anymal_bringup.adaptation`): the recovery time (until the
+tracking error stays below `threshold_m_s` for 1 s; "not recovered" otherwise) and, with an
+estimator, the identification time (until |μ̂ − μ| < 0.1 holds for 0.5 s). The time above the
+threshold uses the centred `window_s` moving average of the error.
 
 Other participants of the domain may have published into the bag: a message of another type
 on a project topic, one that does not decode, does not carry the 12 joints or has a stamp that
@@ -28,6 +31,7 @@ import numpy as np
 from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
 
+from anymal_bringup import adaptation
 from anymal_sim import constants as C
 from anymal_sim import lockstep as L
 from anymal_sim.safety import reset_reason
@@ -44,6 +48,7 @@ TOPICS = {
     "applied_friction": "/anymal_sim/applied_friction",
     "friction": "/friction",
     "reset_event": "/anymal_sim/reset_event",
+    "ground_estimate": "/rl2_controller/ground_estimate",
 }
 FLOAT_ARRAY = ("std_msgs/msg/Float64MultiArray",)
 STATE = ("sensor_msgs/msg/JointState",)
@@ -56,6 +61,7 @@ TYPES = {  # the types the project publishes on TOPICS; anything else there is f
     "applied_friction": FLOAT_ARRAY,
     "friction": FLOAT_ARRAY,
     "reset_event": ("std_msgs/msg/Header",),
+    "ground_estimate": STATE,
 }
 # A stamp later than the last /clock by more than this is not from the run.
 CLOCK_SLACK_NS = 1_000_000_000
@@ -83,6 +89,8 @@ class BagData:
     cmd: list[tuple[int, np.ndarray]] = field(default_factory=list)
     friction: list[tuple[int, float, float, float]] = field(default_factory=list)
     resets: list[tuple[int, str]] = field(default_factory=list)
+    estimate_ns: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    estimate: dict[str, np.ndarray] = field(default_factory=dict)  # name -> values ("mu", ...)
 
 
 def _deserialize(reader: AnyReader, raw: bytes, msgtype: str) -> object:
@@ -226,7 +234,25 @@ def read_bag(path: str | Path) -> BagData:
         else:  # no sim time, or a second reset of the same step
             skip(TOPICS["reset_event"])
     data.resets.sort()
+    _read_estimates(rows["ground_estimate"], end_ns, data, skip)
     return data
+
+
+def _read_estimates(msgs: list, end_ns: int | None, data: BagData, skip: _Skips) -> None:
+    """The controller's ground estimate: one name set (the first message's), on the grid."""
+    names, rows = None, []
+    for m in msgs:
+        t_ns, values = _ns(m.header.stamp), np.asarray(m.position, dtype=np.float64)
+        names = names or list(m.name)
+        if list(m.name) != names or values.size != len(names) or not _on_grid(t_ns, end_ns):
+            skip(TOPICS["ground_estimate"])
+            continue
+        rows.append((t_ns, values))
+    if rows:
+        rows.sort(key=lambda r: r[0])
+        data.estimate_ns = np.array([r[0] for r in rows], dtype=np.int64)
+        values = np.array([r[1] for r in rows])
+        data.estimate = {name: values[:, i] for i, name in enumerate(names)}
 
 
 def _queue_value(entries: list[tuple[int, object]], t_ns: int, default: object) -> object:
@@ -332,24 +358,6 @@ def centred_average(
     return ts, means, ts + half <= end_s + 1e-9
 
 
-def adaptation_time_s(
-    t_s: np.ndarray,
-    err: np.ndarray,
-    start_s: float,
-    end_s: float,
-    threshold: float,
-    window_s: float,
-) -> float | None:
-    """Time from `start_s` until the centred `window_s` moving average of `err` is < threshold.
-
-    A policy that never loses tracking scores 0; a step recovery at time T scores about
-    T - start_s. None if the average does not get below `threshold` before `end_s`.
-    """
-    ts, means, complete = centred_average(t_s, err, start_s, end_s, window_s)
-    good = np.nonzero(complete & (means < threshold))[0]
-    return None if good.size == 0 else float(ts[good[0]] - start_s)
-
-
 def time_above_s(
     t_s: np.ndarray,
     err: np.ndarray,
@@ -377,6 +385,15 @@ def summarize(
     if slip is not None and slip.size != slip_t.size:
         slip = None
     falls = [t * 1e-9 for t, reason in data.resets if reason in ("fall", "diverged")]
+    est_t = data.estimate_ns * 1e-9
+    mu_hat = data.estimate.get("mu")
+    events = {
+        round(e.time_s, 6): e
+        for e in adaptation.adaptation_events(
+            [(t_ns * 1e-9, mu) for t_ns, _s, _d, mu in changes], steps.t_s, steps.lin_err,
+            end_s, threshold_m_s, None if mu_hat is None else (est_t, mu_hat),
+        )
+    }  # fmt: skip
     segments = []
     for j, (t_ns, static, dynamic, mu) in enumerate(changes):
         start = t_ns * 1e-9
@@ -386,7 +403,8 @@ def summarize(
         sel = (steps.t_s >= start - 1e-9) & (steps.t_s < stop - 1e-9)
         seg_return = float(steps.reward[sel].sum())
         duration = stop - start
-        adapt = adaptation_time_s(steps.t_s, steps.lin_err, start, stop, threshold_m_s, window_s)
+        event = events.get(round(start, 6))
+        est_sel = (est_t >= start - 1e-9) & (est_t < stop - 1e-9)
         segments.append(
             {
                 "start_s": round(start, 3),
@@ -401,7 +419,12 @@ def summarize(
                 else float(slip[(slip_t >= start) & (slip_t < stop)].sum()),
                 "return": seg_return,
                 "return_per_20s": seg_return * C.EPISODE_LENGTH_S / duration,
-                "adaptation_time_s": None if j == 0 else adapt,
+                "friction_change": event is not None,  # a change of μ: recovery is measured
+                "recovery_time_s": None if event is None else event.recovery_time_s,
+                "identification_time_s": None if event is None else event.identification_time_s,
+                "mu_estimate_mean": float(mu_hat[est_sel].mean())
+                if mu_hat is not None and est_sel.any()
+                else None,
                 "time_above_threshold_s": time_above_s(
                     steps.t_s, steps.lin_err, start, stop, threshold_m_s, window_s
                 ),
@@ -422,7 +445,24 @@ def summarize(
         "falls": len(falls),
         "foot_slip_m": None if slip is None else float(slip.sum()),
         "final_base_pos_w": [float(v) for v in data.pos_w[-1]],
-        "adaptation": {"threshold_m_s": threshold_m_s, "window_s": window_s},
+        "adaptation": {
+            "threshold_m_s": threshold_m_s,
+            "recovery_hold_s": adaptation.RECOVERY_HOLD_S,
+            "mu_tolerance": adaptation.MU_TOLERANCE,
+            "mu_hold_s": adaptation.MU_HOLD_S,
+            "time_above_window_s": window_s,
+            "friction_changes": len(events),
+            "recovered": sum(e.recovery_time_s is not None for e in events.values()),
+            "recovery_median_s": adaptation.median_or_none(
+                [e.recovery_time_s for e in events.values()]
+            ),
+            "identification_median_s": None
+            if mu_hat is None
+            else adaptation.median_or_none([e.identification_time_s for e in events.values()]),
+            "identified": None
+            if mu_hat is None
+            else sum(e.identification_time_s is not None for e in events.values()),
+        },
         "segments": segments,
         "gait": gait,
         "recorded": dict(sorted(data.counts.items())),
@@ -432,26 +472,33 @@ def summarize(
 
 def format_summary(summary: dict[str, object]) -> str:
     """A fixed-width table, one line per friction segment."""
+    estimator = summary["adaptation"].get("identified") is not None
     head = (
         f"{'segment [s]':>15} {'mu_s':>5} {'mu_d':>5} {'mu':>5} {'err m/s':>8} {'falls':>5} "
-        f"{'slip m':>7} {'return':>7} {'/20s':>6} {'adapt s':>8} {'>thr s':>6}"
+        f"{'slip m':>7} {'return':>7} {'/20s':>6} {'recov s':>8} {'>thr s':>6}"
+        + (f" {'mu_hat':>6} {'ident s':>8}" if estimator else "")
     )
     lines = [head, "-" * len(head)]
+
+    def event_time(s: dict, key: str) -> str:
+        value = s[key]
+        return "-" if not s["friction_change"] else "never" if value is None else f"{value:.2f}"
+
+    def estimate_columns(s: dict) -> str:
+        mu_hat = s["mu_estimate_mean"]
+        mu_txt = f"{mu_hat:6.2f}" if mu_hat is not None else f"{'-':>6}"
+        return f" {mu_txt} {event_time(s, 'identification_time_s'):>8}"
+
     for s in summary["segments"]:
-        adapt = s["adaptation_time_s"]
-        adapt_txt = (
-            "-"
-            if s is summary["segments"][0]
-            else ("not rec." if adapt is None else f"{adapt:.2f}")
-        )
         err = s["mean_tracking_error_m_s"]
         slip = s["foot_slip_m"]
         lines.append(
             f"{s['start_s']:6.2f}-{s['end_s']:6.2f}  {s['static']:5.2f} {s['dynamic']:5.2f} "
             f"{s['mujoco_mu']:5.2f} {err if err is not None else float('nan'):8.3f} "
             f"{s['falls']:5d} {slip if slip is not None else float('nan'):7.2f} "
-            f"{s['return']:7.2f} {s['return_per_20s']:6.2f} {adapt_txt:>8} "
-            f"{s['time_above_threshold_s']:6.2f}"
+            f"{s['return']:7.2f} {s['return_per_20s']:6.2f} "
+            f"{event_time(s, 'recovery_time_s'):>8} {s['time_above_threshold_s']:6.2f}"
+            + (estimate_columns(s) if estimator else "")
         )
     lines.append(
         f"total {summary['sim_s']:.1f} s: return {summary['return']:.2f} "
@@ -459,6 +506,23 @@ def format_summary(summary: dict[str, object]) -> str:
         f"{summary['mean_tracking_error_m_s']:.3f} m/s, {summary['falls']} falls, "
         f"foot slip {summary['foot_slip_m'] or 0:.2f} m"
     )
+    a = summary["adaptation"]
+    if a["friction_changes"]:
+
+        def median(v: float | None) -> str:
+            return "-" if v is None else f"{v:.2f} s"
+
+        line = (
+            f"friction changes {a['friction_changes']}: recovered {a['recovered']} (median "
+            f"{median(a['recovery_median_s'])}; error < {a['threshold_m_s']} m/s held "
+            f"{a['recovery_hold_s']:g} s)"
+        )
+        if a["identified"] is not None:
+            line += (
+                f", identified {a['identified']} (median {median(a['identification_median_s'])}"
+                f"; |mu_hat - mu| < {a['mu_tolerance']} held {a['mu_hold_s']:g} s)"
+            )
+        lines.append(line)
     if summary.get("gait"):
         from anymal_bringup.gait import format_gait
 

@@ -1,4 +1,7 @@
-"""The slip-test figure: commanded vs actual velocity with friction shading, and foot slip."""
+"""The slip-test figure: commanded vs actual velocity with friction shading, and foot slip.
+
+A policy with a ground estimator adds a panel: its estimate μ̂ beside the μ in force.
+"""
 
 from __future__ import annotations
 
@@ -28,9 +31,13 @@ def _shade(ax: plt.Axes, summary: dict, label: bool = False) -> None:
 
 
 def plot_run(data: BagData, summary: dict, path: str | Path) -> Path:
-    """Write the PNG: vx, vy, wz (commanded dashed, actual solid), tracking error, foot slip."""
+    """Write the PNG: vx, vy, wz (commanded dashed, actual solid), foot slip (, μ̂ vs μ)."""
     steps = policy_steps(data)
-    fig, axes = plt.subplots(4, 1, figsize=(11, 9), sharex=True, constrained_layout=True)
+    mu_hat = data.estimate.get("mu")
+    rows = 4 if mu_hat is None else 5
+    fig, axes = plt.subplots(
+        rows, 1, figsize=(11, 9 + 2 * (rows - 4)), sharex=True, constrained_layout=True
+    )
     labels = (("v_x [m/s]", 0, steps.lin_vel_b), ("v_y [m/s]", 1, steps.lin_vel_b))
     for ax, (name, i, actual) in zip(axes[:2], labels):
         _shade(ax, summary, label=(i == 0))
@@ -55,7 +62,16 @@ def plot_run(data: BagData, summary: dict, path: str | Path) -> Path:
         ax2.set_ylabel("cumulative slip [m]")
         ax.legend(loc="upper left", fontsize=7, ncol=4)
     ax.set_ylabel("foot slip speed [m/s]")
-    ax.set_xlabel("sim time [s]")
+    if mu_hat is not None:
+        ax = axes[4]
+        _shade(ax, summary)
+        true_t = [s["start_s"] for s in summary["segments"]] + [summary["segments"][-1]["end_s"]]
+        true_mu = [s["mujoco_mu"] for s in summary["segments"]]
+        ax.stairs(true_mu, true_t, color="k", lw=1.2, label="mu in force (sim)")
+        ax.plot(data.estimate_ns * 1e-9, mu_hat, "C3", lw=1.0, label="mu_hat (policy estimate)")
+        ax.set_ylabel("friction mu")
+        ax.legend(loc="upper right", fontsize=8)
+    axes[-1].set_xlabel("sim time [s]")
     for t_fall in (t * 1e-9 for t, r in data.resets if r in ("fall", "diverged")):
         for a in axes:
             a.axvline(t_fall, color="r", lw=1.0)

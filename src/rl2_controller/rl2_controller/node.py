@@ -1,11 +1,12 @@
 """rl2_controller node: the exported RL² policy at 50 Hz of sim time.
 
 On every policy tick (the first joint state of each 20 ms period, i.e. k % 4 == 0 in lockstep)
-it waits for the odometry with the same stamp, builds the 48-D observation with the training
-code (`observation.build_observation`), runs the policy (GRU state carried across ticks and
-episodes, RL²) and publishes joint targets = default + 0.5 * action stamped with the tick, so
-the actuator node can match them to the state. The velocity command comes from /cmd_vel as
-TwistStamped "valid from its stamp" (deterministic schedules) or plain Twist (latest wins).
+it waits for the odometry with the same stamp, builds the observation the export was trained
+on (48-D, or 45-D for "no_lin_vel"; `observation.build_observation`), runs the policy (GRU
+state carried across ticks and episodes, RL²) and publishes joint targets = default + 0.5 *
+action stamped with the tick, so the actuator node can match them to the state. The velocity
+command comes from /cmd_vel as TwistStamped "valid from its stamp" (deterministic schedules) or
+plain Twist (latest wins).
 
 Safe state: on an invalid or stale input, a missing odometry (input_timeout_s of wall time) or
 a non-finite policy output, the tick publishes the DEFAULT POSE as targets (action 0; the
@@ -15,6 +16,10 @@ next valid tick. A missing, corrupt or incompatible policy stops the node at sta
 Start-up: the state and odometry are subscribed only once min_target_subscribers readers of
 the targets are matched, so the sim (which waits for its state readers) cannot send step 0
 before the first targets can reach the actuator.
+
+A policy with a ground estimator (v2 exports) also publishes its estimate on
+~/ground_estimate every tick: a sensor_msgs/JointState used as a stamped named vector (names
+"mu", "base_lin_vel_x", ... in `position`), so a bag holds the robot's belief beside the true μ.
 """
 
 from __future__ import annotations
@@ -67,7 +72,7 @@ from anymal_sim.safety import (
     reset_reason,
 )
 from rl2_controller.command_input import CommandInput
-from rl2_controller.observation import PROPRIO_OBS_DIM, build_observation
+from rl2_controller.observation import OBSERVATIONS, build_observation, proprio_dim
 
 DEFAULT_POLICY = "ppo_rnn_concat_rr"
 # The odometry deadline is checked this many times per input_timeout_s (a timeout fires after
@@ -118,8 +123,12 @@ def default_policy_path() -> Path:
     return candidates[0]
 
 
-def load_policy(path: str, backend: str = "auto") -> object:
-    """Load and check a policy export; raise StartupError with the reason if it is unusable."""
+def load_policy(path: str, backend: str = "auto", observation: str = "") -> object:
+    """Load and check a policy export; raise StartupError with the reason if it is unusable.
+
+    `observation` "" takes the export's variant; a name must equal it (a clear start-up error
+    rather than a policy fed the wrong vector).
+    """
     try:
         from rl2_controller.policy import DeployedPolicy, PolicyLoadError
     except ImportError as exc:
@@ -132,8 +141,14 @@ def load_policy(path: str, backend: str = "auto") -> object:
     except (OSError, ValueError, RuntimeError) as exc:
         raise StartupError(f"policy {target}: {type(exc).__name__}: {exc}") from exc
     meta = policy.metadata
+    trained_on = meta["observation"]  # DeployedPolicy fills it in for older exports
+    if observation and observation != trained_on:
+        raise StartupError(
+            f"policy {target} was trained on observation {trained_on!r}, but the node's "
+            f"parameter observation is {observation!r}; set it to {trained_on!r} or leave it empty"
+        )
     checks = {
-        "obs_dim": (meta.get("obs_dim"), PROPRIO_OBS_DIM),
+        "obs_dim": (meta.get("obs_dim"), proprio_dim(trained_on)),
         "action_dim": (meta.get("action_dim"), C.NUM_JOINTS),
         "joint_names": (list(meta.get("joint_names", [])), list(C.JOINT_NAMES)),
         "action_scale": (meta.get("action_scale"), C.ACTION_SCALE),
@@ -168,6 +183,8 @@ class Rl2ControllerNode(Node):
                 "absurd_cmd": (10.0, "commands beyond this are invalid (-> zero command)"),
                 "joint_targets_topic": ("joint_targets", "sensor_msgs/JointState out"),
                 "min_target_subscribers": (1, "state subscribed once this many target readers"),
+                "observation": ("", f"empty: the export's; else one of {list(OBSERVATIONS)}"),
+                "ground_estimate_topic": ("~/ground_estimate", "JointState out (estimator only)"),
                 "publish_hidden": (False, "publish the GRU state (analysis)"),
                 "hidden_topic": ("~/hidden_state", "std_msgs/Float32MultiArray out"),
                 "reset_event_topic": ("anymal_sim/reset_event", "std_msgs/Header in"),
@@ -202,7 +219,8 @@ class Rl2ControllerNode(Node):
         self.stats_file = p.stats_file
         self.executor_kind = p.executor
         torch.set_num_threads(max(1, p.torch_threads))
-        self.policy = load_policy(p.policy_path, p.policy_backend)
+        self.policy = load_policy(p.policy_path, p.policy_backend, p.observation)
+        self.observation = self.policy.metadata["observation"]
         self.carry_hidden = bool(self.policy.metadata.get("rl2_carry_hidden", True))
         self._warm_up()
         self._last_action = np.zeros(C.NUM_JOINTS)
@@ -240,6 +258,13 @@ class Rl2ControllerNode(Node):
             {"position": "position"},
         )
         self.msg_hidden = Float32MultiArray()
+        self.pub_estimate, self.raw_estimate = None, None
+        outputs = list(self.policy.estimator_outputs)
+        if outputs:
+            self.pub_estimate = CountedPublisher(self, JointState, p.ground_estimate_topic, hot)
+            self.raw_estimate = RawTemplate(
+                JointState(name=outputs, position=np.zeros(len(outputs))), {"position": "position"}
+            )
         self.cmd = CommandInput(self, p, self.counters, self.log, self.cmd_trouble)
         self.create_subscription(Header, p.reset_event_topic, self._on_reset, latched_qos(10))
         self.create_subscription(String, p.session_topic, self._on_session, latched_qos(1))
@@ -260,7 +285,8 @@ class Rl2ControllerNode(Node):
         meta = self.policy.metadata
         log.info(
             f"ready: {meta.get('algo')} trained on {meta.get('train_friction')} with "
-            f"{meta.get('actuator')} actuator, RL² carry {self.carry_hidden}, "
+            f"{meta.get('actuator')} actuator, observation {self.observation}, estimator "
+            f"{list(self.policy.estimator_outputs) or 'none'}, RL² carry {self.carry_hidden}, "
             f"evaluated with {self.policy.backend}"
         )
         if self.policy.backend_note:
@@ -273,7 +299,7 @@ class Rl2ControllerNode(Node):
 
     def _warm_up(self) -> None:
         """A few forward passes so the first real tick is not slowed by torch's lazy init."""
-        zeros = np.zeros(PROPRIO_OBS_DIM, dtype=np.float32)
+        zeros = np.zeros(proprio_dim(self.observation), dtype=np.float32)
         for _ in range(5):
             a = self.policy.act(zeros)
             if np.asarray(a).shape != (C.NUM_JOINTS,):
@@ -416,9 +442,10 @@ class Rl2ControllerNode(Node):
         gravity_b = projected_gravity(quat)
         obs = build_observation(
             v[None], w[None], gravity_b, self.cmd.at(t_ns)[None], q[None], qd[None],
-            self._last_action[None],
+            self._last_action[None], observation=self.observation,
         )[0]  # fmt: skip
         action = np.asarray(self.policy.act(obs), dtype=np.float64)
+        self._publish_estimate(t_ns)
         if not np.all(np.isfinite(action)):
             self.trouble.report("policy output is not finite", "policy_output")
             self._publish_safe(t_ns)
@@ -427,6 +454,15 @@ class Rl2ControllerNode(Node):
         self._publish(t_ns, C.joint_targets_from_action(action), timed=True)
         self._last_action = action
         self.trouble.clear()
+
+    def _publish_estimate(self, t_ns: int) -> None:
+        """~/ground_estimate of this tick (nothing for a policy without an estimator)."""
+        estimate = self.policy.ground_estimate
+        if self.pub_estimate is None or estimate is None:
+            return
+        self.raw_estimate.set_stamp(t_ns)
+        self.raw_estimate.views["position"][:] = list(estimate.values())
+        self.pub_estimate.publish(self.raw_estimate.data())
 
     def _publish_safe(self, t_ns: int) -> None:
         self._last_action = np.zeros(C.NUM_JOINTS)
@@ -463,7 +499,7 @@ class Rl2ControllerNode(Node):
     def stats(self) -> dict[str, object]:
         n = min(self.counters["ticks"], self._tick_ms.shape[0])
         ms, cpu = self._tick_ms[:n, 0], self._tick_ms[:n, 1]
-        pubs = [self.pub_targets] + ([self.pub_hidden] if self.pub_hidden else [])
+        pubs = [self.pub_targets] + [x for x in (self.pub_hidden, self.pub_estimate) if x]
         return {
             "node": self.get_name(),
             "policy": str(self.p.policy_path or default_policy_path()),
