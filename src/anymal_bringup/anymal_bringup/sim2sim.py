@@ -78,6 +78,7 @@ def run_training_env(scenario: Scenario, policy_path: str, actuator: str) -> dic
         obs = build_observation(
             w.base_lin_vel_b, w.base_ang_vel_b, w.projected_gravity_b, env.commands.command,
             w.joint_pos_rad, w.joint_vel_rad_s, env.last_action,
+            observation=policy.metadata["observation"],
         )  # fmt: skip
         action = np.asarray(policy.act(obs[0]), dtype=np.float64)
         _obs, _r, terminated, _trunc, info = env.step(action[None])
