@@ -2,15 +2,17 @@
 # Create .venv and install the project (idempotent; a second run takes seconds).
 # torch is pinned and installed first so pip never pulls a multi-GB CUDA build.
 #   bash setup.sh             # .[dev]: everything the slip test, training and the suite need
-#   bash setup.sh --cluster   # also .[cluster] (Ray Tune, Optuna; ~530 MB): the test command
-#                             # uses it so that the Ray tests run instead of skipping
+#   bash setup.sh --cluster   # also .[cluster] (Ray Tune, Optuna; ~530 MB)
+#   bash setup.sh --gpu       # also .[gpu] (MuJoCo Warp; its CPU device runs the parity tests)
+# The test command passes both, so that the Ray and Warp tests run instead of skipping.
 set -euo pipefail
 cd "$(dirname "$0")"
 extras=dev
 for arg in "$@"; do
   case "$arg" in
-    --cluster) extras=dev,cluster ;;
-    *) echo "setup.sh: unknown option '$arg' (only --cluster)" >&2; exit 2 ;;
+    --cluster) extras="$extras,cluster" ;;
+    --gpu) extras="$extras,gpu" ;;
+    *) echo "setup.sh: unknown option '$arg' (--cluster, --gpu)" >&2; exit 2 ;;
   esac
 done
 PY=${PYTHON:-python3}

@@ -1,0 +1,105 @@
+"""Physics throughput of the MuJoCo Warp backend; last line = JSON naming the device.
+
+    .venv/bin/python benchmarks/gpu_throughput.py                      # cuda if present, else cpu
+    .venv/bin/python benchmarks/gpu_throughput.py --device cuda --worlds 1024 4096 16384
+
+Steps N worlds of the project's model (`anymal_sim.warp_world.WarpWorld`, the CPU path's solver
+settings) standing on MuJoCo's PD actuators (kp 80, kd 2, target = the default pose), and
+reports physics steps/s and policy env steps/s (= worlds x physics steps/s / 4, the env's
+decimation) per world count; on CUDA the step is captured in a CUDA graph, as GPU RL stacks
+do. The reference figure is the C MuJoCo path (`BatchWorld`) on this machine's CPU threads with
+the same model, in the same run.
+
+Only the physics is measured: the env's per-step work on the device (observation, rewards,
+resets) and a training iteration on it do not exist yet (docs/GPU.md), so those figures are
+printed as "not implemented". Without a CUDA device every GPU figure is "not measured".
+Needs the gpu extra (`bash setup.sh --gpu`).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import time
+
+import numpy as np
+
+from anymal_sim import constants as C
+from anymal_sim.batch_world import BatchWorld
+from anymal_sim.warp_world import WarpWorld
+
+PD_GAINS = (80.0, 2.0)
+
+
+def warp_rate(worlds: int, device: str, seconds: float) -> dict[str, float]:
+    import warp as wp
+
+    w = WarpWorld(worlds, device, pd_gains=PD_GAINS)
+    w.step(np.tile(C.DEFAULT_JOINT_POS_RAD, (worlds, 1)))  # compile / load the kernels
+    step = lambda: w._mjw.step(w._m, w._d)  # noqa: E731 - the bare device step, no host copy
+    graph = None
+    if device.startswith("cuda"):
+        with wp.ScopedDevice(device), wp.ScopedCapture() as capture:
+            step()
+        graph = capture.graph
+    n, t0 = 0, time.perf_counter()
+    with wp.ScopedDevice(device):
+        while time.perf_counter() - t0 < seconds:
+            for _ in range(20):
+                wp.capture_launch(graph) if graph is not None else step()
+            wp.synchronize_device(device)
+            n += 20
+    dt = time.perf_counter() - t0
+    fell = float(np.mean(w.base_pos_w[:, 2] < 0.3))
+    return {"worlds": worlds, "physics_steps_per_s": n / dt,
+            "env_steps_per_s": worlds * n / dt / C.DECIMATION, "fallen_share": fell}  # fmt: skip
+
+
+def cpu_reference(worlds: int, seconds: float) -> dict[str, float]:
+    w = BatchWorld(worlds, nthread=os.cpu_count())
+    w.set_pd_mode(*PD_GAINS)
+    target = np.tile(C.DEFAULT_JOINT_POS_RAD, (worlds, 1))
+    n, t0 = 0, time.perf_counter()
+    while time.perf_counter() - t0 < seconds:
+        w.step(target, nstep=4)
+        n += 4
+    dt = time.perf_counter() - t0
+    return {"worlds": worlds, "physics_steps_per_s": n / dt,
+            "env_steps_per_s": worlds * n / dt / C.DECIMATION}  # fmt: skip
+
+
+def main() -> None:
+    import warp as wp
+
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--device", default=None, help="cpu | cuda | cuda:N (default: cuda if any)")
+    ap.add_argument("--worlds", type=int, nargs="+", default=None)
+    ap.add_argument("--seconds", type=float, default=5.0, help="timed stepping per world count")
+    a = ap.parse_args()
+    wp.config.quiet = True
+    wp.init()
+    has_cuda = wp.get_cuda_device_count() > 0
+    device = a.device or ("cuda" if has_cuda else "cpu")
+    worlds = a.worlds or ([1024, 4096, 16384] if device.startswith("cuda") else [16, 64])
+    rows = []
+    for n in worlds:
+        rows.append(warp_rate(n, device, a.seconds))
+        print(f"{device} {n:6d} worlds: {rows[-1]['env_steps_per_s']:12.0f} env steps/s")
+    ref = cpu_reference(256, a.seconds)
+    cpus = os.cpu_count()
+    print(f"C MuJoCo, {cpus} CPU threads, 256 worlds: {ref['env_steps_per_s']:.0f} env steps/s")
+    result = {
+        "device": wp.get_device(device).name if has_cuda or device == "cpu" else device,
+        "warp_device": device,
+        "warp": rows,
+        "cpu_c_mujoco_reference": ref,
+        "gpu": "measured" if device.startswith("cuda") else "not measured (no CUDA device)",
+        "env_on_device": "not implemented",
+        "training_iteration": "not implemented",
+    }
+    print(json.dumps(result))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,181 @@
+"""The same N-robot physics on MuJoCo Warp (MJWarp): the GPU backend's world (issue 40, step 1).
+
+`WarpWorld` compiles the project's own MJCF (`model.build_model`, the CPU path's solver
+settings) and keeps N worlds on a Warp device: "cuda" on a GPU machine, "cpu" for tests (Warp's
+CPU device compiles the kernels once, ~1 min on 2 cores, cached in ~/.cache/warp, then runs
+~3-4 k physics steps/s for a few worlds: a test device, not a training one). The ground
+friction is a batched model field, one value per world, as `BatchWorld.set_ground_friction`.
+
+The interface is the part of `BatchWorld` that the parity test and the throughput benchmark
+need (torque control, state readings, resets, per-world friction); readings copy device arrays
+to the host, so they are for tests and tools. Keeping the env's per-step work on the device is
+the next step (docs/GPU.md says what exists and what does not).
+
+Needs the optional extra `.[gpu]` (mujoco-warp 4.0.0 with mujoco 4.0.1: a bare mujoco-warp pulls
+a newer mujoco whose model it cannot read).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from anymal_sim import constants as C
+from anymal_sim.model import HeightField, SolverConfig, build_model, set_actuator_mode
+
+# Per world: a fallen robot touches the ground with base, thighs, shanks and feet (~14 contacts);
+# the elliptic cone gives 3 constraint rows a contact, plus joint limits.
+NCONMAX_PER_WORLD = 24
+NJMAX_PER_WORLD = 128
+
+
+class WarpUnavailableError(RuntimeError):
+    """The Warp backend cannot run here (extra not installed, or no such device)."""
+
+
+def _import_warp():  # noqa: ANN202 - returns the two modules
+    try:
+        import mujoco_warp as mjw
+        import warp as wp
+    except ImportError as exc:
+        raise WarpUnavailableError(
+            f"the Warp backend needs the gpu extra (pip install -e '.[gpu]'): {exc}"
+        ) from exc
+    return wp, mjw
+
+
+def check_device(device: str) -> str:
+    """`device` if Warp can run on it, else WarpUnavailableError ("cuda" without a GPU)."""
+    wp, _ = _import_warp()
+    wp.config.quiet = True  # no banner, no per-kernel "module load" lines
+    wp.init()
+    if device.startswith("cuda") and wp.get_cuda_device_count() == 0:
+        raise WarpUnavailableError(
+            f"device {device!r} asked for, but Warp finds no CUDA device on this machine "
+            "(use --device cpu, or run on a machine with an NVIDIA GPU and driver)"
+        )
+    if device != "cpu" and not device.startswith("cuda"):
+        raise WarpUnavailableError(f"unknown Warp device {device!r}; expected cpu, cuda or cuda:N")
+    return device
+
+
+class WarpWorld:
+    """Physics of `num_envs` ANYmal C robots on a Warp device; readings are host numpy arrays."""
+
+    def __init__(
+        self,
+        num_envs: int,
+        device: str = "cpu",
+        solver: SolverConfig | None = None,
+        terrain: HeightField | None = None,
+        pd_gains: tuple[float, float] | None = None,
+    ) -> None:
+        """`pd_gains` (kp, kd): ctrl is a joint target and MuJoCo's actuators apply the PD law
+        (the CPU path's implicit PD, `BatchWorld.set_pd_mode`); None: ctrl is a joint torque.
+        """
+        import mujoco
+
+        if num_envs < 1:
+            raise ValueError(f"num_envs must be >= 1, got {num_envs}")
+        self.device = check_device(device)
+        wp, mjw = _import_warp()
+        self._wp, self._mjw = wp, mjw
+        self.num_envs = num_envs
+        self.model = build_model(solver, terrain)
+        self.pd_gains = pd_gains
+        set_actuator_mode(self.model, *(pd_gains or (None, None)))
+        m = self.model
+        self._ground_geom = m.geom(C.GROUND_GEOM).id
+        self._joint_qpos = np.array([m.jnt_qposadr[m.joint(n).id] for n in C.JOINT_NAMES])
+        self._joint_qvel = np.array([m.jnt_dofadr[m.joint(n).id] for n in C.JOINT_NAMES])
+        data = mujoco.MjData(m)
+        with wp.ScopedDevice(self.device):
+            self._m = mjw.put_model(m, batch_sizes={"geom_friction": num_envs})
+            self._d = mjw.put_data(
+                m, data, nworld=num_envs,
+                nconmax=NCONMAX_PER_WORLD, njmax=NJMAX_PER_WORLD,
+            )  # fmt: skip
+        # The CPU path runs the same 4 Newton iterations without a word when they do not
+        # converge; MJWarp would print a warning every step.
+        self._m.opt.warn_overflow &= ~mjw.OverflowType.ITERATIONS
+        self._friction = np.tile(m.geom_friction.astype(np.float32), (num_envs, 1, 1))
+        self.reset(np.arange(num_envs))
+
+    # ----------------------------------------------------------------------------- stepping
+    def step(self, ctrl: np.ndarray, nstep: int = 1) -> None:
+        """Hold `ctrl` (N, 12: torques in N m, or targets in rad with `pd_gains`) for `nstep`."""
+        tau = np.asarray(ctrl, dtype=np.float32)
+        if tau.shape != (self.num_envs, C.NUM_JOINTS):
+            raise ValueError(f"ctrl must have shape ({self.num_envs}, 12), got {tau.shape}")
+        if not np.all(np.isfinite(tau)):
+            raise ValueError("ctrl contains NaN or Inf")
+        with self._wp.ScopedDevice(self.device):
+            self._d.ctrl.assign(tau)
+            for _ in range(nstep):
+                self._mjw.step(self._m, self._d)
+            self._wp.synchronize_device(self.device)
+
+    # ----------------------------------------------------------------------------- state I/O
+    def reset(
+        self,
+        env_ids: np.ndarray,
+        base_pos: np.ndarray | None = None,
+        base_quat_wxyz: np.ndarray | None = None,
+        joint_pos_rad: np.ndarray | None = None,
+    ) -> None:
+        """Place robots `env_ids` at rest; unspecified parts default to the standing pose."""
+        ids = np.asarray(env_ids, dtype=np.int64)
+        if ids.size == 0:
+            return
+        qpos, qvel = self._d.qpos.numpy(), self._d.qvel.numpy()
+        qpos[ids] = 0.0
+        qvel[ids] = 0.0
+        qpos[ids, 0:3] = (0.0, 0.0, C.SPAWN_HEIGHT_M) if base_pos is None else base_pos
+        qpos[ids, 3:7] = (1.0, 0.0, 0.0, 0.0) if base_quat_wxyz is None else base_quat_wxyz
+        jp = C.DEFAULT_JOINT_POS_RAD if joint_pos_rad is None else joint_pos_rad
+        qpos[np.ix_(ids, self._joint_qpos)] = jp
+        ctrl = self._d.ctrl.numpy()
+        ctrl[ids] = 0.0
+        with self._wp.ScopedDevice(self.device):
+            self._d.qpos.assign(qpos)
+            self._d.qvel.assign(qvel)
+            self._d.ctrl.assign(ctrl)
+            self._mjw.forward(self._m, self._d)
+            self._wp.synchronize_device(self.device)
+
+    def set_ground_friction(self, env_ids: np.ndarray, mu: np.ndarray | float) -> None:
+        """Set the ground's Coulomb coefficient in worlds `env_ids` (a batched model field)."""
+        mu = np.broadcast_to(np.asarray(mu, dtype=np.float64), (np.size(env_ids),))
+        if not np.all(np.isfinite(mu)) or np.any(mu < 0):
+            raise ValueError(f"friction coefficients must be finite and >= 0, got {mu}")
+        self._friction[np.asarray(env_ids), self._ground_geom, 0] = mu
+        with self._wp.ScopedDevice(self.device):
+            self._m.geom_friction.assign(self._friction)
+
+    def ground_friction(self) -> np.ndarray:
+        """(N,) current ground friction coefficient per world."""
+        return self._m.geom_friction.numpy()[:, self._ground_geom, 0].astype(np.float64)
+
+    # ----------------------------------------------------------------------------- readings
+    @property
+    def qpos(self) -> np.ndarray:
+        return self._d.qpos.numpy().astype(np.float64)
+
+    @property
+    def qvel(self) -> np.ndarray:
+        return self._d.qvel.numpy().astype(np.float64)
+
+    @property
+    def joint_pos_rad(self) -> np.ndarray:
+        return self.qpos[:, self._joint_qpos]
+
+    @property
+    def joint_vel_rad_s(self) -> np.ndarray:
+        return self.qvel[:, self._joint_qvel]
+
+    @property
+    def base_pos_w(self) -> np.ndarray:
+        return self.qpos[:, 0:3]
+
+    @property
+    def base_quat_wxyz(self) -> np.ndarray:
+        return self.qpos[:, 3:7]
