@@ -49,6 +49,7 @@ def test_fifty_policy_steps_on_warp_track_c_mujoco_at_mu_1_and_0_1(worlds):
         worst_joint = np.maximum(
             worst_joint, np.abs(cpu.joint_pos_rad - warp.joint_pos_rad).max(axis=1)
         )
+    print(f"max |C MuJoCo - MJWarp| at mu {MU}: base {worst_base} m, joints {worst_joint} rad")
     assert np.all(worst_base < BASE_TOL_M), worst_base
     assert np.all(worst_joint < JOINT_TOL_RAD), worst_joint
     assert cpu.base_pos_w[0, 2] > 0.3  # the robot is still up: the comparison means something
