@@ -22,18 +22,17 @@ from nav_msgs.msg import Odometry
 from rclpy.serialization import serialize_message
 from sensor_msgs.msg import JointState
 
-from anymal_sim import constants as C
-from anymal_sim import lockstep as L
-from anymal_sim.cdr import JointStateView
-from anymal_sim.ros_common import set_stamp
-from anymal_sim.safety import check_vector
+from anymal_ros.cdr import JointStateView
+from anymal_ros.input_validation import check_vector
+from anymal_ros.stamps import set_stamp
+from anymal_sim import constants, lockstep
 
 
 def messages(step: int, rng: np.random.Generator) -> tuple[bytes, bytes]:
     """Serialized joint state and odometry of physics step `step`."""
-    ns = L.step_stamp_ns(step)
-    q = C.DEFAULT_JOINT_POS_RAD + 0.05 * rng.standard_normal(12)
-    js = JointState(name=list(C.JOINT_NAMES), position=q, velocity=rng.standard_normal(12))
+    ns = lockstep.step_stamp_ns(step)
+    q = constants.DEFAULT_JOINT_POS_RAD + 0.05 * rng.standard_normal(12)
+    js = JointState(name=list(constants.JOINT_NAMES), position=q, velocity=rng.standard_normal(12))
     js.effort = np.zeros(12)
     set_stamp(js.header.stamp, ns)
     odom = Odometry(child_frame_id="base")
@@ -98,9 +97,9 @@ def main() -> None:
         "policy": lambda: node.policy.act(obs),
         "finite + clip + targets": lambda: (
             np.all(np.isfinite(action)),
-            C.joint_targets_from_action(np.clip(action, -100.0, 100.0)),
+            constants.joint_targets_from_action(np.clip(action, -100.0, 100.0)),
         ),
-        "publish targets (raw)": lambda: node._publish(0, C.DEFAULT_JOINT_POS_RAD),
+        "publish targets (raw)": lambda: node._publish(0, constants.DEFAULT_JOINT_POS_RAD),
     }
     total = 0.0
     for name, fn in parts.items():

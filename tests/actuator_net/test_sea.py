@@ -7,9 +7,9 @@ import pytest
 
 from actuator_net.rigs import GroundRig
 from actuator_net.sea import SeaActuator, SeaParams, dc_motor_torque_limits
-from anymal_sim import constants as C
+from anymal_sim import constants
 
-DT = C.PHYSICS_DT_S
+DT = constants.PHYSICS_DT_S
 
 
 def _hold(act: SeaActuator, target: float, steps: int, q: float = 0.0, qd: float = 0.0):
@@ -26,15 +26,15 @@ def test_steady_state_torque_is_the_pd_law():
     act = SeaActuator(1)
     _hold(act, 0.0, 5)
     tau = _hold(act, 0.2, 60)
-    assert tau[-1] == pytest.approx(C.PD_KP_NM_PER_RAD * 0.2, abs=0.05)
+    assert tau[-1] == pytest.approx(constants.PD_KP_NM_PER_RAD * 0.2, abs=0.05)
 
 
 def test_large_error_saturates_at_the_torque_limit():
     act = SeaActuator(1)
     _hold(act, 0.0, 2)
     tau = _hold(act, 3.0, 40)
-    assert np.all(np.abs(tau) <= C.TORQUE_LIMIT_NM + 1e-9)
-    assert tau[-1] == pytest.approx(C.TORQUE_LIMIT_NM, abs=0.5)
+    assert np.all(np.abs(tau) <= constants.TORQUE_LIMIT_NM + 1e-9)
+    assert tau[-1] == pytest.approx(constants.TORQUE_LIMIT_NM, abs=0.5)
 
 
 def test_dc_motor_curve_matches_isaaclab_formula():
@@ -97,7 +97,7 @@ def test_bad_inputs_raise(bad):
 
 def test_hardware_mode_robot_stands_still():
     rig, act = GroundRig(2, nthread=1), SeaActuator(2)
-    target = np.tile(C.DEFAULT_JOINT_POS_RAD, (2, 1))
+    target = np.tile(constants.DEFAULT_JOINT_POS_RAD, (2, 1))
     taus = []
     for _ in range(400):  # 2 s
         tau = act.torques(target, rig.joint_pos_rad, rig.joint_vel_rad_s)

@@ -16,8 +16,7 @@ from anymal_bringup.analyze import (
     summarize,
     time_above_s,
 )
-from anymal_sim import constants as C
-from anymal_sim import lockstep as L
+from anymal_sim import constants, lockstep
 from rl2_controller import rewards as rew
 
 TS = get_typestore(Stores.ROS2_JAZZY)
@@ -72,14 +71,14 @@ def write_synthetic_bag(
         layout = lay_t(dim=[dim_t(label="x", size=4, stride=4)], data_offset=0)
         for t_s, static, dynamic in ((0.0, 1.0, 1.0), (5.0, 0.3, 0.2)):
             fr = arr_t(layout=layout, data=np.array([static, dynamic, min(static, dynamic), t_s]))
-            put("/anymal_sim/applied_friction", L.seconds_to_ns(t_s), fr)
+            put("/anymal_sim/applied_friction", lockstep.seconds_to_ns(t_s), fr)
         twist_t, ts_t = T["geometry_msgs/msg/Twist"], T["geometry_msgs/msg/TwistStamped"]
         cmd = ts_t(header=_header(0), twist=twist_t(linear=_vec(0.6, 0, 0), angular=_vec(0, 0, 0)))
         put("/cmd_vel", 0, cmd)
-        names = list(C.JOINT_NAMES)
+        names = list(constants.JOINT_NAMES)
         for k in range(steps + 1):
-            ns = L.step_stamp_ns(k)
-            q = C.DEFAULT_JOINT_POS_RAD + 0.01 * rng.standard_normal(12)
+            ns = lockstep.step_stamp_ns(k)
+            q = constants.DEFAULT_JOINT_POS_RAD + 0.01 * rng.standard_normal(12)
             qd, tau = rng.standard_normal(12), 10 * rng.standard_normal(12)
             put("/joint_states", ns, js_t(header=_header(ns), name=names, position=q,
                                          velocity=qd, effort=tau))  # fmt: skip
@@ -102,7 +101,7 @@ def write_synthetic_bag(
             contacts = np.r_[forces, slip, np.zeros(4)]
             put("/contacts", ns, arr_t(layout=layout, data=contacts))
             if k % 4 == 0:
-                tg = C.DEFAULT_JOINT_POS_RAD + 0.5 * 0.1
+                tg = constants.DEFAULT_JOINT_POS_RAD + 0.5 * 0.1
                 zero = np.zeros(12)
                 target = js_t(
                     header=_header(ns), name=names, position=tg, velocity=zero, effort=zero
@@ -127,12 +126,14 @@ def put_foreign(w, conns):
         msg = js_t(header=_header(ns), name=six, position=z6, velocity=z6, effort=z6)
         w.write(conns["/joint_states"], ns, bytes(TS.serialize_cdr(msg, msg.__msgtype__)))
         z12 = np.zeros(12)
-        msg = js_t(header=_header(ns), name=list(C.JOINT_NAMES), position=z12, velocity=z12,
-                   effort=z12)  # fmt: skip
+        msg = js_t(header=_header(ns), name=list(constants.JOINT_NAMES), position=z12,
+                   velocity=z12, effort=z12)  # fmt: skip
         if ns != 5_000_000:
             w.write(conns["/joint_states"], ns, bytes(TS.serialize_cdr(msg, msg.__msgtype__)))
     clock = w.add_connection("/clock", "rosgraph_msgs/msg/Clock", typestore=TS)
-    for ns in range(0, L.seconds_to_ns(10.0) + 1, 20_000_000):  # the run's clock bounds time
+    for ns in range(
+        0, lockstep.seconds_to_ns(10.0) + 1, 20_000_000
+    ):  # the run's clock bounds time
         msg = T["rosgraph_msgs/msg/Clock"](clock=_time(ns))
         w.write(clock, ns, bytes(TS.serialize_cdr(msg, msg.__msgtype__)))
     text = w.add_connection("/odom", "std_msgs/msg/String", typestore=TS)
@@ -157,8 +158,8 @@ def test_read_bag_aligns_topics_on_the_physics_grid(bag):
     data = read_bag(bag)
     assert data.counts["/joint_states"] == 2001 and data.counts["/joint_targets"] == 501
     assert data.state_ns.size == data.odom_ns.size == data.contacts.shape[0] == 2001
-    assert [f[0] for f in data.friction] == [0, L.seconds_to_ns(5.0)]
-    assert data.resets == [(L.seconds_to_ns(8.0), "fall")]
+    assert [f[0] for f in data.friction] == [0, lockstep.seconds_to_ns(5.0)]
+    assert data.resets == [(lockstep.seconds_to_ns(8.0), "fall")]
 
 
 def test_policy_step_rewards_equal_the_training_kernels(bag):
@@ -171,21 +172,23 @@ def test_policy_step_rewards_equal_the_training_kernels(bag):
     last = np.zeros((1, 12))
     for j in range(i + 1):
         row = data.contacts[4 * j + 4]
-        first, air = feet.update((row[0:4] > C.CONTACT_FORCE_THRESHOLD_N)[None], C.POLICY_DT_S)
+        first, air = feet.update(
+            (row[0:4] > constants.CONTACT_FORCE_THRESHOLD_N)[None], constants.POLICY_DT_S
+        )
     action = np.full((1, 12), 0.1)
     last = action if i > 0 else last
     terms = rew.reward_terms(
         rew.RewardWeights(), np.array([[0.6, 0.0, 0.0]]), data.lin_vel_b[k1][None],
         data.ang_vel_b[k1][None], data.tau[k1][None],
-        ((data.qd[k1] - data.qd[k]) / C.POLICY_DT_S)[None], action, last, first, air,
-        np.zeros((1, 4), dtype=bool), C.POLICY_DT_S,
+        ((data.qd[k1] - data.qd[k]) / constants.POLICY_DT_S)[None], action, last, first, air,
+        np.zeros((1, 4), dtype=bool), constants.POLICY_DT_S,
     )  # fmt: skip
     assert steps.reward[i] == pytest.approx(sum(v[0] for v in terms.values()), rel=1e-12)
     assert steps.lin_err[i] == pytest.approx(0.1)
 
 
 def test_time_above_threshold_uses_the_centred_window():
-    t = np.arange(0, 10, C.POLICY_DT_S)
+    t = np.arange(0, 10, constants.POLICY_DT_S)
     err = np.where((t >= 5.0) & (t < 6.0), 0.6, 0.05)
     assert time_above_s(t, err, 5.0, 10.0, 0.25, 0.5) == pytest.approx(1.06, abs=0.05)
     assert time_above_s(t, err, 0.0, 5.0, 0.25, 0.5) == 0.0
@@ -202,7 +205,7 @@ def test_summary_segments_falls_slip_and_return(bag):
     assert second["identification_time_s"] is None  # no estimator in this bag
     assert s["adaptation"]["friction_changes"] == 1 and s["adaptation"]["identified"] is None
     assert first["falls"] == 0 and second["falls"] == 1 and s["falls"] == 1
-    assert first["foot_slip_m"] == pytest.approx(1000 * 0.4 * C.PHYSICS_DT_S)
+    assert first["foot_slip_m"] == pytest.approx(1000 * 0.4 * constants.PHYSICS_DT_S)
     assert s["return"] == pytest.approx(first["return"] + second["return"])
     assert first["return_per_20s"] == pytest.approx(first["return"] * 4)
     text = format_summary(s)

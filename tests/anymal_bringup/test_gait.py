@@ -15,10 +15,10 @@ from anymal_bringup.gait import (
     replay,
     segment_metrics,
 )
-from anymal_sim import constants as C
+from anymal_sim import constants
 from anymal_sim.batch_world import BatchWorld, contact_point_slip_xy
 
-DT = C.PHYSICS_DT_S
+DT = constants.PHYSICS_DT_S
 
 
 def test_contact_point_slip_of_a_rolling_sphere_is_zero_analytically():
@@ -52,10 +52,10 @@ def test_batch_world_contact_slip_is_zero_in_the_air_and_small_when_standing():
     world = BatchWorld(2, nthread=1)
     assert world.foot_contact_slip_vel_m_s.shape == (2, 4)
     assert np.all(world.foot_contact_slip_vel_m_s == 0)  # spawned above the ground
-    world.set_pd_mode(C.PD_KP_NM_PER_RAD, C.PD_KD_NM_S_PER_RAD)
+    world.set_pd_mode(constants.PD_KP_NM_PER_RAD, constants.PD_KD_NM_S_PER_RAD)
     for _ in range(300):
-        world.step(np.tile(C.DEFAULT_JOINT_POS_RAD, (2, 1)))
-    assert world.foot_contact_force_n.min() > C.CONTACT_FORCE_THRESHOLD_N
+        world.step(np.tile(constants.DEFAULT_JOINT_POS_RAD, (2, 1)))
+    assert world.foot_contact_force_n.min() > constants.CONTACT_FORCE_THRESHOLD_N
     assert np.all(world.foot_contact_slip_vel_m_s < 0.01)
     np.testing.assert_array_equal(world.foot_slip_vel_m_s.shape, (2, 4))  # unchanged reading
 
@@ -80,8 +80,8 @@ def _synthetic_series(duration_s=4.0, freq_hz=2.0, duty=0.6, clearance_m=0.08, h
     stance = ph < duty
     swing_phase = np.clip((ph - duty) / (1 - duty), 0, 1)
     foot_h = np.where(stance, 0.0, clearance_m * np.sin(np.pi * swing_phase))
-    q = np.tile(C.DEFAULT_JOINT_POS_RAD, (t.size, 1))
-    q[:, C.JOINT_NAMES.index("LF_KFE")] += 0.2 * np.sin(2 * np.pi * freq_hz * t)
+    q = np.tile(constants.DEFAULT_JOINT_POS_RAD, (t.size, 1))
+    q[:, constants.JOINT_NAMES.index("LF_KFE")] += 0.2 * np.sin(2 * np.pi * freq_hz * t)
     return GaitSeries(
         t_s=t, base_height_m=np.full(t.size, height_m), joint_pos_rad=q, foot_height_m=foot_h,
         stance=stance, centre_slip_m_s=np.full((t.size, 4), 0.1),
@@ -98,10 +98,10 @@ def test_gait_metrics_of_a_synthetic_trot_equal_the_analytic_values():
     # the ones starting in stance at t = 0 do not: 7 or 8 touchdowns per foot.
     assert g["stride_frequency_hz"] == pytest.approx(2.0, abs=0.2)
     assert g["foot_clearance_m"] == pytest.approx(0.08, abs=1e-3)
-    knee_f = (C.DEFAULT_JOINT_POS_RAD[2] + C.DEFAULT_JOINT_POS_RAD[5]) / 2
+    knee_f = (constants.DEFAULT_JOINT_POS_RAD[2] + constants.DEFAULT_JOINT_POS_RAD[5]) / 2
     assert g["knee_front_rad"] == pytest.approx(knee_f, abs=0.01)  # sine averages out
     assert g["knee_front_range_rad"] == pytest.approx(0.2, abs=0.01)  # (0.4 + 0) / 2 legs
-    assert g["hip_flexion_hind_rad"] == pytest.approx(C.DEFAULT_JOINT_POS_RAD[7])
+    assert g["hip_flexion_hind_rad"] == pytest.approx(constants.DEFAULT_JOINT_POS_RAD[7])
     assert g["contact_slip_m_s"] == pytest.approx(0.05)
     assert g["contact_slip_m"] == pytest.approx(0.05 * 4 * 0.6 * 4.0, rel=0.02)
     late = segment_metrics(s, 2.0, 4.0)
@@ -113,7 +113,7 @@ def test_replay_of_the_nominal_stance_puts_the_feet_on_the_ground():
     nom = nominal_stance()
     n = 40
     data = BagData(
-        state_ns=np.arange(n) * 5_000_000, q=np.tile(C.DEFAULT_JOINT_POS_RAD, (n, 1)),
+        state_ns=np.arange(n) * 5_000_000, q=np.tile(constants.DEFAULT_JOINT_POS_RAD, (n, 1)),
         qd=np.zeros((n, 12)), tau=np.zeros((n, 12)), odom_ns=np.arange(n) * 5_000_000,
         pos_w=np.tile([0.0, 0.0, nom["base_height_m"]], (n, 1)),
         quat_wxyz=np.tile([1.0, 0, 0, 0], (n, 1)), lin_vel_b=np.zeros((n, 3)),

@@ -5,57 +5,58 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from anymal_sim import constants as C
-from anymal_sim import lockstep as L
-from anymal_sim.safety import (
+from anymal_ros.input_validation import (
     InputError,
     JointNameMap,
     StampGuard,
     TroubleTracker,
     check_vector,
 )
+from anymal_sim import constants, lockstep
 
 
 def test_grid_is_integer_nanoseconds_and_policy_ticks_every_fourth_step():
-    assert L.PHYSICS_DT_NS == 5_000_000 and L.POLICY_DT_NS == 20_000_000
-    assert L.step_index(L.step_stamp_ns(123_457)) == 123_457
-    assert L.step_index(L.step_stamp_ns(10) + 2_000_000) == 10  # nearest step
-    ticks = [k for k in range(12) if L.is_policy_step(k)]
+    assert lockstep.PHYSICS_DT_NS == 5_000_000 and lockstep.POLICY_DT_NS == 20_000_000
+    assert lockstep.step_index(lockstep.step_stamp_ns(123_457)) == 123_457
+    assert lockstep.step_index(lockstep.step_stamp_ns(10) + 2_000_000) == 10  # nearest step
+    ticks = [k for k in range(12) if lockstep.is_policy_step(k)]
     assert ticks == [0, 4, 8]
-    assert L.policy_tick_ns(L.step_stamp_ns(7)) == L.step_stamp_ns(4)
+    assert lockstep.policy_tick_ns(lockstep.step_stamp_ns(7)) == lockstep.step_stamp_ns(4)
 
 
 @pytest.mark.parametrize(
     ("t_s", "expected_s"), [(0.0, 0.0), (5.22, 5.22), (5.21, 5.22), (5.2200001, 5.22), (10, 10.0)]
 )
 def test_changes_snap_up_to_the_next_policy_boundary(t_s, expected_s):
-    assert L.snap_up_to_policy_grid_ns(L.seconds_to_ns(t_s)) == L.seconds_to_ns(expected_s)
+    assert lockstep.snap_up_to_policy_grid_ns(
+        lockstep.seconds_to_ns(t_s)
+    ) == lockstep.seconds_to_ns(expected_s)
 
 
 def test_stamped_queue_applies_items_from_their_stamp_and_keeps_the_latest():
-    q: L.StampedQueue[str] = L.StampedQueue("init")
-    q.push(L.seconds_to_ns(1.0), "a")
-    q.push(L.seconds_to_ns(2.0), "b")
-    q.push(L.seconds_to_ns(1.5), "c")  # out of order is fine
-    assert q.value_at(L.seconds_to_ns(0.99)) == "init"
-    assert q.due(L.seconds_to_ns(1.0)) and q.value_at(L.seconds_to_ns(1.0)) == "a"
-    assert q.value_at(L.seconds_to_ns(1.7)) == "c"
-    assert q.value_at(L.seconds_to_ns(5.0)) == "b" and q.pending == 0
+    q: lockstep.StampedQueue[str] = lockstep.StampedQueue("init")
+    q.push(lockstep.seconds_to_ns(1.0), "a")
+    q.push(lockstep.seconds_to_ns(2.0), "b")
+    q.push(lockstep.seconds_to_ns(1.5), "c")  # out of order is fine
+    assert q.value_at(lockstep.seconds_to_ns(0.99)) == "init"
+    assert q.due(lockstep.seconds_to_ns(1.0)) and q.value_at(lockstep.seconds_to_ns(1.0)) == "a"
+    assert q.value_at(lockstep.seconds_to_ns(1.7)) == "c"
+    assert q.value_at(lockstep.seconds_to_ns(5.0)) == "b" and q.pending == 0
     q.push(0, "now")  # stamp 0: effective at once
-    assert q.value_at(L.seconds_to_ns(5.0)) == "now"
+    assert q.value_at(lockstep.seconds_to_ns(5.0)) == "now"
 
 
 def test_joint_name_map_reorders_by_name_and_refuses_unknown_missing_duplicate():
-    m = JointNameMap()
-    assert m.permutation(list(C.JOINT_NAMES)) is None
-    names = list(reversed(C.JOINT_NAMES))
+    m = JointNameMap(constants.JOINT_NAMES)
+    assert m.permutation(list(constants.JOINT_NAMES)) is None
+    names = list(reversed(constants.JOINT_NAMES))
     values = np.arange(12.0)[::-1].copy()  # value i belongs to JOINT_NAMES[i]
     perm = m.permutation(names)
     np.testing.assert_array_equal(m.reorder(values, perm), np.arange(12.0))
     for bad in (
-        list(C.JOINT_NAMES[:11]),
-        [*C.JOINT_NAMES[:11], "LF_XXX"],
-        [*C.JOINT_NAMES[:11], C.JOINT_NAMES[0]],
+        list(constants.JOINT_NAMES[:11]),
+        [*constants.JOINT_NAMES[:11], "LF_XXX"],
+        [*constants.JOINT_NAMES[:11], constants.JOINT_NAMES[0]],
     ):
         with pytest.raises(InputError) as err:
             m.permutation(bad)
@@ -79,15 +80,19 @@ def test_check_vector_rejects_bad_arrays(values, kind):
 
 
 def test_stamp_guard_rejects_backwards_and_jumps_then_resyncs_on_a_new_timeline():
-    g = StampGuard(resync_after=10, max_forward_ns=L.seconds_to_ns(1.0))
-    assert g.check(L.seconds_to_ns(5.0)) is False
-    for bad in (L.seconds_to_ns(4.0), L.seconds_to_ns(5.0), L.seconds_to_ns(100.0)):
+    g = StampGuard(resync_after=10, max_forward_ns=lockstep.seconds_to_ns(1.0))
+    assert g.check(lockstep.seconds_to_ns(5.0)) is False
+    for bad in (
+        lockstep.seconds_to_ns(4.0),
+        lockstep.seconds_to_ns(5.0),
+        lockstep.seconds_to_ns(100.0),
+    ):
         with pytest.raises(InputError):
             g.check(bad)
-    assert g.check(L.seconds_to_ns(5.005)) is False  # the stream goes on
+    assert g.check(lockstep.seconds_to_ns(5.005)) is False  # the stream goes on
     # A restarted sim: 0.000, 0.005, 0.010 ... accepted after 3 consistent messages.
     g = StampGuard(resync_after=3)
-    g.check(L.seconds_to_ns(5.0))
+    g.check(lockstep.seconds_to_ns(5.0))
     with pytest.raises(InputError):
         g.check(0)
     with pytest.raises(InputError):

@@ -8,8 +8,7 @@ from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 
 from anymal_bringup import analyze
-from anymal_sim import constants as C
-from anymal_sim import lockstep as L
+from anymal_sim import constants, lockstep
 from anymal_sim.model import build_model
 
 TS = get_typestore(Stores.ROS2_JAZZY)
@@ -48,15 +47,15 @@ def write_walk_bag(path, duration_s: float = DURATION_S, topics=("/joint_states"
             arr = T["std_msgs/msg/Float64MultiArray"](
                 layout=layout, data=np.array([mu, mu, mu, t_s])
             )
-            put("/anymal_sim/applied_friction", L.seconds_to_ns(t_s), arr)
+            put("/anymal_sim/applied_friction", lockstep.seconds_to_ns(t_s), arr)
         twist_t = T["geometry_msgs/msg/Twist"]
         cmd = twist_t(linear=_vec(0.5, 0, 0), angular=_vec(0, 0, 0))
         put("/cmd_vel", 0, T["geometry_msgs/msg/TwistStamped"](header=_header(0), twist=cmd))
-        for k in range(round(duration_s / C.PHYSICS_DT_S) + 1):
-            ns, t = L.step_stamp_ns(k), k * C.PHYSICS_DT_S
-            q = C.DEFAULT_JOINT_POS_RAD + 0.3 * np.sin(2 * np.pi * 2.0 * t + np.arange(12))
+        for k in range(round(duration_s / constants.PHYSICS_DT_S) + 1):
+            ns, t = lockstep.step_stamp_ns(k), k * constants.PHYSICS_DT_S
+            q = constants.DEFAULT_JOINT_POS_RAD + 0.3 * np.sin(2 * np.pi * 2.0 * t + np.arange(12))
             js = T["sensor_msgs/msg/JointState"](
-                header=_header(ns), name=list(C.JOINT_NAMES), position=q,
+                header=_header(ns), name=list(constants.JOINT_NAMES), position=q,
                 velocity=np.zeros(12), effort=np.zeros(12),
             )  # fmt: skip
             put("/joint_states", ns, js)
@@ -103,7 +102,7 @@ def test_render_model_has_the_physics_models_dynamics():
         "jnt_type", "jnt_axis", "jnt_range", "jnt_pos", "dof_damping", "dof_armature",
         "dof_frictionloss", "actuator_gainprm", "actuator_biasprm", "actuator_forcerange",
     )  # fmt: skip
-    ground = phys.geom(C.GROUND_GEOM).id
+    ground = phys.geom(constants.GROUND_GEOM).id
     for name in arrays:
         a, b = getattr(phys, name).copy(), getattr(vis, name).copy()
         if name == "geom_size":  # a plane's size is drawn only: it collides as infinite
@@ -199,10 +198,10 @@ def test_tf_bag_replays_the_robot_with_mujocos_foot_positions(tmp_path):
     model = build_model()
     d = mujoco.MjData(model)
     d.qpos[0:3], d.qpos[3:7] = data.pos_w[-1], (1, 0, 0, 0)
-    for name, value in zip(C.JOINT_NAMES, data.q[-1]):
+    for name, value in zip(constants.JOINT_NAMES, data.q[-1]):
         d.qpos[model.jnt_qposadr[model.joint(name).id]] = value
     mujoco.mj_kinematics(model, d)
-    for foot in C.FOOT_NAMES:
+    for foot in constants.FOOT_NAMES:
         err = np.linalg.norm(world(foot)[0] - d.site_xpos[model.site(foot).id])
         assert err < 1e-3, (foot, err)
 

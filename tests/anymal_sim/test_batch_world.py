@@ -1,18 +1,18 @@
 import numpy as np
 import pytest
 
-from anymal_sim import constants as C
+from anymal_sim import constants
 from anymal_sim.batch_world import BatchWorld
 
 
 @pytest.fixture(scope="module")
 def standing_world():
     w = BatchWorld(2, nthread=1)
-    w.set_pd_mode(C.PD_KP_NM_PER_RAD, C.PD_KD_NM_S_PER_RAD)
+    w.set_pd_mode(constants.PD_KP_NM_PER_RAD, constants.PD_KD_NM_S_PER_RAD)
     w.set_ground_friction(np.arange(2), 1.0)
-    targets = np.tile(C.DEFAULT_JOINT_POS_RAD, (2, 1))
+    targets = np.tile(constants.DEFAULT_JOINT_POS_RAD, (2, 1))
     for _ in range(100):  # 2 s
-        w.step(targets, nstep=C.DECIMATION)
+        w.step(targets, nstep=constants.DECIMATION)
     return w
 
 
@@ -37,7 +37,7 @@ def test_standing_robot_has_no_slip_and_no_illegal_contact(standing_world):
 
 def test_applied_torques_hold_the_pose_within_limits(standing_world):
     tau = standing_world.joint_torque_nm
-    assert np.all(np.abs(tau) <= C.TORQUE_LIMIT_NM + 1e-9)
+    assert np.all(np.abs(tau) <= constants.TORQUE_LIMIT_NM + 1e-9)
     assert np.abs(tau).max() > 5.0  # the knees actually work against gravity
 
 
@@ -79,9 +79,9 @@ def test_negative_or_nan_friction_is_rejected():
 def test_a_runaway_world_counts_as_diverged_before_mujoco_resets_it():
     """Finite but absurd speeds (no MuJoCo warning yet) must not reach the reward as values."""
     w = BatchWorld(2, nthread=1)
-    w.set_pd_mode(C.PD_KP_NM_PER_RAD, C.PD_KD_NM_S_PER_RAD)
+    w.set_pd_mode(constants.PD_KP_NM_PER_RAD, constants.PD_KD_NM_S_PER_RAD)
     w.reset(np.array([0, 1]), base_ang_vel_b=[[0.0, 0.0, 0.0], [0.0, 0.0, 5e3]])
-    w.step(np.tile(C.DEFAULT_JOINT_POS_RAD, (2, 1)))
+    w.step(np.tile(constants.DEFAULT_JOINT_POS_RAD, (2, 1)))
     assert w.diverged().tolist() == [False, True]
     w.reset(np.array([1]))
     assert not w.diverged().any()

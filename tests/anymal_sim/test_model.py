@@ -6,7 +6,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from anymal_sim import constants as C
+from anymal_sim import constants
 from anymal_sim.model import HeightField, build_model, describe
 
 
@@ -21,7 +21,7 @@ def test_model_cli_prints_one_json_line_with_mass_joints_and_foot_radius():
     assert len(out) == 1
     info = json.loads(out[0])
     assert info["total_mass_kg"] == pytest.approx(44.96, abs=0.01)
-    assert info["joint_names"] == list(C.JOINT_NAMES)
+    assert info["joint_names"] == list(constants.JOINT_NAMES)
     assert info["foot_radius_m"] == pytest.approx(0.03)
     assert info["num_bodies"] == 13
 
@@ -32,7 +32,7 @@ def test_feet_sit_where_the_urdf_puts_them_at_zero_joint_angles():
     d.qpos[2] = 1.0
     d.qpos[3] = 1.0
     mujoco.mj_forward(m, d)
-    for foot, (sx, sy) in zip(C.FOOT_NAMES, [(1, 1), (1, -1), (-1, 1), (-1, -1)]):
+    for foot, (sx, sy) in zip(constants.FOOT_NAMES, [(1, 1), (1, -1), (-1, 1), (-1, -1)]):
         np.testing.assert_allclose(
             d.geom(foot).xpos, [sx * 0.44775, sy * 0.30116, 1.0 - 0.60047], atol=1e-6
         )
@@ -43,7 +43,7 @@ def test_joint_axes_give_the_default_pose_its_knee_forward_stance():
     m = build_model()
     d = mujoco.MjData(m)
     d.qpos[2], d.qpos[3] = 1.0, 1.0
-    d.qpos[7:] = C.DEFAULT_JOINT_POS_RAD
+    d.qpos[7:] = constants.DEFAULT_JOINT_POS_RAD
     mujoco.mj_forward(m, d)
     lf_knee = d.body("LF_SHANK").xpos
     lf_foot = d.geom("LF_FOOT").xpos
@@ -56,7 +56,9 @@ def test_joint_axes_give_the_default_pose_its_knee_forward_stance():
 
 def test_ground_has_contact_priority_over_the_feet():
     m = build_model()
-    assert m.geom_priority[m.geom(C.GROUND_GEOM).id] > m.geom_priority[m.geom("LF_FOOT").id]
+    assert (
+        m.geom_priority[m.geom(constants.GROUND_GEOM).id] > m.geom_priority[m.geom("LF_FOOT").id]
+    )
 
 
 def test_heightfield_scene_compiles_and_keeps_exact_heights():

@@ -7,8 +7,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from anymal_sim import constants as C
-from anymal_sim import urdf
+from anymal_sim import constants, urdf
 from anymal_sim.model import build_model
 
 urdf_parser = pytest.importorskip(
@@ -28,13 +27,13 @@ def robot(model):
 
 def test_urdf_joints_match_the_mjcf_names_order_axes_and_limits(model, robot):
     revolute = [j for j in robot.joints if j.type == "revolute"]
-    assert [j.name for j in revolute] == list(C.JOINT_NAMES)
+    assert [j.name for j in revolute] == list(constants.JOINT_NAMES)
     for j in revolute:
         mj = model.joint(j.name)
         np.testing.assert_allclose(j.axis, mj.axis, atol=1e-9)
         np.testing.assert_allclose([j.limit.lower, j.limit.upper], mj.range, atol=1e-8)
-        assert j.limit.effort == C.TORQUE_LIMIT_NM
-        assert j.limit.velocity == C.VELOCITY_LIMIT_RAD_S
+        assert j.limit.effort == constants.TORQUE_LIMIT_NM
+        assert j.limit.velocity == constants.VELOCITY_LIMIT_RAD_S
         assert j.child == model.body(mj.bodyid[0]).name
 
 
@@ -53,14 +52,16 @@ def test_urdf_link_masses_and_inertia_traces_match_the_mjcf(model, robot):
 
 def test_tf_tree_is_complete_and_connected_for_one_state(model):
     joints = urdf.link_tree(model)
-    moving = urdf.tf_rows(joints, dict(zip(C.JOINT_NAMES, C.DEFAULT_JOINT_POS_RAD)))
+    moving = urdf.tf_rows(
+        joints, dict(zip(constants.JOINT_NAMES, constants.DEFAULT_JOINT_POS_RAD))
+    )
     static = urdf.tf_rows(joints, {}, kinds=("fixed",))
-    edges = [("odom", C.BASE_BODY)] + [(p, c) for p, c, _, _ in moving + static]
+    edges = [("odom", constants.BASE_BODY)] + [(p, c) for p, c, _, _ in moving + static]
     children = [c for _, c in edges]
     assert len(children) == len(set(children)), "a frame with two parents"
     parent = dict((c, p) for p, c in edges)
     frames = {model.body(b).name for b in range(1, model.nbody)}
-    frames |= {urdf.IMU_FRAME, *C.FOOT_NAMES}
+    frames |= {urdf.IMU_FRAME, *constants.FOOT_NAMES}
     assert set(children) == frames
     for f in frames:  # every frame reaches odom
         seen = set()
@@ -104,21 +105,21 @@ def _parsed_urdf_fk(robot, q_by_name, base_pos, base_mat):
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_feet_through_the_urdf_and_tf_path_match_mujoco_within_1_mm(model, robot, seed):
     rng = np.random.default_rng(seed)
-    q = C.DEFAULT_JOINT_POS_RAD + rng.uniform(-0.5, 0.5, 12)
+    q = constants.DEFAULT_JOINT_POS_RAD + rng.uniform(-0.5, 0.5, 12)
     base_pos = rng.uniform(-1, 1, 3)
     base_quat = rng.standard_normal(4)
     base_quat /= np.linalg.norm(base_quat)
     d = mujoco.MjData(model)
     d.qpos[0:3], d.qpos[3:7] = base_pos, base_quat
-    for name, value in zip(C.JOINT_NAMES, q):
+    for name, value in zip(constants.JOINT_NAMES, q):
         d.qpos[model.jnt_qposadr[model.joint(name).id]] = value
     mujoco.mj_kinematics(model, d)
-    q_by_name = dict(zip(C.JOINT_NAMES, q))
+    q_by_name = dict(zip(constants.JOINT_NAMES, q))
     mat = np.zeros(9)
     mujoco.mju_quat2Mat(mat, base_quat)
     parsed = _parsed_urdf_fk(robot, q_by_name, base_pos, mat.reshape(3, 3))
     chained = urdf.forward_kinematics(urdf.link_tree(model), q_by_name, base_pos, base_quat)
-    for foot in C.FOOT_NAMES:
+    for foot in constants.FOOT_NAMES:
         expected = d.site_xpos[model.site(foot).id]
         assert np.linalg.norm(parsed[foot][0] - expected) < 1e-3
         assert np.linalg.norm(chained[foot][0] - expected) < 1e-3

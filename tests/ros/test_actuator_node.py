@@ -9,14 +9,14 @@ import pytest
 from sensor_msgs.msg import JointState
 
 from actuator_net.base import IdealPD
-from anymal_sim import constants as C
-from anymal_sim import lockstep as L
-from anymal_sim.ros_common import reliable_qos, set_stamp, stamp_ns
+from anymal_ros.qos import reliable_qos
+from anymal_ros.stamps import set_stamp, stamp_ns
+from anymal_sim import constants, lockstep
 
 pytestmark = pytest.mark.ros
 
-NAMES = list(C.JOINT_NAMES)
-DEFAULT = C.DEFAULT_JOINT_POS_RAD
+NAMES = list(constants.JOINT_NAMES)
+DEFAULT = constants.DEFAULT_JOINT_POS_RAD
 
 
 class Driver:
@@ -45,7 +45,7 @@ class Driver:
         return m
 
     def send_state(self, q, qd=None, names=NAMES, ns=None) -> int:
-        ns = L.step_stamp_ns(self.step) if ns is None else ns
+        ns = lockstep.step_stamp_ns(self.step) if ns is None else ns
         self.state_pub.publish(self.msg(ns, q, qd, names))
         self.step += 1
         return ns
@@ -97,7 +97,7 @@ def test_tick_waits_for_its_targets_then_torques_are_the_model_output(pd_node):
     for i in range(12):  # three policy periods
         q, qd = DEFAULT + 0.05 * rng.standard_normal(12), rng.standard_normal(12)
         ns = d.send_state(q, qd)
-        if L.is_policy_step(L.step_index(ns)):
+        if lockstep.is_policy_step(lockstep.step_index(ns)):
             d.graph.spin_for(0.01)
             assert len(d.torques) == i  # the tick waits for the targets stamped with it
             targets = DEFAULT + 0.1 * rng.standard_normal(12)
@@ -137,8 +137,8 @@ def test_invalid_joint_states_give_zero_torque_and_release(pd_node, bad):
     d, _, _ = pd_node
     d.step += (-d.step) % 4 + 1  # a non-tick step: no target wait involved
     good_q = DEFAULT + 0.1
-    ns = L.step_stamp_ns(d.step - 1)
-    d.send_targets(L.policy_tick_ns(L.step_stamp_ns(d.step)), DEFAULT)
+    ns = lockstep.step_stamp_ns(d.step - 1)
+    d.send_targets(lockstep.policy_tick_ns(lockstep.step_stamp_ns(d.step)), DEFAULT)
     q, qd, names = good_q.copy(), np.zeros(12), NAMES
     if bad == "nan_position":
         q[2] = np.nan
@@ -152,7 +152,7 @@ def test_invalid_joint_states_give_zero_torque_and_release(pd_node, bad):
         qd[0] = 1e6
     count = len(d.torques)
     if bad == "backwards":
-        d.send_state(good_q, ns=ns - L.POLICY_DT_NS * 10)  # rejected: no output at all
+        d.send_state(good_q, ns=ns - lockstep.POLICY_DT_NS * 10)  # rejected: no output at all
         d.graph.spin_for(0.2)
         assert len(d.torques) == count
     else:
@@ -179,7 +179,7 @@ def test_targets_are_validated_and_reordered_by_name(pd_node, bad):
     elif bad == "absurd":
         d.send_targets(ns, targets + 50.0)
     elif bad == "stale":
-        d.send_targets(ns - 10 * L.POLICY_DT_NS, targets)
+        d.send_targets(ns - 10 * lockstep.POLICY_DT_NS, targets)
     else:
         d.send_targets(ns, targets[::-1].copy(), names=NAMES[::-1])
     d.wait(count + 1)
@@ -208,7 +208,7 @@ def test_learned_net_keeps_per_joint_history_across_messages(graph, tmp_path):
         d.wait(i + 1)
     got = np.array([m.effort for m in d.torques])
     np.testing.assert_allclose(got, np.array(expected), atol=1e-5)
-    assert np.all(np.abs(got) <= C.TORQUE_LIMIT_NM) and np.all(np.isfinite(got))
+    assert np.all(np.abs(got) <= constants.TORQUE_LIMIT_NM) and np.all(np.isfinite(got))
     # A fresh net on the last sample alone differs: the node really used the history.
     fresh = LearnedActuator(1).torques(targets[None], q[None], qd[None])[0]
     assert np.max(np.abs(fresh - got[-1])) > 1e-3
@@ -225,8 +225,8 @@ def test_a_flood_of_flapping_bad_states_logs_a_bounded_number_of_lines(pd_node, 
     bad_q = DEFAULT.copy()
     bad_q[0] = np.nan
     for i in range(200):  # bad, good, bad, ...: each bad one used to start a logged episode
-        if L.is_policy_step(d.step):
-            d.send_targets(L.step_stamp_ns(d.step), DEFAULT)
+        if lockstep.is_policy_step(d.step):
+            d.send_targets(lockstep.step_stamp_ns(d.step), DEFAULT)
         d.send_state(bad_q if i % 2 == 0 else DEFAULT + 0.1)
     d.wait(count + 200)
     graph.spin_for(0.5)
@@ -245,11 +245,12 @@ def test_torques_stay_finite_and_limited_under_random_abuse(pd_node):
         d.send_state(q, qd)
         if rng.random() < 0.5:
             d.send_targets(
-                L.policy_tick_ns(L.step_stamp_ns(d.step - 1)), DEFAULT + rng.uniform(-3, 3, 12)
+                lockstep.policy_tick_ns(lockstep.step_stamp_ns(d.step - 1)),
+                DEFAULT + rng.uniform(-3, 3, 12),
             )
     d.wait(count + 30)
     efforts = np.array([m.effort for m in d.torques])
-    assert np.all(np.isfinite(efforts)) and np.all(np.abs(efforts) <= C.TORQUE_LIMIT_NM)
+    assert np.all(np.isfinite(efforts)) and np.all(np.abs(efforts) <= constants.TORQUE_LIMIT_NM)
     assert d.graph.stop(proc) == 0
     data = json.loads(stats.read_text())
     assert data["state_input"]["episodes"] >= 1 and data["target_input"]["bad_messages"] >= 3

@@ -1,7 +1,7 @@
 """src/ builds as a colcon workspace (PyPI colcon) and the install finds its data by the index.
 
 The same build `.ci/run` does (which also runs `colcon test` and a slip test from the install):
-the five packages in a temporary workspace, then share/<pkg>/ holds what the nodes read and a
+the six packages in a temporary workspace, then share/<pkg>/ holds what the nodes read and a
 fresh interpreter on the install resolves the shipped policy and node configs through the
 ament index, not through the source tree.
 """
@@ -20,7 +20,14 @@ import pytest
 pytestmark = pytest.mark.slow
 
 REPO = Path(__file__).resolve().parents[2]
-PACKAGES = ("anymal_sim", "actuator_net", "rl2_controller", "terrain_manager", "anymal_bringup")
+PACKAGES = (
+    "anymal_ros",
+    "anymal_sim",
+    "actuator_net",
+    "rl2_controller",
+    "terrain_manager",
+    "anymal_bringup",
+)
 COLCON = shutil.which("colcon") or str(Path(sys.executable).parent / "colcon")
 PROBE = """
 import json
@@ -48,7 +55,8 @@ def install(tmp_path_factory) -> Path:
 def test_colcon_installs_the_data_the_nodes_read_under_share(install):
     for package in PACKAGES:
         share = install / package / "share" / package
-        assert (share / "package.xml").is_file() and list((share / "config").glob("*.yaml"))
+        has_config = bool(list((share / "config").glob("*.yaml")))
+        assert (share / "package.xml").is_file() and (has_config or package == "anymal_ros")
         assert (share.parent / "ament_index/resource_index/packages" / package).is_file()
     policies = install / "rl2_controller" / "share" / "rl2_controller" / "policies"
     for shipped in (REPO / "policies").iterdir():

@@ -11,18 +11,18 @@ from nav_msgs.msg import Odometry
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float32MultiArray, Header, String
 
-from anymal_sim import constants as C
-from anymal_sim import lockstep as L
+from anymal_ros.input_validation import reset_frame_id
+from anymal_ros.qos import latched_qos, reliable_qos
+from anymal_ros.stamps import set_stamp, stamp_ns
+from anymal_sim import constants, lockstep
 from anymal_sim.batch_world import _quat_to_rotmat
-from anymal_sim.ros_common import latched_qos, reliable_qos, set_stamp, stamp_ns
-from anymal_sim.safety import reset_frame_id
 from rl2_controller.observation import build_observation
 from rl2_controller.policy import DeployedPolicy
 
 pytestmark = pytest.mark.ros
 
-NAMES = list(C.JOINT_NAMES)
-DEFAULT = C.DEFAULT_JOINT_POS_RAD
+NAMES = list(constants.JOINT_NAMES)
+DEFAULT = constants.DEFAULT_JOINT_POS_RAD
 SESSION = "0123456789abcdef"  # the fake sim's reset token
 
 
@@ -57,7 +57,7 @@ class FakeSim:
         return q, qd, v, w, quat / np.linalg.norm(quat)
 
     def publish(self, q, qd, v, w, quat, odom=True, names=NAMES, ns=None) -> int:
-        ns = L.step_stamp_ns(self.step) if ns is None else ns
+        ns = lockstep.step_stamp_ns(self.step) if ns is None else ns
         js = JointState(name=list(names), position=q, velocity=qd, effort=np.zeros(len(q)))
         set_stamp(js.header.stamp, ns)
         self.js_pub.publish(js)
@@ -75,7 +75,7 @@ class FakeSim:
 
     def command(self, t_s: float, vx: float, vy: float, wz: float) -> None:
         msg = TwistStamped()
-        set_stamp(msg.header.stamp, L.seconds_to_ns(t_s))
+        set_stamp(msg.header.stamp, lockstep.seconds_to_ns(t_s))
         msg.twist.linear.x, msg.twist.linear.y, msg.twist.angular.z = vx, vy, wz
         self.cmd_pub.publish(msg)
 
@@ -119,17 +119,17 @@ def test_targets_at_50_hz_of_sim_time_equal_the_offline_policy(controller, untra
         q, qd, v, w, quat = sim.state(rng)
         ns = sim.publish(q, qd, v, w, quat)
         if k % 4 == 0:
-            cmd = [0.5, 0.0, 0.2] if ns < L.seconds_to_ns(0.1) else [-0.3, 0.4, 0.0]
+            cmd = [0.5, 0.0, 0.2] if ns < lockstep.seconds_to_ns(0.1) else [-0.3, 0.4, 0.0]
             g = -_quat_to_rotmat(quat[None])[:, 2, :]
             obs = build_observation(
                 v[None], w[None], g, np.array([cmd]), q[None], qd[None], last_action[None]
             )
             action = offline.act(obs[0])
-            expected.append(DEFAULT + C.ACTION_SCALE * action)
+            expected.append(DEFAULT + constants.ACTION_SCALE * action)
             last_action = action
             sim.wait(len(expected))
     stamps = [stamp_ns(m.header.stamp) for m in sim.targets[:10]]
-    assert stamps == [i * L.POLICY_DT_NS for i in range(10)]  # 50 Hz on the sim clock
+    assert stamps == [i * lockstep.POLICY_DT_NS for i in range(10)]  # 50 Hz on the sim clock
     got = np.array([m.position for m in sim.targets[:10]])
     np.testing.assert_allclose(got, np.array(expected), atol=1e-6)
     assert all(list(m.name) == NAMES for m in sim.targets)
@@ -184,9 +184,9 @@ def test_stale_backwards_and_absurd_stamps_are_ignored(controller):
     rng = np.random.default_rng(2)
     sim.step += (-sim.step) % 4
     count = len(sim.targets)
-    now = L.step_stamp_ns(sim.step)
-    sim.publish(*sim.state(rng), ns=now - 40 * L.POLICY_DT_NS)  # backwards: ignored
-    sim.publish(*sim.state(rng), ns=now + L.seconds_to_ns(50.0))  # a jump: ignored
+    now = lockstep.step_stamp_ns(sim.step)
+    sim.publish(*sim.state(rng), ns=now - 40 * lockstep.POLICY_DT_NS)  # backwards: ignored
+    sim.publish(*sim.state(rng), ns=now + lockstep.seconds_to_ns(50.0))  # a jump: ignored
     sim.graph.spin_for(0.3)
     assert len(sim.targets) == count
     sim.step += (-sim.step) % 4
@@ -221,12 +221,12 @@ def test_absurd_commands_fall_back_to_zero_and_commands_are_clipped(controller, 
     sim.wait(count + 1)
     assert np.all(np.isfinite(sim.targets[-1].position))
     reset = Header(frame_id=reset_frame_id("fall", SESSION))
-    set_stamp(reset.stamp, L.step_stamp_ns(sim.step))
+    set_stamp(reset.stamp, lockstep.step_stamp_ns(sim.step))
     sim.reset_pub.publish(reset)
     graph.spin_for(0.3)
     for frame_id in ("fall", reset_frame_id("fall", "not-the-token")):  # forged: refused
         forged = Header(frame_id=frame_id)
-        set_stamp(forged.stamp, L.step_stamp_ns(sim.step + 4))
+        set_stamp(forged.stamp, lockstep.step_stamp_ns(sim.step + 4))
         sim.reset_pub.publish(forged)
     sim.reset_pub.publish(reset)  # a replay of the real one: refused
     graph.spin_for(0.3)
@@ -302,7 +302,7 @@ def test_a_45d_estimator_policy_gets_its_observation_and_publishes_its_ground_es
             )  # fmt: skip
             assert obs.shape == (1, 45)
             last_action = offline.act(obs[0])
-            expected.append(DEFAULT + C.ACTION_SCALE * last_action)
+            expected.append(DEFAULT + constants.ACTION_SCALE * last_action)
             expected_mu.append(offline.ground_estimate["mu"])
             sim.wait(len(expected))
     assert graph.spin_until(lambda: len(estimates) >= len(expected), 10.0)

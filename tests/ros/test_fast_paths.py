@@ -10,11 +10,11 @@ from nav_msgs.msg import Odometry  # noqa: E402
 from rclpy.serialization import serialize_message  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 
-from anymal_sim import constants as C  # noqa: E402
-from anymal_sim.cdr import JointStateView, name_key, odometry_fields  # noqa: E402
-from anymal_sim.safety import InputError  # noqa: E402
+from anymal_ros.cdr import JointStateView, name_key, odometry_fields  # noqa: E402
+from anymal_ros.input_validation import InputError  # noqa: E402
+from anymal_sim import constants  # noqa: E402
 
-KNOWN = (name_key(C.JOINT_NAMES), tuple(C.JOINT_NAMES))
+KNOWN = (name_key(constants.JOINT_NAMES), tuple(constants.JOINT_NAMES))
 
 
 @pytest.mark.parametrize("seed", range(6))
@@ -23,7 +23,7 @@ def test_joint_state_view_matches_rclpy(seed):
     n = int(rng.integers(0, 15))
     names = [("j" * int(rng.integers(1, 9))) + str(i) for i in range(n)]
     if seed == 0:
-        names, n = list(C.JOINT_NAMES), 12
+        names, n = list(constants.JOINT_NAMES), 12
     msg = JointState(name=names)
     msg.header.frame_id = "f" * int(rng.integers(0, 7))
     msg.header.stamp.sec, msg.header.stamp.nanosec = int(rng.integers(0, 1e6)), 123456789
@@ -41,7 +41,7 @@ def test_joint_state_view_matches_rclpy(seed):
 def test_the_cached_layout_of_the_usual_joint_state_matches_rclpy(frame_id):
     rng = np.random.default_rng(len(frame_id))
     arrays = [rng.standard_normal(12) for _ in range(3)]
-    msg = JointState(name=list(C.JOINT_NAMES), position=arrays[0], velocity=arrays[1])
+    msg = JointState(name=list(constants.JOINT_NAMES), position=arrays[0], velocity=arrays[1])
     msg.effort = arrays[2]
     msg.header.frame_id = frame_id
     msg.header.stamp.sec, msg.header.stamp.nanosec = 7, 25_000_000
@@ -51,10 +51,10 @@ def test_the_cached_layout_of_the_usual_joint_state_matches_rclpy(frame_id):
         assert view.stamp_ns == 7_025_000_000 and view.names is KNOWN[1]
         for got, want in zip((view.position, view.velocity, view.effort), arrays):
             np.testing.assert_array_equal(got, want)
-    renamed = JointState(name=["X", *C.JOINT_NAMES[1:]], position=arrays[0])
+    renamed = JointState(name=["X", *constants.JOINT_NAMES[1:]], position=arrays[0])
     renamed.velocity, renamed.effort = arrays[1], arrays[2]
     view = JointStateView(bytes(serialize_message(renamed)), KNOWN)  # not the usual names
-    assert list(view.names) == ["X", *C.JOINT_NAMES[1:]]
+    assert list(view.names) == ["X", *constants.JOINT_NAMES[1:]]
     with pytest.raises(InputError):
         JointStateView(data[:-8], KNOWN)  # truncated: the slow path refuses it
 
@@ -80,7 +80,7 @@ def test_odometry_fields_match_rclpy(frames):
 @pytest.mark.parametrize("cut", [1, 9, 40])
 def test_truncated_or_foreign_bytes_are_input_errors(cut):
     ones = np.ones(12)
-    msg = JointState(name=list(C.JOINT_NAMES), position=ones, velocity=ones, effort=ones)
+    msg = JointState(name=list(constants.JOINT_NAMES), position=ones, velocity=ones, effort=ones)
     data = bytes(serialize_message(msg))
     with pytest.raises(InputError):
         JointStateView(data[:-cut] if cut < 40 else data[:cut])

@@ -13,9 +13,9 @@ import pytest
 from diagnostic_msgs.msg import DiagnosticArray
 from rosgraph_msgs.msg import Clock
 
-from anymal_sim import constants as C
-from anymal_sim import lockstep as L
-from anymal_sim.ros_common import reliable_qos, stamp_ns
+from anymal_ros.qos import reliable_qos
+from anymal_ros.stamps import stamp_ns
+from anymal_sim import constants, lockstep
 
 pytestmark = pytest.mark.ros
 
@@ -53,7 +53,7 @@ def test_a_20_ms_schedule_for_3_s_applies_every_change(graph, tmp_path):
     graph.node.create_subscription(
         Clock, "/clock", lambda m: clock_ns.__setitem__(0, stamp_ns(m.clock)), reliable_qos(10)
     )
-    end_ns = L.seconds_to_ns(DURATION_S + 0.1) - L.POLICY_DT_NS
+    end_ns = lockstep.seconds_to_ns(DURATION_S + 0.1) - lockstep.POLICY_DT_NS
     assert graph.spin_until(lambda: clock_ns[0] >= end_ns, 120.0 + 4 * DURATION_S), graph.logs()
     graph.spin_for(1.5)  # one more /diagnostics report of each node
     assert diagnostics["/anymal_sim"]["friction_changes_applied"] == str(N_CHANGES)
@@ -69,6 +69,8 @@ def test_a_20_ms_schedule_for_3_s_applies_every_change(graph, tmp_path):
 
 def test_a_schedule_denser_than_the_policy_step_is_refused_at_start_up(tmp_path, run_to_exit):
     schedule = tmp_path / "too_dense.yaml"
-    schedule.write_text(dense_schedule(C.PHYSICS_DT_S, 10))  # 5 ms: 4 changes per policy step
+    schedule.write_text(
+        dense_schedule(constants.PHYSICS_DT_S, 10)
+    )  # 5 ms: 4 changes per policy step
     code, out = run_to_exit("terrain_manager", {"condition": str(schedule)})
     assert code == 2 and "cannot start" in out and "policy boundary" in out, out

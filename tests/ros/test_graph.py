@@ -14,7 +14,7 @@ import pytest
 from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
 
-from anymal_sim import lockstep as L
+from anymal_sim import lockstep
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
@@ -107,7 +107,7 @@ def test_analyze_cli_reproduces_the_summary(run):
     again = json.loads(Path(out / "again.json").read_text())
     assert again["return"] == pytest.approx(result["summary"]["return"], rel=1e-12)
     assert again["segments"] == result["summary"]["segments"]
-    assert L.seconds_to_ns(again["sim_s"]) == L.seconds_to_ns(DURATION_S)
+    assert lockstep.seconds_to_ns(again["sim_s"]) == lockstep.seconds_to_ns(DURATION_S)
 
 
 def test_realtime_mode_paces_on_the_wall_clock_and_records_everything(tmp_path, untrained_policy):

@@ -100,7 +100,7 @@ def test_format_param_keeps_numeric_looking_strings_strings(condition):
 
 
 def test_terrain_manager_starts_with_an_fi_condition_through_the_launcher(tmp_path):
-    from anymal_sim.ros_common import spin_for
+    from anymal_ros.spin import spin_for
 
     rclpy = pytest.importorskip("rclpy")
     domain = _domain("test_launcher_fi")

@@ -7,7 +7,8 @@ import pytest
 pytest.importorskip("rclpy")
 from std_msgs.msg import Header  # noqa: E402
 
-from anymal_sim.ros_common import MatchGate, reliable_qos  # noqa: E402
+from anymal_ros.match_gate import MatchGate  # noqa: E402
+from anymal_ros.qos import reliable_qos  # noqa: E402
 
 pytestmark = pytest.mark.ros
 

@@ -18,8 +18,9 @@ from std_msgs.msg import Header
 from std_srvs.srv import Trigger
 
 from anymal_bringup.launcher import node_command
-from anymal_sim import lockstep as L
-from anymal_sim.ros_common import latched_qos, reliable_qos, set_stamp, stamp_ns
+from anymal_ros.qos import latched_qos, reliable_qos
+from anymal_ros.stamps import set_stamp, stamp_ns
+from anymal_sim import lockstep
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
@@ -94,7 +95,7 @@ def test_two_namespaced_robots_step_without_cross_talk_and_only_the_sims_resets_
     )
     for k in range(1, 6):
         forged = Header(frame_id="fall")
-        set_stamp(forged.stamp, k * L.POLICY_DT_NS)
+        set_stamp(forged.stamp, k * lockstep.POLICY_DT_NS)
         forged_pub.publish(forged)
     future = client.call_async(Trigger.Request())
     assert graph.spin_until(future.done, 30.0) and future.result().success
@@ -108,7 +109,7 @@ def test_two_namespaced_robots_step_without_cross_talk_and_only_the_sims_resets_
             graph.spin_until(lambda name=name: writers(name) >= 1, 10.0)  # discovery
             assert writers(name) == 1, name
     assert writers("/joint_states") == 0 and writers("/clock") == 0
-    end_ns = L.seconds_to_ns(DURATION_S)
+    end_ns = lockstep.seconds_to_ns(DURATION_S)
     done = graph.spin_until(lambda: all(t >= end_ns for t in clock_ns.values()), 300.0)
     assert done, f"{clock_ns}\n{graph.logs()}"
     diag = robots["diag"]  # every node reports its health under its own namespaced name

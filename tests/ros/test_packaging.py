@@ -19,6 +19,7 @@ import pytest
 
 REPO = Path(__file__).resolve().parents[2]
 PACKAGES = {
+    "anymal_ros": [],  # the shared plumbing: a library, no executables
     "anymal_sim": ["anymal_sim_node"],
     "actuator_net": ["actuator_net_node"],
     "rl2_controller": ["rl2_controller_node"],
@@ -148,7 +149,7 @@ def test_executables_install_under_lib_package_like_colcon(package, tmp_path):
         assert package in text or package.replace("_", "-") in text
     assert (prefix / "share" / package / "package.xml").is_file()
     configs = list((prefix / "share" / package / "config").glob("*.yaml"))
-    assert configs, "node parameters YAML not installed"
+    assert configs or not PACKAGES[package], "node parameters YAML not installed"
     for relative in SHARED_DATA.get(package, ()):
         assert (prefix / "share" / package / relative).is_file(), relative
 

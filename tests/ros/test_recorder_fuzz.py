@@ -38,14 +38,14 @@ class Fuzzer:
         from sensor_msgs.msg import JointState
         from std_msgs.msg import Header, String
 
-        from anymal_sim import constants as C
-        from anymal_sim.ros_common import latched_qos
+        from anymal_ros.qos import latched_qos
+        from anymal_sim import constants
 
         self.context = rclpy.Context()
         rclpy.init(context=self.context, domain_id=domain)
         self.node = rclpy.create_node("fuzzer", context=self.context)
         self.JointState, self.Goals, self.Header, self.String = JointState, Goals, Header, String
-        self.joints = list(C.JOINT_NAMES)
+        self.joints = list(constants.JOINT_NAMES)
         self.pubs = {
             "states": self.node.create_publisher(JointState, "/joint_states", 10),
             "own": self.node.create_publisher(JointState, "/fuzz/joint_states", 10),

@@ -22,13 +22,13 @@ from rcl_interfaces.srv import SetParameters
 from sensor_msgs.msg import JointState
 
 from anymal_bringup.launcher import node_command
-from anymal_sim import constants as C
-from anymal_sim import lockstep as L
-from anymal_sim.ros_common import latched_qos, reliable_qos, set_stamp
+from anymal_ros.qos import latched_qos, reliable_qos
+from anymal_ros.stamps import set_stamp
+from anymal_sim import constants, lockstep
 
 pytestmark = pytest.mark.ros
 
-NAMES = list(C.JOINT_NAMES)
+NAMES = list(constants.JOINT_NAMES)
 
 
 def start_in_namespace(graph, package: str, name: str, namespace: str, **params: object):
@@ -59,9 +59,9 @@ class Robot:
 
     def tick(self, nan: bool = False, wait: bool = True) -> int:
         """Publish the state of the next policy tick; wait for its targets."""
-        self.step += (-self.step) % C.DECIMATION
-        ns = L.step_stamp_ns(self.step)
-        q = C.DEFAULT_JOINT_POS_RAD + 0.05 * self.rng.standard_normal(12)
+        self.step += (-self.step) % constants.DECIMATION
+        ns = lockstep.step_stamp_ns(self.step)
+        q = constants.DEFAULT_JOINT_POS_RAD + 0.05 * self.rng.standard_normal(12)
         if nan:
             q[0] = np.nan
         js = JointState(name=NAMES, position=q, velocity=np.zeros(12), effort=np.zeros(12))

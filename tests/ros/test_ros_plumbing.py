@@ -4,40 +4,36 @@ from __future__ import annotations
 
 import pytest
 
-from anymal_sim import lockstep as L
-from anymal_sim.ros_common import (
-    StartupError,
-)
-from anymal_sim.ros_health import (
-    LogThrottle,
-)
-from anymal_sim.safety import ResetGate, reset_frame_id, reset_reason
+from anymal_ros.health import LogThrottle
+from anymal_ros.input_validation import ResetGate, reset_frame_id, reset_reason
+from anymal_ros.params import StartupError
+from anymal_sim import lockstep
 from terrain_manager.node import check_deliverable
 from terrain_manager.timeline import FrictionChange
 
 
 def test_a_dense_schedule_is_applied_item_by_item_and_nothing_due_is_dropped():
-    q: L.StampedQueue[int] = L.StampedQueue(-1)
+    q: lockstep.StampedQueue[int] = lockstep.StampedQueue(-1)
     for i in range(150):  # a 20 ms schedule sent all at once (it was cut to the newest 64)
-        assert q.push(i * L.POLICY_DT_NS, i)
-    seen = [q.value_at(i * L.POLICY_DT_NS) for i in range(150)]
+        assert q.push(i * lockstep.POLICY_DT_NS, i)
+    seen = [q.value_at(i * lockstep.POLICY_DT_NS) for i in range(150)]
     assert seen == list(range(150))
     assert (q.applied, q.superseded, q.refused, q.pending) == (150, 0, 0, 0)
 
 
 def test_a_full_queue_refuses_the_new_item_and_counts_it():
-    q: L.StampedQueue[int] = L.StampedQueue(max_pending=2)
-    dt = L.POLICY_DT_NS
+    q: lockstep.StampedQueue[int] = lockstep.StampedQueue(max_pending=2)
+    dt = lockstep.POLICY_DT_NS
     assert q.push(dt, 1) and q.push(2 * dt, 2)
     assert not q.push(3 * dt, 3)  # refused, counted; the item due next is kept
     assert q.refused == 1 and q.value_at(dt) == 1
 
 
 def test_items_due_together_count_the_skipped_ones_as_superseded():
-    q: L.StampedQueue[str] = L.StampedQueue()
-    q.push(L.seconds_to_ns(1.0), "a")
-    q.push(L.seconds_to_ns(1.5), "b")
-    assert q.value_at(L.seconds_to_ns(2.0)) == "b"
+    q: lockstep.StampedQueue[str] = lockstep.StampedQueue()
+    q.push(lockstep.seconds_to_ns(1.0), "a")
+    q.push(lockstep.seconds_to_ns(1.5), "b")
+    assert q.value_at(lockstep.seconds_to_ns(2.0)) == "b"
     assert (q.applied, q.superseded) == (1, 1)
 
 

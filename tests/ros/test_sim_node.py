@@ -12,19 +12,22 @@ from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import Float64MultiArray, Header, String
 from std_srvs.srv import Trigger
 
-from anymal_sim import constants as C
-from anymal_sim import lockstep as L
-from anymal_sim.ros_common import latched_qos, reliable_qos, set_stamp, stamp_ns
-from anymal_sim.safety import reset_frame_id, reset_reason
+from anymal_ros.input_validation import reset_frame_id, reset_reason
+from anymal_ros.qos import latched_qos, reliable_qos
+from anymal_ros.stamps import set_stamp, stamp_ns
+from anymal_sim import constants, lockstep
 
 pytestmark = pytest.mark.ros
 
-NAMES = list(C.JOINT_NAMES)
+NAMES = list(constants.JOINT_NAMES)
 
 
 def hold_torque(q: np.ndarray, qd: np.ndarray) -> np.ndarray:
-    tau = C.PD_KP_NM_PER_RAD * (C.DEFAULT_JOINT_POS_RAD - q) - C.PD_KD_NM_S_PER_RAD * qd
-    return np.clip(tau, -C.TORQUE_LIMIT_NM, C.TORQUE_LIMIT_NM)
+    tau = (
+        constants.PD_KP_NM_PER_RAD * (constants.DEFAULT_JOINT_POS_RAD - q)
+        - constants.PD_KD_NM_S_PER_RAD * qd
+    )
+    return np.clip(tau, -constants.TORQUE_LIMIT_NM, constants.TORQUE_LIMIT_NM)
 
 
 class Responder:
@@ -93,7 +96,9 @@ class Responder:
         elif mode == "unknown_names":
             out.name = [*NAMES[:11], "XX_KFE"]
         elif mode == "stale":
-            set_stamp(out.header.stamp, max(stamp_ns(msg.header.stamp) - L.PHYSICS_DT_NS, 0))
+            set_stamp(
+                out.header.stamp, max(stamp_ns(msg.header.stamp) - lockstep.PHYSICS_DT_NS, 0)
+            )
         elif mode == "reordered":
             out.name = NAMES[::-1]
             tau = tau[::-1].copy()
@@ -124,16 +129,16 @@ def test_publishes_every_topic_in_sim_time_with_joint_names(sim):
     r, _, _ = sim
     states = r.steps(40)
     stamps = np.array([stamp_ns(m.header.stamp) for m in states])
-    np.testing.assert_array_equal(np.diff(stamps), L.PHYSICS_DT_NS)  # 200 Hz of sim time
+    np.testing.assert_array_equal(np.diff(stamps), lockstep.PHYSICS_DT_NS)  # 200 Hz of sim time
     assert all(list(m.name) == NAMES for m in states)
     assert all(len(m.position) == len(m.velocity) == len(m.effort) == 12 for m in states)
     total = len(r.states)
     assert r.counts["odom"] >= total - 2 and r.counts["imu"] >= total - 2
     assert r.counts["contacts"] >= total - 2
     clocks = np.array(r.clock)
-    assert clocks.size >= total // 4 - 2 and np.all(clocks % L.POLICY_DT_NS == 0)
+    assert clocks.size >= total // 4 - 2 and np.all(clocks % lockstep.POLICY_DT_NS == 0)
     odom = r.odom[-1]
-    assert odom.header.frame_id == "odom" and odom.child_frame_id == C.BASE_BODY
+    assert odom.header.frame_id == "odom" and odom.child_frame_id == constants.BASE_BODY
     assert odom.header.stamp == r.odom[-1].header.stamp
 
 
@@ -204,17 +209,19 @@ def test_friction_follows_the_latched_topic_on_the_policy_grid(sim):
     r.steps(60)
     applied = [a for a in r.applied if a[2] == 0.25]
     assert applied, f"sim did not apply the friction: {r.applied}"
-    t_applied = L.seconds_to_ns(applied[-1][3])
-    assert t_applied == L.snap_up_to_policy_grid_ns(L.seconds_to_ns(effective_s))
+    t_applied = lockstep.seconds_to_ns(applied[-1][3])
+    assert t_applied == lockstep.snap_up_to_policy_grid_ns(lockstep.seconds_to_ns(effective_s))
     np.testing.assert_allclose(applied[-1][:3], [0.4, 0.25, 0.25])
     r.friction_pub.publish(Float64MultiArray(data=[np.nan, 0.2, 0.2, 0.0]))  # ignored
     r.friction_pub.publish(Float64MultiArray(data=[-1.0, 0.2, 0.2, 0.0]))  # ignored
     r.steps(20)
     assert r.applied[-1][2] == 0.25
     now = stamp_ns(r.states[-1].header.stamp)
-    r.friction_pub.publish(Float64MultiArray(data=[0.3, 0.2, 0.2, (now - L.POLICY_DT_NS) * 1e-9]))
+    r.friction_pub.publish(
+        Float64MultiArray(data=[0.3, 0.2, 0.2, (now - lockstep.POLICY_DT_NS) * 1e-9])
+    )
     r.steps(60)  # too late for its time: applied at the next boundary, counted as late
-    assert r.applied[-1][2] == 0.2 and L.seconds_to_ns(r.applied[-1][3]) >= now
+    assert r.applied[-1][2] == 0.2 and lockstep.seconds_to_ns(r.applied[-1][3]) >= now
 
 
 def test_reset_service_resets_the_robot_and_announces_it(sim, graph):
@@ -229,9 +236,9 @@ def test_reset_service_resets_the_robot_and_announces_it(sim, graph):
     assert len(r.session) == 1 and len(r.session[0]) == 16
     assert r.resets[-1].frame_id == reset_frame_id("service", r.session[0])
     t_reset = stamp_ns(r.resets[-1].stamp)
-    assert t_reset % L.POLICY_DT_NS == 0
+    assert t_reset % lockstep.POLICY_DT_NS == 0
     after = [o for o in r.odom if stamp_ns(o.header.stamp) == t_reset]
-    assert after and after[0].pose.pose.position.z == pytest.approx(C.SPAWN_HEIGHT_M)
+    assert after and after[0].pose.pose.position.z == pytest.approx(constants.SPAWN_HEIGHT_M)
 
 
 def test_sigint_exits_cleanly_and_writes_counters(sim, graph):
@@ -268,7 +275,9 @@ def test_rough_terrain_at_start_up_spawns_the_robot_on_the_tile(graph):
     )  # fmt: skip
     assert graph.spin_until(lambda: len(states) >= 200, 90.0), graph.logs()
     z0 = odom[0].pose.pose.position.z
-    assert z0 > C.SPAWN_HEIGHT_M + 0.05  # the spawn point is the platform on top of the pyramid
+    assert (
+        z0 > constants.SPAWN_HEIGHT_M + 0.05
+    )  # the spawn point is the platform on top of the pyramid
     assert odom[-1].pose.pose.position.z > z0 - 0.4  # standing on it, not fallen through
     assert graph.stop(proc) == 0
 

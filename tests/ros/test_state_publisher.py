@@ -11,9 +11,8 @@ from nav_msgs.msg import Odometry
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
-from anymal_sim import constants as C
-from anymal_sim import urdf
-from anymal_sim.ros_common import latched_qos, reliable_qos
+from anymal_ros.qos import latched_qos, reliable_qos
+from anymal_sim import constants, urdf
 
 pytestmark = pytest.mark.ros
 
@@ -58,14 +57,16 @@ def test_one_state_gives_a_complete_tf_tree(graph, publisher):
     od_pub = graph.node.create_publisher(Odometry, "odom", reliable_qos(10))
     graph.wait_for_subscriber("/joint_states")
     graph.wait_for_subscriber("/odom")
-    js = JointState(name=list(C.JOINT_NAMES), position=list(C.DEFAULT_JOINT_POS_RAD))
+    js = JointState(
+        name=list(constants.JOINT_NAMES), position=list(constants.DEFAULT_JOINT_POS_RAD)
+    )
     js.velocity, js.effort = [0.0] * 12, [0.0] * 12
     od = Odometry()
-    od.header.frame_id, od.child_frame_id = "odom", C.BASE_BODY
+    od.header.frame_id, od.child_frame_id = "odom", constants.BASE_BODY
     od.pose.pose.position.z, od.pose.pose.orientation.w = 0.55, 1.0
     js_pub.publish(js)
     od_pub.publish(od)
-    want = {j.child for j in urdf.link_tree()} | {C.BASE_BODY}
+    want = {j.child for j in urdf.link_tree()} | {constants.BASE_BODY}
     assert graph.spin_until(lambda: want <= set(frames), 30.0), (sorted(frames), graph.logs())
-    assert frames[C.BASE_BODY] == "odom"
-    assert np.all([frames[f"{leg}_FOOT"] == f"{leg}_SHANK" for leg in C.LEG_NAMES])
+    assert frames[constants.BASE_BODY] == "odom"
+    assert np.all([frames[f"{leg}_FOOT"] == f"{leg}_SHANK" for leg in constants.LEG_NAMES])

@@ -7,8 +7,9 @@ import pytest
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64MultiArray
 
-from anymal_sim import constants as C
-from anymal_sim.ros_common import latched_qos, reliable_qos, set_stamp
+from anymal_ros.qos import latched_qos, reliable_qos
+from anymal_ros.stamps import set_stamp
+from anymal_sim import constants
 from terrain_manager.timeline import resolve_changes
 
 pytestmark = pytest.mark.ros
@@ -37,7 +38,7 @@ class ClockDriver:
 
 
 def test_ri_changes_go_out_lead_s_ahead_latched_for_late_joiners(graph):
-    changes = resolve_changes("RI", 60.0, C.POLICY_DT_S, seed=3)
+    changes = resolve_changes("RI", 60.0, constants.POLICY_DT_S, seed=3)
     proc = graph.start(
         "terrain_manager", "terrain_ri", condition="RI", seed=3, lead_s=0.5,
         friction_topic="/tm/friction", check_period_s=0.02,

@@ -2,7 +2,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from anymal_sim import constants as C
+from anymal_sim import constants
 from anymal_sim.model import build_spec
 from terrain_manager.friction import (
     FrictionSampler,
@@ -19,7 +19,7 @@ def _slide_distance_on_tilted_ground(mu: float, tilt_rad: float, duration_s: flo
     box.add_freejoint()
     box.add_geom(type=mujoco.mjtGeom.mjGEOM_BOX, size=[0.1, 0.1, 0.1], mass=10.0)
     model = spec.compile()
-    model.geom_friction[model.geom(C.GROUND_GEOM).id, 0] = mujoco_coefficient(mu, mu)
+    model.geom_friction[model.geom(constants.GROUND_GEOM).id, 0] = mujoco_coefficient(mu, mu)
     model.opt.gravity[:] = [9.81 * np.sin(tilt_rad), 0.0, -9.81 * np.cos(tilt_rad)]
     data = mujoco.MjData(model)
     mujoco.mj_forward(model, data)

@@ -13,7 +13,7 @@ from typing import Protocol
 
 import numpy as np
 
-from anymal_sim import constants as C
+from anymal_sim import constants
 
 
 class Actuator(Protocol):
@@ -31,8 +31,10 @@ def check_actuator_inputs(*arrays: np.ndarray, num_envs: int | None = None) -> N
     """Raise ValueError unless every array is finite with shape (N, 12) and a common N."""
     shape = arrays[0].shape
     for a in arrays:
-        if a.ndim != 2 or a.shape[1] != C.NUM_JOINTS:
-            raise ValueError(f"actuator inputs must have shape (N, {C.NUM_JOINTS}), got {a.shape}")
+        if a.ndim != 2 or a.shape[1] != constants.NUM_JOINTS:
+            raise ValueError(
+                f"actuator inputs must have shape (N, {constants.NUM_JOINTS}), got {a.shape}"
+            )
         if a.shape != shape:
             raise ValueError(f"actuator inputs disagree in shape: {shape} vs {a.shape}")
         if not np.all(np.isfinite(a)):
@@ -46,12 +48,12 @@ class IdealPD:
 
     def __init__(
         self,
-        kp: float = C.PD_KP_NM_PER_RAD,
-        kd: float = C.PD_KD_NM_S_PER_RAD,
-        torque_limit_nm: float = C.TORQUE_LIMIT_NM,
+        kp: float = constants.PD_KP_NM_PER_RAD,
+        kd: float = constants.PD_KD_NM_S_PER_RAD,
+        torque_limit_nm: float = constants.TORQUE_LIMIT_NM,
     ) -> None:
         self.kp, self.kd, self.torque_limit_nm = kp, kd, torque_limit_nm
-        self.mujoco_pd_gains = (kp, kd) if torque_limit_nm == C.TORQUE_LIMIT_NM else None
+        self.mujoco_pd_gains = (kp, kd) if torque_limit_nm == constants.TORQUE_LIMIT_NM else None
 
     def reset(self, env_ids: np.ndarray) -> None:
         """Stateless: nothing to clear."""

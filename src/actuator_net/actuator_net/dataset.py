@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from actuator_net.base import IdealPD
-from anymal_sim import constants as C
+from anymal_sim import constants
 
 
 @dataclass(frozen=True)
@@ -78,7 +78,7 @@ def history_features(ep: Episodes, taps: tuple[int, ...]) -> np.ndarray:
 def ideal_pd_torque(ep: Episodes) -> np.ndarray:
     """Ideal PD (Kp 80, Kd 2, +-80 N m) on the logged states: the baseline (T, E, 12)."""
     shape = ep.tau_nm.shape
-    flat = (-1, C.NUM_JOINTS)
+    flat = (-1, constants.NUM_JOINTS)
     tau = IdealPD().torques(
         ep.target_rad.reshape(flat).astype(np.float64),
         ep.q_rad.reshape(flat).astype(np.float64),

@@ -23,7 +23,7 @@ from actuator_net.dataset import Episodes, history_features, ideal_pd_torque, to
 from actuator_net.excitation import FAMILIES
 from actuator_net.net import load_weights
 from actuator_net.train import predict
-from anymal_sim import constants as C
+from anymal_sim import constants
 
 PLOT_FAMILY = "ground_trot"
 PLOT_JOINTS = ("LF_HFE", "LF_KFE")
@@ -36,7 +36,7 @@ def net_torque(ep: Episodes, weights: str | Path | None) -> tuple[np.ndarray, di
     net, taps, meta = load_weights(weights)
     x = history_features(ep, taps)
     tau = predict(net, torch.from_numpy(x.reshape(-1, x.shape[-1]))).numpy()
-    tau = np.clip(tau, -C.TORQUE_LIMIT_NM, C.TORQUE_LIMIT_NM)
+    tau = np.clip(tau, -constants.TORQUE_LIMIT_NM, constants.TORQUE_LIMIT_NM)
     return tau.reshape(ep.tau_nm.shape), meta
 
 
@@ -79,11 +79,11 @@ def plot(ep: Episodes, tau_net: np.ndarray, tau_pd: np.ndarray, path: Path) -> N
 
     family = PLOT_FAMILY if PLOT_FAMILY in ep.family else str(ep.family[0])
     env = int(np.nonzero(ep.family == family)[0][0])
-    k0, k1 = (round(s / C.PHYSICS_DT_S) for s in PLOT_WINDOW_S)
-    t = np.arange(k0, k1) * C.PHYSICS_DT_S
+    k0, k1 = (round(s / constants.PHYSICS_DT_S) for s in PLOT_WINDOW_S)
+    t = np.arange(k0, k1) * constants.PHYSICS_DT_S
     fig, axes = plt.subplots(len(PLOT_JOINTS), 1, figsize=(9, 5.5), sharex=True)
     for ax, name in zip(axes, PLOT_JOINTS, strict=True):
-        j = C.JOINT_NAMES.index(name)
+        j = constants.JOINT_NAMES.index(name)
         ax.plot(t, ep.tau_nm[k0:k1, env, j], "k-", lw=2.0, label="ground truth (SEA model)")
         ax.plot(t, tau_net[k0:k1, env, j], "C1--", lw=1.5, label="learned net")
         ax.plot(t, tau_pd[k0:k1, env, j], "C0:", lw=1.5, label="ideal PD (Kp 80, Kd 2)")

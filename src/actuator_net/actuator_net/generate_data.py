@@ -22,7 +22,7 @@ from actuator_net.config import SPLITS, GenerateConfig, load_config
 from actuator_net.excitation import FAMILIES
 from actuator_net.rigs import FixedBaseRig, GroundRig
 from actuator_net.sea import SeaActuator, SeaParams
-from anymal_sim import constants as C
+from anymal_sim import constants
 
 LOG_FIELDS: tuple[str, ...] = ("target_rad", "q_rad", "qd_rad_s", "tau_nm")
 
@@ -34,7 +34,7 @@ def rollout(rig: FixedBaseRig | GroundRig, actuator: SeaActuator, targets: np.nd
     during step k; `segment_start[k]` marks the first row after a (re)set of that env.
     """
     num_steps, n = targets.shape[:2]
-    log = {k: np.empty((num_steps, n, C.NUM_JOINTS), dtype=np.float32) for k in LOG_FIELDS}
+    log = {k: np.empty((num_steps, n, constants.NUM_JOINTS), dtype=np.float32) for k in LOG_FIELDS}
     segment_start = np.zeros((num_steps, n), dtype=bool)
     segment_start[0] = True
     all_ids = np.arange(n)
@@ -61,7 +61,7 @@ def rollout(rig: FixedBaseRig | GroundRig, actuator: SeaActuator, targets: np.nd
 
 def generate_split(split: str, cfg: GenerateConfig, seed: int, params: SeaParams) -> dict:
     """All families of one split, concatenated along the env axis (same length T)."""
-    num_steps = round(cfg.episode_s / C.PHYSICS_DT_S)
+    num_steps = round(cfg.episode_s / constants.PHYSICS_DT_S)
     n = cfg.envs_per_family(split)
     names = [k for k, f in FAMILIES.items() if f.in_training or split == "test"]
     seeds = np.random.SeedSequence([seed, SPLITS.index(split)]).spawn(len(FAMILIES))

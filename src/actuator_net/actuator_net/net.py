@@ -23,7 +23,7 @@ from torch import nn
 
 from actuator_net.base import check_actuator_inputs
 from actuator_net.config import DEFAULT_WEIGHTS
-from anymal_sim import constants as C
+from anymal_sim import constants
 
 ACTIVATIONS = {"softsign": nn.Softsign, "tanh": nn.Tanh, "elu": nn.ELU}
 FORMAT_VERSION = 1
@@ -153,7 +153,7 @@ class LearnedActuator:
         self,
         num_envs: int,
         weights: str | Path | None = None,
-        torque_limit_nm: float = C.TORQUE_LIMIT_NM,
+        torque_limit_nm: float = constants.TORQUE_LIMIT_NM,
     ) -> None:
         if num_envs < 1:
             raise ValueError(f"num_envs must be >= 1, got {num_envs}")
@@ -162,7 +162,7 @@ class LearnedActuator:
         self.torque_limit_nm = torque_limit_nm
         self._act = net.activation
         lins = net.linears()
-        m, ring = num_envs * C.NUM_JOINTS, max(taps) + 1
+        m, ring = num_envs * constants.NUM_JOINTS, max(taps) + 1
         with torch.no_grad():
             std, mean, scale = net.input_std, net.input_mean, net.output_scale
             # Layers on raw inputs: W (x - m) / s + b = (W / s) x + (b - W m / s).
@@ -199,7 +199,7 @@ class LearnedActuator:
             joint_targets_rad, joint_pos_rad, joint_vel_rad_s, num_envs=self.num_envs
         )
         self._push(joint_targets_rad, joint_pos_rad, joint_vel_rad_s)
-        tau = self._forward().numpy().reshape(self.num_envs, C.NUM_JOINTS)
+        tau = self._forward().numpy().reshape(self.num_envs, constants.NUM_JOINTS)
         lim = self.torque_limit_nm
         return np.clip(tau, -lim, lim, dtype=np.float64)
 
@@ -213,7 +213,7 @@ class LearnedActuator:
         self._ring[:, self._head] = new
         if self._fresh.any():
             ids = np.nonzero(self._fresh)[0]
-            cols = (ids[:, None] * C.NUM_JOINTS + np.arange(C.NUM_JOINTS)).ravel()
+            cols = (ids[:, None] * constants.NUM_JOINTS + np.arange(constants.NUM_JOINTS)).ravel()
             self._ring[:, :, cols] = new[:, None, cols]
             self._fresh[:] = False
 

@@ -30,25 +30,8 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Header, String
 
 from actuator_net.base import Actuator, IdealPD
-from anymal_sim import constants as C
-from anymal_sim import lockstep as L
-from anymal_sim.cdr import JointStateView, name_key
-from anymal_sim.ros_common import (
-    CountedPublisher,
-    MatchGate,
-    RawTemplate,
-    StartupError,
-    declare_params,
-    latched_qos,
-    non_negative,
-    positive,
-    published_counts,
-    reliable_qos,
-    spin_node,
-    stamp_ns,
-    steady_clock,
-)
-from anymal_sim.ros_health import (
+from anymal_ros.cdr import JointStateView, name_key
+from anymal_ros.health import (
     DIAG_OK,
     DIAG_WARN,
     Diagnostics,
@@ -56,7 +39,7 @@ from anymal_sim.ros_health import (
     percentile_ms,
     trouble_values,
 )
-from anymal_sim.safety import (
+from anymal_ros.input_validation import (
     InputError,
     JointNameMap,
     ResetGate,
@@ -65,6 +48,13 @@ from anymal_sim.safety import (
     check_vector,
     reset_reason,
 )
+from anymal_ros.match_gate import MatchGate
+from anymal_ros.params import StartupError, declare_params, non_negative, positive
+from anymal_ros.qos import latched_qos, reliable_qos
+from anymal_ros.raw_messages import CountedPublisher, RawTemplate, published_counts
+from anymal_ros.spin import spin_node
+from anymal_ros.stamps import stamp_ns, steady_clock
+from anymal_sim import constants, lockstep
 
 MODELS = ("learned", "ideal_pd", "sea")
 
@@ -140,11 +130,11 @@ class ActuatorNetNode(Node):
         torch.set_num_threads(max(1, p.torch_threads))
         self.model = make_actuator(p.model, p.weights_path)
         self._check_model()
-        self._state_names = JointNameMap()
-        self._target_names = JointNameMap()
-        self._state_stamps = StampGuard(max_forward_ns=L.seconds_to_ns(1.0))
-        self._target_stamps = StampGuard(max_forward_ns=L.seconds_to_ns(1.0))
-        self._default = C.DEFAULT_JOINT_POS_RAD[None].copy()
+        self._state_names = JointNameMap(constants.JOINT_NAMES)
+        self._target_names = JointNameMap(constants.JOINT_NAMES)
+        self._state_stamps = StampGuard(max_forward_ns=lockstep.seconds_to_ns(1.0))
+        self._target_stamps = StampGuard(max_forward_ns=lockstep.seconds_to_ns(1.0))
+        self._default = constants.DEFAULT_JOINT_POS_RAD[None].copy()
         self._targets = self._default.copy()
         self._targets_ns: int | None = None
         self._pending: tuple[int, np.ndarray, np.ndarray] | None = None
@@ -162,12 +152,14 @@ class ActuatorNetNode(Node):
         self.pub_torques = CountedPublisher(
             self, JointState, p.torques_topic, reliable_qos(p.qos_depth)
         )
-        zeros = np.zeros(C.NUM_JOINTS)
+        zeros = np.zeros(constants.NUM_JOINTS)
         self.raw = RawTemplate(
-            JointState(name=list(C.JOINT_NAMES), position=zeros, velocity=zeros, effort=zeros),
+            JointState(
+                name=list(constants.JOINT_NAMES), position=zeros, velocity=zeros, effort=zeros
+            ),
             {"position": "position", "velocity": "velocity", "effort": "effort"},
         )
-        self._known_names = (name_key(C.JOINT_NAMES), self._state_names.known)
+        self._known_names = (name_key(constants.JOINT_NAMES), self._state_names.known)
         hot = reliable_qos(p.qos_depth)
         targets_sub = self.create_subscription(
             JointState, p.joint_targets_topic, self._on_targets, hot, raw=True
@@ -199,9 +191,9 @@ class ActuatorNetNode(Node):
 
     def _check_model(self) -> None:
         """One call on the default pose: a model that cannot produce finite torques fails here."""
-        q = C.DEFAULT_JOINT_POS_RAD[None]
+        q = constants.DEFAULT_JOINT_POS_RAD[None]
         tau = self.model.torques(q, q, np.zeros_like(q))
-        if tau.shape != (1, C.NUM_JOINTS) or not np.all(np.isfinite(tau)):
+        if tau.shape != (1, constants.NUM_JOINTS) or not np.all(np.isfinite(tau)):
             raise StartupError(f"actuator model returned {tau!r} for the default pose")
         self.model.reset(np.array([0]))
 
@@ -212,29 +204,29 @@ class ActuatorNetNode(Node):
             t_ns = msg.stamp_ns
             if self._state_stamps.check(t_ns):  # the sim restarted: forget the old timeline
                 self._targets_ns, self._pending = None, None
-                self._target_stamps = StampGuard(max_forward_ns=L.seconds_to_ns(1.0))
+                self._target_stamps = StampGuard(max_forward_ns=lockstep.seconds_to_ns(1.0))
         except InputError as exc:  # a stamp we cannot answer: no output for it
             self.state_trouble.report(str(exc), exc.kind)
             return
         try:
             perm = self._state_names.permutation(msg.names)
-            n, p = C.NUM_JOINTS, self.p
+            n, p = constants.NUM_JOINTS, self.p
             q = check_vector(msg.position, n, p.max_joint_pos_rad, "position")
             qd = check_vector(msg.velocity, n, p.max_joint_vel_rad_s, "velocity")
         except InputError as exc:
             self.state_trouble.report(str(exc), exc.kind)
             self.counters["zero_steps"] += 1
-            self._publish(t_ns, np.zeros((1, C.NUM_JOINTS)), None, None)
+            self._publish(t_ns, np.zeros((1, constants.NUM_JOINTS)), None, None)
             return
         self.state_trouble.clear()
         q = self._state_names.reorder(q, perm)[None]
         qd = self._state_names.reorder(qd, perm)[None]
         if self._pending is not None:  # a newer state overtook a pending one: serve it first
             self._resolve_pending()
-        tick_ns = L.policy_tick_ns(t_ns)
+        tick_ns = lockstep.policy_tick_ns(t_ns)
         waiting_for_tick = (
             self.lockstep
-            and L.is_policy_step(L.step_index(t_ns))
+            and lockstep.is_policy_step(lockstep.step_index(t_ns))
             and (self._targets_ns is None or self._targets_ns < tick_ns)
         )
         if waiting_for_tick:
@@ -248,12 +240,12 @@ class ActuatorNetNode(Node):
         msg = JointStateView(data, self._known_names)
         t_ns = msg.stamp_ns
         latest_state = self._state_stamps.last_ns
-        if latest_state is not None and t_ns > latest_state + L.POLICY_DT_NS:
+        if latest_state is not None and t_ns > latest_state + lockstep.POLICY_DT_NS:
             raise InputError(f"targets stamped {t_ns * 1e-9:.3f} s, ahead of the state", "stamp")
         perm = self._target_names.permutation(msg.names)
-        x = check_vector(msg.position, C.NUM_JOINTS, 1e6, "targets")
+        x = check_vector(msg.position, constants.NUM_JOINTS, 1e6, "targets")
         x = self._target_names.reorder(x, perm)
-        offset = np.abs(x - C.DEFAULT_JOINT_POS_RAD)
+        offset = np.abs(x - constants.DEFAULT_JOINT_POS_RAD)
         if np.any(offset > self.p.max_target_offset_rad):
             raise InputError(
                 f"target {float(offset.max()):.3g} rad from the default pose "
@@ -273,7 +265,7 @@ class ActuatorNetNode(Node):
                 self._resolve_pending()
             return
         self._targets, self._targets_ns = targets, t_ns
-        if self._pending is not None and L.policy_tick_ns(self._pending[0]) <= t_ns:
+        if self._pending is not None and lockstep.policy_tick_ns(self._pending[0]) <= t_ns:
             self._resolve_pending()
 
     def _on_session(self, msg: String) -> None:
@@ -293,7 +285,7 @@ class ActuatorNetNode(Node):
     def on_live_parameters(self, names: list[str]) -> None:
         """A live parameter changed (declare_params wrote it into self.p); apply side effects."""
         if "target_timeout_s" in names:
-            self._watchdog.timer_period_ns = L.seconds_to_ns(self.p.target_timeout_s)
+            self._watchdog.timer_period_ns = lockstep.seconds_to_ns(self.p.target_timeout_s)
 
     def _on_watchdog(self) -> None:
         if self._pending is None:
@@ -317,7 +309,7 @@ class ActuatorNetNode(Node):
     def _compute(self, t_ns: int, q: np.ndarray, qd: np.ndarray) -> None:
         t0 = time.perf_counter()
         age_ns = None if self._targets_ns is None else t_ns - self._targets_ns
-        if age_ns is not None and 0 <= age_ns <= L.seconds_to_ns(self.p.max_target_age_s):
+        if age_ns is not None and 0 <= age_ns <= lockstep.seconds_to_ns(self.p.max_target_age_s):
             targets = self._targets
             self.target_trouble.clear()
         else:
@@ -328,7 +320,9 @@ class ActuatorNetNode(Node):
             targets = self._default
             self.counters["hold_steps"] += 1
         tau = self.model.torques(targets, q, qd)
-        tau = np.clip(np.nan_to_num(tau, nan=0.0), -C.TORQUE_LIMIT_NM, C.TORQUE_LIMIT_NM)
+        tau = np.clip(
+            np.nan_to_num(tau, nan=0.0), -constants.TORQUE_LIMIT_NM, constants.TORQUE_LIMIT_NM
+        )
         self._publish(t_ns, tau, q, qd)
         n = self.counters["torques"]
         self._compute_s[n % self._compute_s.size] = time.perf_counter() - t0
@@ -359,7 +353,7 @@ class ActuatorNetNode(Node):
         }
 
     def _diagnostics(self) -> tuple[int, str, dict[str, object]]:
-        """/diagnostics: counters, input trouble, safe state, compute time (see ros_health)."""
+        """/diagnostics: counters, input trouble, safe state, compute time (anymal_ros.health)."""
         safe = self.state_trouble.active or self.target_trouble.active
         message = "answering states"
         if self.target_trouble.active:

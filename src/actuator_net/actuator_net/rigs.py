@@ -16,7 +16,7 @@ import mujoco
 import mujoco.batch
 import numpy as np
 
-from anymal_sim import constants as C
+from anymal_sim import constants
 from anymal_sim.batch_world import BatchWorld
 from anymal_sim.model import build_spec, set_actuator_mode
 
@@ -30,22 +30,22 @@ class FixedBaseRig:
 
     def __init__(self, num_envs: int, nthread: int = 0) -> None:
         spec = build_spec()
-        base = spec.body(C.BASE_BODY)
+        base = spec.body(constants.BASE_BODY)
         for joint in list(base.joints):
             spec.delete(joint)
         base.pos = [0.0, 0.0, HANG_HEIGHT_M]
         self.model = spec.compile()
         set_actuator_mode(self.model, None, None)
         m = self.model
-        if [m.actuator(n).id for n in C.JOINT_NAMES] != list(range(C.NUM_JOINTS)):
+        if [m.actuator(n).id for n in constants.JOINT_NAMES] != list(range(constants.NUM_JOINTS)):
             raise RuntimeError("MJCF actuator order differs from constants.JOINT_NAMES")
         self.num_envs = num_envs
         self._batch = mujoco.batch.Batch(m, num_envs, nthread=nthread if num_envs > 1 else 0)
         self._qpos = self._batch.bind("qpos")
         self._qvel = self._batch.bind("qvel")
         self._ctrl = self._batch.bind("ctrl")
-        self._jq = np.array([m.jnt_qposadr[m.joint(n).id] for n in C.JOINT_NAMES])
-        self._jv = np.array([m.jnt_dofadr[m.joint(n).id] for n in C.JOINT_NAMES])
+        self._jq = np.array([m.jnt_qposadr[m.joint(n).id] for n in constants.JOINT_NAMES])
+        self._jv = np.array([m.jnt_dofadr[m.joint(n).id] for n in constants.JOINT_NAMES])
         self.reset(np.arange(num_envs))
 
     @property
@@ -70,7 +70,7 @@ class FixedBaseRig:
             return
         self._batch.reset(ids, stage=mujoco.mjtStage.mjSTAGE_NONE)
         qpos = self._qpos[ids]
-        qpos[:, self._jq] = C.DEFAULT_JOINT_POS_RAD
+        qpos[:, self._jq] = constants.DEFAULT_JOINT_POS_RAD
         self._qpos[ids] = qpos
         self._qvel[ids] = 0.0
         self._ctrl[ids] = 0.0

@@ -29,15 +29,15 @@ from dataclasses import dataclass
 import numpy as np
 
 from actuator_net.base import check_actuator_inputs
-from anymal_sim import constants as C
+from anymal_sim import constants
 
 
 @dataclass(frozen=True)
 class SeaParams:
     """Ground-truth ANYdrive parameters (same for all 12 joints: identical drives)."""
 
-    kp_nm_per_rad: float = C.PD_KP_NM_PER_RAD
-    kd_nm_s_per_rad: float = C.PD_KD_NM_S_PER_RAD
+    kp_nm_per_rad: float = constants.PD_KP_NM_PER_RAD
+    kd_nm_s_per_rad: float = constants.PD_KD_NM_S_PER_RAD
     delay_s: float = 0.004  # our assumption: "a few ms"; PACE identifies up to 2 sim steps
     spring_stiffness_nm_per_rad: float = 1000.0  # our assumption (not public); stable at 200 Hz
     reflected_inertia_kg_m2: float = 0.06  # PACE/IsaacLab ANYmal-D armature 0.039-0.089
@@ -47,16 +47,16 @@ class SeaParams:
     viscous_friction_nm_s_per_rad: float = 1.0  # our assumption (motor/gear side)
     coulomb_friction_nm: float = 2.0  # our assumption (gear side)
     coulomb_smoothing_rad_s: float = 0.1  # tanh width: keeps the 2 kHz integration smooth
-    saturation_torque_nm: float = C.SATURATION_TORQUE_NM
-    torque_limit_nm: float = C.TORQUE_LIMIT_NM
-    velocity_limit_rad_s: float = C.VELOCITY_LIMIT_RAD_S
+    saturation_torque_nm: float = constants.SATURATION_TORQUE_NM
+    torque_limit_nm: float = constants.TORQUE_LIMIT_NM
+    velocity_limit_rad_s: float = constants.VELOCITY_LIMIT_RAD_S
     substep_s: float = 0.0005  # 2 kHz drive update inside each 5 ms physics step
 
     def __post_init__(self) -> None:
         for name in ("spring_stiffness_nm_per_rad", "reflected_inertia_kg_m2", "substep_s"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name} must be > 0, got {getattr(self, name)}")
-        n = C.PHYSICS_DT_S / self.substep_s
+        n = constants.PHYSICS_DT_S / self.substep_s
         if abs(n - round(n)) > 1e-9:
             raise ValueError(f"substep_s must divide PHYSICS_DT_S, got {self.substep_s}")
         d = self.delay_s / self.substep_s
@@ -70,7 +70,7 @@ class SeaParams:
 
     @property
     def substeps_per_physics_step(self) -> int:
-        return round(C.PHYSICS_DT_S / self.substep_s)
+        return round(constants.PHYSICS_DT_S / self.substep_s)
 
     @property
     def delay_substeps(self) -> int:
@@ -91,9 +91,9 @@ class SeaParams:
 
 def dc_motor_torque_limits(
     vel_rad_s: np.ndarray,
-    saturation_torque_nm: float = C.SATURATION_TORQUE_NM,
-    torque_limit_nm: float = C.TORQUE_LIMIT_NM,
-    velocity_limit_rad_s: float = C.VELOCITY_LIMIT_RAD_S,
+    saturation_torque_nm: float = constants.SATURATION_TORQUE_NM,
+    torque_limit_nm: float = constants.TORQUE_LIMIT_NM,
+    velocity_limit_rad_s: float = constants.VELOCITY_LIMIT_RAD_S,
 ) -> tuple[np.ndarray, np.ndarray]:
     """IsaacLab DCMotor torque-speed box: (tau_min, tau_max) available at speed `vel_rad_s`."""
     ratio = vel_rad_s / velocity_limit_rad_s
@@ -127,7 +127,7 @@ class SeaActuator:
         self._n_delay = p.delay_substeps
         self._h = p.substep_s
         self._alpha = 1.0 - math.exp(-2.0 * math.pi * p.current_bandwidth_hz * self._h)
-        shape = (num_envs, C.NUM_JOINTS)
+        shape = (num_envs, constants.NUM_JOINTS)
         self.motor_pos_rad = np.zeros(shape)
         self.motor_vel_rad_s = np.zeros(shape)
         self.motor_torque_nm = np.zeros(shape)

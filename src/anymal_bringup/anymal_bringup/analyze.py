@@ -32,9 +32,8 @@ from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
 
 from anymal_bringup import adaptation
-from anymal_sim import constants as C
-from anymal_sim import lockstep as L
-from anymal_sim.safety import reset_reason
+from anymal_ros.input_validation import reset_reason
+from anymal_sim import constants, lockstep
 from rl2_controller import rewards as rew
 
 ADAPT_THRESHOLD_M_S = 0.25
@@ -112,13 +111,16 @@ def _ns(stamp: object) -> int:
 
 def _joint_order(names: list[str]) -> np.ndarray:
     index = {n: i for i, n in enumerate(names)}
-    return np.array([index[n] for n in C.JOINT_NAMES])
+    return np.array([index[n] for n in constants.JOINT_NAMES])
 
 
 def _on_grid(t_ns: int, end_ns: int | None) -> bool:
     if t_ns < 0 or (end_ns is not None and t_ns > end_ns):
         return False
-    return abs(t_ns - L.step_stamp_ns(int(L.step_index(t_ns)))) <= L.GRID_TOLERANCE_NS
+    return (
+        abs(t_ns - lockstep.step_stamp_ns(int(lockstep.step_index(t_ns))))
+        <= lockstep.GRID_TOLERANCE_NS
+    )
 
 
 class _Skips:
@@ -226,7 +228,9 @@ def read_bag(path: str | Path) -> BagData:
             skip(TOPICS[kind])
             continue
         s, d, mu, t_s = (float(v) for v in values[:4])
-        data.friction.append((L.snap_up_to_policy_grid_ns(L.seconds_to_ns(t_s)), s, d, mu))
+        data.friction.append(
+            (lockstep.snap_up_to_policy_grid_ns(lockstep.seconds_to_ns(t_s)), s, d, mu)
+        )
     data.friction = sorted(dict((r[0], r) for r in data.friction).values())
     for m in rows["reset_event"]:
         if _on_grid(_ns(m.stamp), end_ns) and _ns(m.stamp) not in {t for t, _ in data.resets}:
@@ -258,7 +262,7 @@ def _read_estimates(msgs: list, end_ns: int | None, data: BagData, skip: _Skips)
 def _queue_value(entries: list[tuple[int, object]], t_ns: int, default: object) -> object:
     value = default
     for stamp, v in entries:
-        if stamp <= t_ns + L.GRID_TOLERANCE_NS:
+        if stamp <= t_ns + lockstep.GRID_TOLERANCE_NS:
             value = v
     return value
 
@@ -281,27 +285,29 @@ def policy_steps(data: BagData, weights: rew.RewardWeights | None = None) -> Ste
     weights = weights or rew.RewardWeights()
     if data.state_ns.size == 0 or data.odom_ns.size == 0:
         raise ValueError("bag has no joint states or odometry")
-    state_k = {int(L.step_index(t)): i for i, t in enumerate(data.state_ns)}
-    odom_k = {int(L.step_index(t)): i for i, t in enumerate(data.odom_ns)}
-    target_k = {int(L.step_index(t)): i for i, t in enumerate(data.target_ns)}
+    state_k = {int(lockstep.step_index(t)): i for i, t in enumerate(data.state_ns)}
+    odom_k = {int(lockstep.step_index(t)): i for i, t in enumerate(data.odom_ns)}
+    target_k = {int(lockstep.step_index(t)): i for i, t in enumerate(data.target_ns)}
     contacts_ok = data.contacts.shape[0] == data.state_ns.size
-    reset_k = {int(L.step_index(t)) for t, _ in data.resets}
-    first = int(L.step_index(int(data.state_ns[0])))
-    first += (-first) % C.DECIMATION
-    last = int(L.step_index(int(data.state_ns[-1])))
+    reset_k = {int(lockstep.step_index(t)) for t, _ in data.resets}
+    first = int(lockstep.step_index(int(data.state_ns[0])))
+    first += (-first) % constants.DECIMATION
+    last = int(lockstep.step_index(int(data.state_ns[-1])))
     feet = rew.FeetAirTime(1)
-    dt = C.POLICY_DT_S
+    dt = constants.POLICY_DT_S
     last_action = np.zeros((1, 12))
     rows: dict[str, list] = defaultdict(list)
-    ticks = sorted(k for k in state_k if k >= first and (k - first) % C.DECIMATION == 0)
+    ticks = sorted(k for k in state_k if k >= first and (k - first) % constants.DECIMATION == 0)
     for k in ticks:  # the recorded ticks, never a range: one stray stamp cannot make it huge
-        k1 = k + C.DECIMATION
+        k1 = k + constants.DECIMATION
         if k1 > last or k1 not in state_k or k1 not in odom_k:
             continue
-        t_ns = L.step_stamp_ns(k)
+        t_ns = lockstep.step_stamp_ns(k)
         command = np.asarray(_queue_value(data.cmd, t_ns, np.zeros(3)))[None]
         if k in target_k:
-            action = (data.targets[target_k[k]] - C.DEFAULT_JOINT_POS_RAD) / C.ACTION_SCALE
+            action = (
+                data.targets[target_k[k]] - constants.DEFAULT_JOINT_POS_RAD
+            ) / constants.ACTION_SCALE
         else:
             action = np.zeros(12)
         action = action[None]
@@ -310,7 +316,7 @@ def policy_steps(data: BagData, weights: rew.RewardWeights | None = None) -> Ste
         joint_acc = ((data.qd[i1] - data.qd[i0]) / dt)[None]
         if contacts_ok:
             row = data.contacts[i1]
-            in_contact = (row[0:4] > C.CONTACT_FORCE_THRESHOLD_N)[None]
+            in_contact = (row[0:4] > constants.CONTACT_FORCE_THRESHOLD_N)[None]
             thighs = (row[8:12] > 0.5)[None]
         else:
             in_contact = np.zeros((1, 4), dtype=bool)
@@ -368,7 +374,7 @@ def time_above_s(
 ) -> float:
     """How long the centred moving average is >= threshold inside the segment (s)."""
     _ts, means, complete = centred_average(t_s, err, start_s, end_s, window_s)
-    return float(np.count_nonzero(complete & (means >= threshold)) * C.POLICY_DT_S)
+    return float(np.count_nonzero(complete & (means >= threshold)) * constants.POLICY_DT_S)
 
 
 def summarize(
@@ -381,7 +387,9 @@ def summarize(
     end_s = float(data.state_ns[-1]) * 1e-9
     changes = data.friction or [(0, float("nan"), float("nan"), float("nan"))]
     slip_t = data.state_ns * 1e-9
-    slip = data.contacts[:, 4:8].sum(axis=1) * C.PHYSICS_DT_S if data.contacts.size else None
+    slip = (
+        data.contacts[:, 4:8].sum(axis=1) * constants.PHYSICS_DT_S if data.contacts.size else None
+    )
     if slip is not None and slip.size != slip_t.size:
         slip = None
     falls = [t * 1e-9 for t, reason in data.resets if reason in ("fall", "diverged")]
@@ -418,7 +426,7 @@ def summarize(
                 if slip is None
                 else float(slip[(slip_t >= start) & (slip_t < stop)].sum()),
                 "return": seg_return,
-                "return_per_20s": seg_return * C.EPISODE_LENGTH_S / duration,
+                "return_per_20s": seg_return * constants.EPISODE_LENGTH_S / duration,
                 "friction_change": event is not None,  # a change of μ: recovery is measured
                 "recovery_time_s": None if event is None else event.recovery_time_s,
                 "identification_time_s": None if event is None else event.identification_time_s,
@@ -439,8 +447,8 @@ def summarize(
         "policy_steps": int(steps.t_s.size),
         "return": total_return,
         "return_per_20s": total_return
-        * C.EPISODE_LENGTH_S
-        / max(steps.t_s.size * C.POLICY_DT_S, 1e-9),
+        * constants.EPISODE_LENGTH_S
+        / max(steps.t_s.size * constants.POLICY_DT_S, 1e-9),
         "mean_tracking_error_m_s": float(steps.lin_err.mean()) if steps.lin_err.size else None,
         "falls": len(falls),
         "foot_slip_m": None if slip is None else float(slip.sum()),

@@ -15,7 +15,7 @@ import numpy as np
 import torch
 
 from anymal_bringup.video import VIDEO_FPS, overlay_text, write_mp4
-from anymal_sim import constants as C
+from anymal_sim import constants
 
 TILE_PX: tuple[int, int] = (320, 192)
 
@@ -60,7 +60,9 @@ def render_states_video(
     from anymal_sim.render import FrameRenderer
 
     steps = states["pos"].shape[0]
-    every = max(round(1.0 / (fps * C.POLICY_DT_S)), 1)  # 2 policy steps per frame at 25 fps
+    every = max(
+        round(1.0 / (fps * constants.POLICY_DT_S)), 1
+    )  # 2 policy steps per frame at 25 fps
     renderer = FrameRenderer(*TILE_PX, terrain=terrain)
 
     def frames():
@@ -69,7 +71,7 @@ def render_states_video(
             for i in range(states["pos"].shape[1]):
                 renderer.set_state(states["pos"][t, i], states["quat"][t, i], states["q"][t, i])
                 mu, cmd, v = states["mu"][t, i], states["cmd"][t, i], states["v"][t, i]
-                text = [f"robot {i}  t {t * C.POLICY_DT_S:5.2f} s  mu {mu:.2f}",
+                text = [f"robot {i}  t {t * constants.POLICY_DT_S:5.2f} s  mu {mu:.2f}",
                         f"cmd vx {cmd[0]:+.2f}  meas {v[0]:+.2f}"]  # fmt: skip
                 tiles.append(overlay_text(renderer.render(mu), text))
             yield np.concatenate(tiles, axis=1)

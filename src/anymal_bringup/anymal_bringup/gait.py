@@ -25,7 +25,7 @@ import mujoco
 import numpy as np
 
 from anymal_bringup.analyze import BagData
-from anymal_sim import constants as C
+from anymal_sim import constants
 from anymal_sim.batch_world import contact_point_slip_xy
 from anymal_sim.model import build_model
 
@@ -50,7 +50,7 @@ class GaitSeries:
 
 
 def _joint(name: str) -> int:
-    return C.JOINT_NAMES.index(name)
+    return constants.JOINT_NAMES.index(name)
 
 
 def _latest(stamps: np.ndarray, t: np.ndarray) -> np.ndarray:
@@ -81,10 +81,10 @@ def replay(data: BagData, model: mujoco.MjModel | None = None) -> GaitSeries:
     """Replay the bag's states through kinematics (see the module docstring)."""
     m = model if model is not None else build_model()
     d = mujoco.MjData(m)
-    qpos_adr = np.array([m.jnt_qposadr[m.joint(n).id] for n in C.JOINT_NAMES])
-    dof_adr = np.array([m.jnt_dofadr[m.joint(n).id] for n in C.JOINT_NAMES])
-    sites = [m.site(f).id for f in C.FOOT_NAMES]
-    radius = float(m.geom(C.FOOT_NAMES[0]).size[0])
+    qpos_adr = np.array([m.jnt_qposadr[m.joint(n).id] for n in constants.JOINT_NAMES])
+    dof_adr = np.array([m.jnt_dofadr[m.joint(n).id] for n in constants.JOINT_NAMES])
+    sites = [m.site(f).id for f in constants.FOOT_NAMES]
+    radius = float(m.geom(constants.FOOT_NAMES[0]).size[0])
     n = data.state_ns.size
     oi = _latest(data.odom_ns, data.state_ns)
     has_quat = len(data.quat_wxyz) == len(data.odom_ns)
@@ -109,8 +109,8 @@ def replay(data: BagData, model: mujoco.MjModel | None = None) -> GaitSeries:
             foot_z[i, k] = d.site_xpos[s, 2] - radius
     stance = None
     if data.contacts.shape[0] == n and n:
-        raw = data.contacts[:, 0:4] > C.CONTACT_FORCE_THRESHOLD_N
-        stance = debounce(raw, round(MIN_PHASE_S / C.PHYSICS_DT_S))
+        raw = data.contacts[:, 0:4] > constants.CONTACT_FORCE_THRESHOLD_N
+        stance = debounce(raw, round(MIN_PHASE_S / constants.PHYSICS_DT_S))
     return GaitSeries(
         t_s=data.state_ns * 1e-9,
         base_height_m=data.pos_w[oi, 2].copy(),
@@ -127,12 +127,12 @@ def nominal_stance(model: mujoco.MjModel | None = None) -> dict[str, float]:
     m = model if model is not None else build_model()
     d = mujoco.MjData(m)
     d.qpos[0:7] = (0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0)  # qpos0 has the base at spawn height
-    for name, value in zip(C.JOINT_NAMES, C.DEFAULT_JOINT_POS_RAD):
+    for name, value in zip(constants.JOINT_NAMES, constants.DEFAULT_JOINT_POS_RAD):
         d.qpos[m.jnt_qposadr[m.joint(name).id]] = value
     mujoco.mj_kinematics(m, d)
-    radius = float(m.geom(C.FOOT_NAMES[0]).size[0])
-    lowest = min(d.site_xpos[m.site(f).id, 2] for f in C.FOOT_NAMES)
-    q = C.DEFAULT_JOINT_POS_RAD
+    radius = float(m.geom(constants.FOOT_NAMES[0]).size[0])
+    lowest = min(d.site_xpos[m.site(f).id, 2] for f in constants.FOOT_NAMES)
+    q = constants.DEFAULT_JOINT_POS_RAD
     return {
         "base_height_m": float(radius - lowest),
         "hip_flexion_front_rad": float(q[_joint("LF_HFE")]),
@@ -149,7 +149,7 @@ def _angles(q: np.ndarray, kind: str, legs: tuple[str, ...]) -> tuple[float, flo
 
 
 def segment_metrics(
-    s: GaitSeries, start_s: float, end_s: float, dt_s: float = C.PHYSICS_DT_S
+    s: GaitSeries, start_s: float, end_s: float, dt_s: float = constants.PHYSICS_DT_S
 ) -> dict[str, float | None]:
     """The gait metrics of the samples with start_s <= t < end_s."""
     sel = (s.t_s >= start_s - 1e-9) & (s.t_s < end_s - 1e-9)
@@ -259,20 +259,20 @@ def plot_gait(
     _shade(ax, summary)
     for name, color in (("LF_HFE", "C0"), ("LF_KFE", "C1"), ("LH_HFE", "C2"), ("LH_KFE", "C3")):
         ax.plot(t, series.joint_pos_rad[:, _joint(name)], color, lw=0.7, label=name)
-        nominal = C.DEFAULT_JOINT_POS_RAD[_joint(name)]
+        nominal = constants.DEFAULT_JOINT_POS_RAD[_joint(name)]
         ax.axhline(nominal, color=color, ls="--", lw=0.8)
     ax.set_ylabel("joint angle [rad]")
     ax.legend(loc="lower right", fontsize=7, ncol=4)
     ax = axes[2]
     _shade(ax, summary)
-    for k, foot in enumerate(C.FOOT_NAMES):
+    for k, foot in enumerate(constants.FOOT_NAMES):
         ax.plot(t, series.foot_height_m[:, k], lw=0.7, label=foot)
     ax.set_ylabel("foot height [m]")
     ax.legend(loc="upper right", fontsize=7, ncol=4)
     ax = axes[3]
     _shade(ax, summary)
     if series.stance is not None:
-        dt = C.PHYSICS_DT_S
+        dt = constants.PHYSICS_DT_S
         centre = np.where(series.stance, series.centre_slip_m_s, 0).sum(axis=1)
         contact = np.where(series.stance, series.contact_slip_m_s, 0).sum(axis=1)
         ax.plot(t, np.cumsum(centre) * dt, "k", lw=1.0, label="foot centre (reward, /contacts)")

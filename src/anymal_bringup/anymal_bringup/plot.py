@@ -14,7 +14,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from anymal_bringup.analyze import BagData, policy_steps  # noqa: E402
-from anymal_sim import constants as C  # noqa: E402
+from anymal_sim import constants  # noqa: E402
 
 
 def _shade(ax: plt.Axes, summary: dict, label: bool = False) -> None:
@@ -55,10 +55,10 @@ def plot_run(data: BagData, summary: dict, path: str | Path) -> Path:
     if data.contacts.shape[0] == data.state_ns.size and data.contacts.size:
         t = data.state_ns * 1e-9
         slip = data.contacts[:, 4:8]
-        for j, foot in enumerate(C.FOOT_NAMES):
+        for j, foot in enumerate(constants.FOOT_NAMES):
             ax.plot(t, slip[:, j], lw=0.6, label=foot)
         ax2 = ax.twinx()
-        ax2.plot(t, np.cumsum(slip.sum(axis=1)) * C.PHYSICS_DT_S, "k", lw=1.2)
+        ax2.plot(t, np.cumsum(slip.sum(axis=1)) * constants.PHYSICS_DT_S, "k", lw=1.2)
         ax2.set_ylabel("cumulative slip [m]")
         ax.legend(loc="upper left", fontsize=7, ncol=4)
     ax.set_ylabel("foot slip speed [m/s]")

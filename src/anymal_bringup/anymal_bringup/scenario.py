@@ -21,8 +21,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from anymal_sim import constants as C
-from anymal_sim import lockstep as L
+from anymal_sim import constants, lockstep
 from terrain_manager.friction import normalize_condition
 from terrain_manager.timeline import FrictionChange, resolve_changes
 
@@ -109,13 +108,13 @@ class Scenario:
         """(vx, vy, wz) in force at sim time t_ns (same rule as the controller's queue)."""
         cmd = np.zeros(3)
         for t_s, vx, vy, wz in self.cmd_vel:
-            if L.seconds_to_ns(t_s) <= t_ns + L.GRID_TOLERANCE_NS:
+            if lockstep.seconds_to_ns(t_s) <= t_ns + lockstep.GRID_TOLERANCE_NS:
                 cmd = np.array([vx, vy, wz])
         return cmd
 
     def friction_changes(self) -> list[FrictionChange]:
-        return resolve_changes(self.friction, self.duration_s, C.POLICY_DT_S, self.seed)
+        return resolve_changes(self.friction, self.duration_s, constants.POLICY_DT_S, self.seed)
 
     @property
     def policy_steps(self) -> int:
-        return round(self.duration_s / C.POLICY_DT_S)
+        return round(self.duration_s / constants.POLICY_DT_S)

@@ -40,8 +40,10 @@ from anymal_bringup.analyze import format_summary, read_bag, summarize
 from anymal_bringup.launcher import NODES, Launcher, default_domain_id
 from anymal_bringup.recorder import BagRecorder
 from anymal_bringup.scenario import Scenario
-from anymal_sim import lockstep as L
-from anymal_sim.ros_common import latched_qos, make_executor, set_stamp, spin_for
+from anymal_ros.qos import latched_qos
+from anymal_ros.spin import make_executor, spin_for
+from anymal_ros.stamps import set_stamp
+from anymal_sim import lockstep
 
 SIM2SIM_NEEDS_TRAINING = (
     "anymal_slip_test: --sim2sim needs the repository's training/ package (not a ROS package, "
@@ -91,11 +93,11 @@ class SlipTestNode(Node):
     """The launcher's own node: bag recorder, /cmd_vel player and the sim's start client."""
 
     def __init__(
-        self, scenario: Scenario, bag_path: Path, lead_s: float = L.SCHEDULE_LEAD_S
+        self, scenario: Scenario, bag_path: Path, lead_s: float = lockstep.SCHEDULE_LEAD_S
     ) -> None:
         super().__init__(LAUNCHER_NODE)
         self.scenario = scenario
-        self.lead_ns = L.seconds_to_ns(lead_s)
+        self.lead_ns = lockstep.seconds_to_ns(lead_s)
         self.recorder = BagRecorder(self, bag_path, on_clock=self._on_clock, own_nodes=OWN_NODES)
         self._flushed_at = time.monotonic()
         self.cmd_pub = self.create_publisher(TwistStamped, "/cmd_vel", latched_qos(1000))
@@ -108,7 +110,7 @@ class SlipTestNode(Node):
         rows = self.scenario.cmd_vel
         while self._next_cmd < len(rows):
             t_s, vx, vy, wz = rows[self._next_cmd]
-            t_ns = L.seconds_to_ns(t_s)
+            t_ns = lockstep.seconds_to_ns(t_s)
             if t_ns - self.lead_ns > clock_ns:
                 return
             msg = TwistStamped()
@@ -277,7 +279,7 @@ class SlipTest:
         if not future.done() or not future.result().success:
             return "start_failed"
         self._log(f"running {self.scenario.duration_s:g} s of sim time ({self.a.mode})")
-        end_ns = L.seconds_to_ns(self.scenario.duration_s)
+        end_ns = lockstep.seconds_to_ns(self.scenario.duration_s)
         wall0 = time.perf_counter()
         last_total, last_change = -1, time.monotonic()
         next_report = 5.0

@@ -28,8 +28,7 @@ from rosbags.typesys import Stores, get_typestore
 
 from anymal_bringup import analyze as A
 from anymal_bringup.video import odom_orientation, require_video_topics
-from anymal_sim import constants as C
-from anymal_sim import urdf
+from anymal_sim import constants, urdf
 
 TF_BAG_NAME = "tf_bag"
 TF_RATE_HZ = 50.0
@@ -101,8 +100,8 @@ def write_tf_bag(
         si = np.clip(np.searchsorted(data.state_ns, times, side="right") - 1, 0, None)
         oi = np.clip(np.searchsorted(odom_ns, times, side="right") - 1, 0, None)
         for t_ns, i, j in zip(times, si, oi):
-            base = ("odom", C.BASE_BODY, data.pos_w[j], quat[j])
-            q = dict(zip(C.JOINT_NAMES, data.q[i]))
+            base = ("odom", constants.BASE_BODY, data.pos_w[j], quat[j])
+            q = dict(zip(constants.JOINT_NAMES, data.q[i]))
             put(tf, int(t_ns), tf_msg(int(data.state_ns[i]), urdf.tf_rows(joints, q)))
             put(tf, int(t_ns), tf_msg(int(odom_ns[j]), [base]))
     return out

@@ -26,7 +26,7 @@ from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
 
 from anymal_bringup import analyze as A
-from anymal_sim import lockstep as L
+from anymal_sim import lockstep
 
 VIDEO_FPS: int = 25
 VIDEO_NAME: str = "slip_test.mp4"
@@ -82,7 +82,7 @@ def frame_times_ns(start_ns: int, end_ns: int, fps: int = VIDEO_FPS) -> np.ndarr
 
 def _latest(stamps_ns: np.ndarray, t_ns: np.ndarray) -> np.ndarray:
     """Index of the latest sample at or before each time (the first sample before any)."""
-    i = np.searchsorted(stamps_ns, t_ns + L.GRID_TOLERANCE_NS, side="right") - 1
+    i = np.searchsorted(stamps_ns, t_ns + lockstep.GRID_TOLERANCE_NS, side="right") - 1
     return np.clip(i, 0, stamps_ns.size - 1)
 
 
@@ -243,7 +243,7 @@ def render_strip(
     renderer = FrameRenderer(3 * w, 3 * h)
     tiles = []
     for t_s in times_s:
-        t_ns = np.array([L.seconds_to_ns(t_s)])
+        t_ns = np.array([lockstep.seconds_to_ns(t_s)])
         si, oi = _latest(data.state_ns, t_ns)[0], _latest(odom_ns, t_ns)[0]
         renderer.set_state(data.pos_w[oi], quat[oi], data.q[si])
         _s, _d, mu = _friction_at(data, int(t_ns[0]))

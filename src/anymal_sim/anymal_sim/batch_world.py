@@ -14,7 +14,7 @@ import mujoco
 import mujoco.batch
 import numpy as np
 
-from anymal_sim import constants as C
+from anymal_sim import constants
 from anymal_sim.model import HeightField, SolverConfig, build_model, set_actuator_mode
 
 
@@ -98,17 +98,17 @@ class BatchWorld:
         # The batch holds its own copy of the model: per-world parameters go through expand().
         self._gainprm = self._batch.expand("actuator_gainprm")
         self._biasprm = self._batch.expand("actuator_biasprm")
-        self._ground_geom = m.geom(C.GROUND_GEOM).id
-        self._foot_bodies = np.array([m.geom_bodyid[m.geom(f).id] for f in C.FOOT_NAMES])
-        self._foot_radius_m = float(m.geom(C.FOOT_NAMES[0]).size[0])
+        self._ground_geom = m.geom(constants.GROUND_GEOM).id
+        self._foot_bodies = np.array([m.geom_bodyid[m.geom(f).id] for f in constants.FOOT_NAMES])
+        self._foot_radius_m = float(m.geom(constants.FOOT_NAMES[0]).size[0])
         self._sensor_slices = {
             m.sensor(i).name: slice(int(m.sensor_adr[i]), int(m.sensor_adr[i] + m.sensor_dim[i]))
             for i in range(m.nsensor)
         }
-        self._joint_qpos = np.array([m.jnt_qposadr[m.joint(n).id] for n in C.JOINT_NAMES])
-        self._joint_qvel = np.array([m.jnt_dofadr[m.joint(n).id] for n in C.JOINT_NAMES])
-        actuator_ids = [m.actuator(n).id for n in C.JOINT_NAMES]
-        if actuator_ids != list(range(C.NUM_JOINTS)):
+        self._joint_qpos = np.array([m.jnt_qposadr[m.joint(n).id] for n in constants.JOINT_NAMES])
+        self._joint_qvel = np.array([m.jnt_dofadr[m.joint(n).id] for n in constants.JOINT_NAMES])
+        actuator_ids = [m.actuator(n).id for n in constants.JOINT_NAMES]
+        if actuator_ids != list(range(constants.NUM_JOINTS)):
             raise RuntimeError("MJCF actuator order differs from constants.JOINT_NAMES")
         self.pd_gains: tuple[float, float] | None = None
         self._diverged = np.zeros(num_envs, dtype=bool)
@@ -134,7 +134,7 @@ class BatchWorld:
     def step(self, ctrl: np.ndarray, nstep: int = 1) -> None:
         """Hold `ctrl` (N, 12) for `nstep` physics steps of PHYSICS_DT_S each."""
         ctrl = np.asarray(ctrl, dtype=np.float64)
-        if ctrl.shape != (self.num_envs, C.NUM_JOINTS):
+        if ctrl.shape != (self.num_envs, constants.NUM_JOINTS):
             raise ValueError(f"ctrl must have shape ({self.num_envs}, 12), got {ctrl.shape}")
         if not np.all(np.isfinite(ctrl)):
             raise ValueError("ctrl contains NaN or Inf")
@@ -172,10 +172,10 @@ class BatchWorld:
         self._batch.reset(ids, stage=mujoco.mjtStage.mjSTAGE_NONE)
         qpos = np.zeros((n, self.model.nq))
         qvel = np.zeros((n, self.model.nv))
-        qpos[:, 0:3] = (0.0, 0.0, C.SPAWN_HEIGHT_M) if base_pos is None else base_pos
+        qpos[:, 0:3] = (0.0, 0.0, constants.SPAWN_HEIGHT_M) if base_pos is None else base_pos
         qpos[:, 3:7] = (1.0, 0.0, 0.0, 0.0) if base_quat_wxyz is None else base_quat_wxyz
         qpos[:, self._joint_qpos] = (
-            C.DEFAULT_JOINT_POS_RAD if joint_pos_rad is None else joint_pos_rad
+            constants.DEFAULT_JOINT_POS_RAD if joint_pos_rad is None else joint_pos_rad
         )
         if base_lin_vel_w is not None:
             qvel[:, 0:3] = base_lin_vel_w
@@ -220,7 +220,7 @@ class BatchWorld:
     @property
     def joint_torque_nm(self) -> np.ndarray:
         """Torque the actuators applied during the last physics step."""
-        return np.concatenate([self._sensor(f"tau_{n}") for n in C.JOINT_NAMES], axis=1)
+        return np.concatenate([self._sensor(f"tau_{n}") for n in constants.JOINT_NAMES], axis=1)
 
     @property
     def base_pos_w(self) -> np.ndarray:
@@ -277,18 +277,20 @@ class BatchWorld:
     @property
     def foot_contact_force_n(self) -> np.ndarray:
         """(N, 4) normal contact force on each foot (LF, RF, LH, RH)."""
-        return np.concatenate([self._sensor(f"force_{f}") for f in C.FOOT_NAMES], axis=1)
+        return np.concatenate([self._sensor(f"force_{f}") for f in constants.FOOT_NAMES], axis=1)
 
     @property
     def foot_vel_w(self) -> np.ndarray:
         """(N, 4, 3) world-frame linear velocity of each foot centre."""
-        return np.stack([self._sensor(f"vel_{f}") for f in C.FOOT_NAMES], axis=1)
+        return np.stack([self._sensor(f"vel_{f}") for f in constants.FOOT_NAMES], axis=1)
 
     @property
     def foot_slip_vel_m_s(self) -> np.ndarray:
         """(N, 4) tangential (xy) speed of each foot while it touches the ground, else 0."""
         speed = np.linalg.norm(self.foot_vel_w[:, :, 0:2], axis=2)
-        return np.where(self.foot_contact_force_n > C.CONTACT_FORCE_THRESHOLD_N, speed, 0.0)
+        return np.where(
+            self.foot_contact_force_n > constants.CONTACT_FORCE_THRESHOLD_N, speed, 0.0
+        )
 
     @property
     def foot_contact_slip_vel_m_s(self) -> np.ndarray:
@@ -301,7 +303,9 @@ class BatchWorld:
         omega = self._cvel[:, self._foot_bodies, 0:3]
         slip = contact_point_slip_xy(self.foot_vel_w, omega, self._foot_radius_m)
         speed = np.linalg.norm(slip, axis=2)
-        return np.where(self.foot_contact_force_n > C.CONTACT_FORCE_THRESHOLD_N, speed, 0.0)
+        return np.where(
+            self.foot_contact_force_n > constants.CONTACT_FORCE_THRESHOLD_N, speed, 0.0
+        )
 
     @property
     def base_contact(self) -> np.ndarray:
@@ -311,7 +315,10 @@ class BatchWorld:
     @property
     def thigh_contacts(self) -> np.ndarray:
         """(N, 4) bool: each thigh touches the ground (undesired contact)."""
-        return np.concatenate([self._sensor(f"contact_{t}") for t in C.THIGH_NAMES], axis=1) > 0
+        return (
+            np.concatenate([self._sensor(f"contact_{t}") for t in constants.THIGH_NAMES], axis=1)
+            > 0
+        )
 
     @property
     def illegal_contact(self) -> np.ndarray:

@@ -11,10 +11,10 @@ from __future__ import annotations
 import bisect
 from typing import Generic, TypeVar
 
-from anymal_sim import constants as C
+from anymal_sim import constants
 
-PHYSICS_DT_NS: int = round(C.PHYSICS_DT_S * 1e9)
-POLICY_DT_NS: int = PHYSICS_DT_NS * C.DECIMATION
+PHYSICS_DT_NS: int = round(constants.PHYSICS_DT_S * 1e9)
+POLICY_DT_NS: int = PHYSICS_DT_NS * constants.DECIMATION
 # Stamps within this of a grid point count as on it (float seconds -> ns round-off).
 GRID_TOLERANCE_NS: int = 1_000
 # How far ahead (sim s) schedules announce a change (/cmd_vel, /friction). In lockstep the sim
@@ -37,12 +37,12 @@ def step_index(stamp_ns: int) -> int:
 
 def is_policy_step(step: int) -> bool:
     """True on the steps where the controller acts (every DECIMATION-th physics step)."""
-    return step % C.DECIMATION == 0
+    return step % constants.DECIMATION == 0
 
 
 def policy_tick_ns(stamp_ns: int) -> int:
     """Start of the policy period that contains `stamp_ns` (the stamp of its joint targets)."""
-    return (step_index(stamp_ns) // C.DECIMATION) * POLICY_DT_NS
+    return (step_index(stamp_ns) // constants.DECIMATION) * POLICY_DT_NS
 
 
 def seconds_to_ns(t_s: float) -> int:

@@ -12,7 +12,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from anymal_sim import constants as C
+from anymal_sim import constants
 
 ROBOT_XML: Path = Path(__file__).resolve().parent / "assets" / "anymal_c.xml"
 
@@ -21,7 +21,7 @@ ROBOT_XML: Path = Path(__file__).resolve().parent / "assets" / "anymal_c.xml"
 class SolverConfig:
     """MuJoCo solver settings. Chosen for stability first, then speed (docs/DECISIONS.md)."""
 
-    timestep_s: float = C.PHYSICS_DT_S
+    timestep_s: float = constants.PHYSICS_DT_S
     integrator: str = "implicitfast"  # Euler | implicitfast | RK4
     solver: str = "Newton"  # Newton | CG | PGS
     cone: str = "elliptic"  # elliptic | pyramidal (pyramidal diverges at low friction)
@@ -78,7 +78,7 @@ def build_spec(
     # The ground has priority over the feet so that its friction coefficient is the one used
     # (MuJoCo otherwise takes the max of the two geoms): terrain_manager sets it per env.
     ground = dict(
-        name=C.GROUND_GEOM,
+        name=constants.GROUND_GEOM,
         contype=0,
         conaffinity=1,
         condim=3,
@@ -146,7 +146,7 @@ def describe(model: mujoco.MjModel) -> dict:
         for i in range(model.njnt)
         if model.jnt_type[i] == mujoco.mjtJoint.mjJNT_HINGE
     ]
-    foot = model.geom(C.FOOT_NAMES[0])
+    foot = model.geom(constants.FOOT_NAMES[0])
     return {
         "model": "anymal_c",
         "total_mass_kg": round(float(np.sum(model.body_mass)), 4),

@@ -23,27 +23,8 @@ from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import Float64MultiArray, Header, String
 from std_srvs.srv import Trigger
 
-from anymal_sim import constants as C
-from anymal_sim import lockstep as L
-from anymal_sim.batch_world import BatchWorld
-from anymal_sim.cdr import JointStateView, name_key
-from anymal_sim.model import HeightField
-from anymal_sim.randomize import ResetRandomization, sample_reset_state
-from anymal_sim.ros_common import (
-    CountedPublisher,
-    StartupError,
-    declare_params,
-    latched_qos,
-    non_negative,
-    one_of,
-    positive,
-    published_counts,
-    reliable_qos,
-    set_stamp,
-    spin_node,
-    steady_clock,
-)
-from anymal_sim.ros_health import (
+from anymal_ros.cdr import JointStateView, name_key
+from anymal_ros.health import (
     DIAG_OK,
     DIAG_WARN,
     Diagnostics,
@@ -51,13 +32,22 @@ from anymal_sim.ros_health import (
     percentile_ms,
     trouble_values,
 )
-from anymal_sim.safety import (
+from anymal_ros.input_validation import (
     InputError,
     JointNameMap,
     TroubleTracker,
     check_vector,
     reset_frame_id,
 )
+from anymal_ros.params import StartupError, declare_params, non_negative, one_of, positive
+from anymal_ros.qos import latched_qos, reliable_qos
+from anymal_ros.raw_messages import CountedPublisher, published_counts
+from anymal_ros.spin import spin_node
+from anymal_ros.stamps import set_stamp, steady_clock
+from anymal_sim import constants, lockstep
+from anymal_sim.batch_world import BatchWorld
+from anymal_sim.model import HeightField
+from anymal_sim.randomize import ResetRandomization, sample_reset_state
 from anymal_sim.state_messages import StateMessages, friction_layout
 
 
@@ -134,12 +124,14 @@ class AnymalSimNode(Node):
         self.world.set_ground_friction([0], p.initial_friction)
         self.friction = (p.initial_friction, p.initial_friction, p.initial_friction)
         self.step = 0
-        self.end_step = round(p.duration_s / C.PHYSICS_DT_S) if p.duration_s > 0 else -1
+        self.end_step = round(p.duration_s / constants.PHYSICS_DT_S) if p.duration_s > 0 else -1
         self.started = False
         self.done = False
         self._reset_reason: str | None = None
-        self._names = JointNameMap()
-        self._friction_queue: L.StampedQueue[tuple[float, float, float]] = L.StampedQueue()
+        self._names = JointNameMap(constants.JOINT_NAMES)
+        self._friction_queue: lockstep.StampedQueue[tuple[float, float, float]] = (
+            lockstep.StampedQueue()
+        )
         self._latest_tau: np.ndarray | None = None  # realtime mode
         self._latest_tau_ns = -1
         self.counters = {"steps": 0, "safe_steps": 0, "timeouts": 0, "falls": 0, "resets": 0}
@@ -182,7 +174,7 @@ class AnymalSimNode(Node):
         self.messages = StateMessages()
         self.msg_friction = Float64MultiArray()
         self.msg_friction.layout.dim = friction_layout()
-        self._known_names = (name_key(C.JOINT_NAMES), self._names.known)
+        self._known_names = (name_key(constants.JOINT_NAMES), self._names.known)
         self._torque_sub = self.create_subscription(
             JointState, p.torques_topic, self._on_torques, reliable_qos(100), raw=True
         )
@@ -214,7 +206,7 @@ class AnymalSimNode(Node):
         """Publish /clock (every n steps), joint states, IMU, odometry and contacts of step k."""
         with_clock = self.step % self.p.clock_every_n_steps == 0
         clock, joints, imu, odom, contacts = self.messages.fill(
-            self.world, L.step_stamp_ns(self.step), with_clock
+            self.world, lockstep.step_stamp_ns(self.step), with_clock
         )
         if clock is not None:
             self.pub_clock.publish(clock)
@@ -224,7 +216,7 @@ class AnymalSimNode(Node):
         self.pub_contacts.publish(contacts)
 
     def _publish_friction(self) -> None:
-        self.msg_friction.data = [*self.friction, L.step_stamp_ns(self.step) * 1e-9]
+        self.msg_friction.data = [*self.friction, lockstep.step_stamp_ns(self.step) * 1e-9]
         self.pub_friction.publish(self.msg_friction)
 
     # ------------------------------------------------------------------ start-up
@@ -277,7 +269,7 @@ class AnymalSimNode(Node):
         if self.lockstep:
             self._arm_watchdog(self.p.first_step_timeout_s)
         else:
-            period = C.PHYSICS_DT_S / self.p.real_time_factor
+            period = constants.PHYSICS_DT_S / self.p.real_time_factor
             self._rt_timer = self.create_timer(period, self._on_rt_tick, clock=steady_clock())
 
     # ------------------------------------------------------------------ inputs
@@ -290,13 +282,19 @@ class AnymalSimNode(Node):
             self.trouble.report(str(exc), exc.kind)
             return
         t_ns = view.stamp_ns
-        if self.lockstep and t_ns != L.step_stamp_ns(self.step):
+        if self.lockstep and t_ns != lockstep.step_stamp_ns(self.step):
             self.counters["late_torques"] += 1  # an answer to an older step, or bogus
             return
         try:
             perm = self._names.permutation(view.names)
-            tau = check_vector(view.effort, C.NUM_JOINTS, self.p.absurd_torque_nm, "effort")
-            tau = np.clip(self._names.reorder(tau, perm), -C.TORQUE_LIMIT_NM, C.TORQUE_LIMIT_NM)
+            tau = check_vector(
+                view.effort, constants.NUM_JOINTS, self.p.absurd_torque_nm, "effort"
+            )
+            tau = np.clip(
+                self._names.reorder(tau, perm),
+                -constants.TORQUE_LIMIT_NM,
+                constants.TORQUE_LIMIT_NM,
+            )
         except InputError as exc:
             self.trouble.report(str(exc), exc.kind)
             if self.lockstep:  # the answer for this step is garbage: safe step now
@@ -321,14 +319,15 @@ class AnymalSimNode(Node):
             return
         self.friction_trouble.clear()
         self.counters["friction_received"] += 1
-        effective_ns = L.snap_up_to_policy_grid_ns(L.seconds_to_ns(eff_s))
-        if self.started and 0 < effective_ns < L.step_stamp_ns(self.step):
+        effective_ns = lockstep.snap_up_to_policy_grid_ns(lockstep.seconds_to_ns(eff_s))
+        if self.started and 0 < effective_ns < lockstep.step_stamp_ns(self.step):
             # Not an input error (the value is applied now), but the run no longer follows
             # the schedule to the step: a lockstep run is not reproducible from here.
             self.counters["late_friction"] += 1
             self.log.warning(
                 "late_friction",
-                f"friction for t={eff_s:.3f} s arrived at t={self.step * C.PHYSICS_DT_S:.3f} s; "
+                f"friction for t={eff_s:.3f} s arrived at "
+                f"t={self.step * constants.PHYSICS_DT_S:.3f} s; "
                 "applying it at the next policy boundary (raise the sender's lead_s)",
             )
         if not self._friction_queue.push(effective_ns, (static, dynamic, mu)):
@@ -345,11 +344,11 @@ class AnymalSimNode(Node):
     # ------------------------------------------------------------------ stepping
     def _safe_torques(self) -> np.ndarray:
         if self.p.safe_torque == "zero":
-            return np.zeros(C.NUM_JOINTS)
+            return np.zeros(constants.NUM_JOINTS)
         w = self.world
-        tau = C.PD_KP_NM_PER_RAD * (C.DEFAULT_JOINT_POS_RAD - w.joint_pos_rad[0])
-        tau -= C.PD_KD_NM_S_PER_RAD * w.joint_vel_rad_s[0]
-        return np.clip(tau, -C.TORQUE_LIMIT_NM, C.TORQUE_LIMIT_NM)
+        tau = constants.PD_KP_NM_PER_RAD * (constants.DEFAULT_JOINT_POS_RAD - w.joint_pos_rad[0])
+        tau -= constants.PD_KD_NM_S_PER_RAD * w.joint_vel_rad_s[0]
+        return np.clip(tau, -constants.TORQUE_LIMIT_NM, constants.TORQUE_LIMIT_NM)
 
     def _arm_watchdog(self, timeout_s: float) -> None:
         period_ns = int(timeout_s * 1e9)
@@ -362,7 +361,7 @@ class AnymalSimNode(Node):
         if self.lockstep and self.started and not self.done:
             self.counters["timeouts"] += 1
             self.trouble.report(
-                f"no torques for t={self.step * C.PHYSICS_DT_S:.3f} s within "
+                f"no torques for t={self.step * constants.PHYSICS_DT_S:.3f} s within "
                 f"{self.p.lockstep_timeout_s:g} s",
                 "timeout",
             )
@@ -371,12 +370,14 @@ class AnymalSimNode(Node):
     def _on_rt_tick(self) -> None:
         """Real-time mode: step until sim time catches up with wall time x real_time_factor."""
         elapsed = time.perf_counter() - self.wall_start
-        due = int(elapsed * self.p.real_time_factor / C.PHYSICS_DT_S)
+        due = int(elapsed * self.p.real_time_factor / constants.PHYSICS_DT_S)
         for _ in range(min(due - self.step, 4)):  # at most 4 catch-up steps per timer tick
             if self.done:
                 return
-            age_ns = L.step_stamp_ns(self.step) - self._latest_tau_ns
-            if self._latest_tau is None or age_ns > L.seconds_to_ns(self.p.max_torque_age_s):
+            age_ns = lockstep.step_stamp_ns(self.step) - self._latest_tau_ns
+            if self._latest_tau is None or age_ns > lockstep.seconds_to_ns(
+                self.p.max_torque_age_s
+            ):
                 self.trouble.report("torques missing or stale", "stale")
                 self._advance(None, report=False)
             else:
@@ -386,19 +387,21 @@ class AnymalSimNode(Node):
         """Apply `tau` (None: the safe torque) for one physics step and publish the new state."""
         t0 = time.perf_counter()
         slot = self.step % self._work_ms.size
-        self._wait_ms[slot, int(L.is_policy_step(self.step))] = (t0 - self._published_at) * 1e3
+        self._wait_ms[slot, int(lockstep.is_policy_step(self.step))] = (
+            t0 - self._published_at
+        ) * 1e3
         self._watchdog.cancel()
         if tau is None:
             tau = self._safe_torques()
             self.counters["safe_steps"] += 1
         elif report:
             self.trouble.clear()
-        if L.is_policy_step(self.step):
+        if lockstep.is_policy_step(self.step):
             self._apply_friction()
         self.world.step(tau[None], nstep=1)
         self.step += 1
         self.counters["steps"] += 1
-        if L.is_policy_step(self.step):
+        if lockstep.is_policy_step(self.step):
             self._check_reset()
         if self.step == self.end_step:
             self._finish()
@@ -409,7 +412,7 @@ class AnymalSimNode(Node):
             self._arm_watchdog(self.p.lockstep_timeout_s)
 
     def _apply_friction(self) -> None:
-        now = L.step_stamp_ns(self.step)
+        now = lockstep.step_stamp_ns(self.step)
         if not self._friction_queue.due(now):
             return
         value = self._friction_queue.value_at(now)
@@ -435,9 +438,9 @@ class AnymalSimNode(Node):
         self._reset_world()
         self.counters["resets"] += 1
         event = Header(frame_id=reset_frame_id(reason, self.session))
-        set_stamp(event.stamp, L.step_stamp_ns(self.step))
+        set_stamp(event.stamp, lockstep.step_stamp_ns(self.step))
         self.pub_reset.publish(event)
-        self.log.info("reset", f"reset ({reason}) at t={self.step * C.PHYSICS_DT_S:.2f} s")
+        self.log.info("reset", f"reset ({reason}) at t={self.step * constants.PHYSICS_DT_S:.2f} s")
 
     def _height_field(self) -> HeightField | None:
         """The start-up terrain: a terrain_manager tile (one level) as a MuJoCo height field."""
@@ -469,7 +472,7 @@ class AnymalSimNode(Node):
         if self._rt_timer is not None:
             self._rt_timer.cancel()
         wall = self.wall_end - self.wall_start
-        sim = self.step * C.PHYSICS_DT_S
+        sim = self.step * constants.PHYSICS_DT_S
         self.get_logger().info(
             f"done: {sim:.2f} s sim in {wall:.2f} s wall (RTF {sim / max(wall, 1e-9):.2f}), "
             f"{self.counters['timeouts']} timeouts, {self.counters['falls']} falls"
@@ -481,7 +484,7 @@ class AnymalSimNode(Node):
         return {
             "node": self.get_name(),
             "published": published_counts(*self._counted),
-            "sim_s": self.step * C.PHYSICS_DT_S,
+            "sim_s": self.step * constants.PHYSICS_DT_S,
             "wall_s": end - self.wall_start if self.started else 0.0,
             "done": self.done,
             "counters": dict(self.counters),
@@ -504,13 +507,13 @@ class AnymalSimNode(Node):
         }
 
     def _diagnostics(self) -> tuple[int, str, dict[str, object]]:
-        """/diagnostics: counters, input trouble, safe state, step timing (see ros_health)."""
+        """/diagnostics: counters, input trouble, safe state, step timing (anymal_ros.health)."""
         n = self.counters["steps"]
         safe = self.trouble.active or self.friction_trouble.active
         level = DIAG_WARN if safe else DIAG_OK
         state = "stepping" if self.started and not self.done else ("done" if self.done else "")
         message = ("safe torque: " if self.trouble.active else "") + (state or "waiting")
-        values: dict[str, object] = {"sim_s": self.step * C.PHYSICS_DT_S, **self.counters}
+        values: dict[str, object] = {"sim_s": self.step * constants.PHYSICS_DT_S, **self.counters}
         values.update(self._friction_counts())
         values["step_work_ms_p99"] = percentile_ms(self._work_ms, n, 99)
         values.update(trouble_values("torque_input", self.trouble))
@@ -523,7 +526,7 @@ class AnymalSimNode(Node):
         if n < 8:
             return {}
         k = np.arange(n)
-        tick = (k % C.DECIMATION) == 0
+        tick = (k % constants.DECIMATION) == 0
         out = {}
         for name, values in (
             ("wait_plain", self._wait_ms[:n, 0][~tick]),

@@ -9,7 +9,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from anymal_sim import constants as C
+from anymal_sim import constants
 
 
 @dataclass(frozen=True)
@@ -39,7 +39,7 @@ def sample_reset_state(
     rng: np.random.Generator,
     num: int,
     cfg: ResetRandomization | None = None,
-    spawn_height_m: float = C.SPAWN_HEIGHT_M,
+    spawn_height_m: float = constants.SPAWN_HEIGHT_M,
 ) -> dict[str, np.ndarray]:
     """Keyword arguments for `BatchWorld.reset` for `num` robots (cfg=None: no randomization)."""
     if cfg is None:
@@ -48,17 +48,17 @@ def sample_reset_state(
             "base_quat_wxyz": np.tile([1.0, 0.0, 0.0, 0.0], (num, 1)),
             "base_lin_vel_w": np.zeros((num, 3)),
             "base_ang_vel_b": np.zeros((num, 3)),
-            "joint_pos_rad": np.tile(C.DEFAULT_JOINT_POS_RAD, (num, 1)),
+            "joint_pos_rad": np.tile(constants.DEFAULT_JOINT_POS_RAD, (num, 1)),
         }
     xy = rng.uniform(-cfg.xy_half_range_m, cfg.xy_half_range_m, (num, 2))
     yaw = rng.uniform(-cfg.yaw_half_range_rad, cfg.yaw_half_range_rad, num)
     zeros = np.zeros(num)
     v = cfg.velocity_half_range
-    scale = rng.uniform(*cfg.joint_scale_range, (num, C.NUM_JOINTS))
+    scale = rng.uniform(*cfg.joint_scale_range, (num, constants.NUM_JOINTS))
     return {
         "base_pos": np.column_stack([xy, np.full(num, spawn_height_m)]),
         "base_quat_wxyz": _quat_from_euler(zeros, zeros, yaw),
         "base_lin_vel_w": rng.uniform(-v, v, (num, 3)),
         "base_ang_vel_b": rng.uniform(-v, v, (num, 3)),
-        "joint_pos_rad": C.DEFAULT_JOINT_POS_RAD * scale,
+        "joint_pos_rad": constants.DEFAULT_JOINT_POS_RAD * scale,
     }

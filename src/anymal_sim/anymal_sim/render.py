@@ -16,7 +16,7 @@ import os
 import mujoco
 import numpy as np
 
-from anymal_sim import constants as C
+from anymal_sim import constants
 from anymal_sim.model import HeightField, build_spec
 
 TRACK_CAMERA: str = "track"
@@ -80,7 +80,7 @@ def build_render_spec(
     )
     material = spec.add_material(name=GROUND_MATERIAL, texrepeat=[1.0, 1.0], texuniform=True)
     material.textures[mujoco.mjtTextureRole.mjTEXROLE_RGB] = "grid"
-    ground = spec.geom(C.GROUND_GEOM)
+    ground = spec.geom(constants.GROUND_GEOM)
     if ground.type == mujoco.mjtGeom.mjGEOM_PLANE:
         # A plane's size is only drawn (it collides as an infinite plane either way): a finite
         # 200 m square of 20 x 20 quads costs ~40 % less per frame than MuJoCo's infinite one.
@@ -95,7 +95,7 @@ def build_render_spec(
         diffuse=[0.6, 0.6, 0.6], castshadow=False,
     )  # fmt: skip
     offset = np.asarray(CAMERA_OFFSET_M)
-    com0 = np.array([0.0, 0.0, C.SPAWN_HEIGHT_M])  # trackcom keeps the offset of qpos0
+    com0 = np.array([0.0, 0.0, constants.SPAWN_HEIGHT_M])  # trackcom keeps the offset of qpos0
     world.add_camera(
         name=TRACK_CAMERA,
         mode=mujoco.mjtCamLight.mjCAMLIGHT_TRACKCOM,
@@ -168,8 +168,8 @@ class FrameRenderer:
         self.data = mujoco.MjData(self.model)
         self.renderer = mujoco.Renderer(self.model, height, width)
         m = self.model
-        self._joint_qpos = np.array([m.jnt_qposadr[m.joint(n).id] for n in C.JOINT_NAMES])
-        self._ground = m.geom(C.GROUND_GEOM).id
+        self._joint_qpos = np.array([m.jnt_qposadr[m.joint(n).id] for n in constants.JOINT_NAMES])
+        self._ground = m.geom(constants.GROUND_GEOM).id
         self._camera = m.camera(TRACK_CAMERA).id
 
     def set_state(

@@ -13,9 +13,9 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
-from anymal_sim import constants as C
+from anymal_ros.raw_messages import RawTemplate
+from anymal_sim import constants
 from anymal_sim.batch_world import BatchWorld
-from anymal_sim.ros_common import RawTemplate
 
 XYZW = [1, 2, 3, 0]  # wxyz (MuJoCo) -> xyzw (geometry_msgs/Quaternion) index order
 CONTACT_ROWS = ("foot_normal_force_n", "foot_slip_speed_m_s", "thigh_contact")
@@ -28,10 +28,10 @@ def _xyz(prefix: str, axes: str = "xyz") -> list[str]:
 
 def contacts_layout() -> list[MultiArrayDimension]:
     """(3 x 4) row-major: rows CONTACT_ROWS, columns the feet LF, RF, LH, RH."""
-    n = len(C.LEG_NAMES)
+    n = len(constants.LEG_NAMES)
     return [
         MultiArrayDimension(label=",".join(CONTACT_ROWS), size=len(CONTACT_ROWS), stride=3 * n),
-        MultiArrayDimension(label=",".join(C.FOOT_NAMES), size=n, stride=n),
+        MultiArrayDimension(label=",".join(constants.FOOT_NAMES), size=n, stride=n),
     ]
 
 
@@ -43,9 +43,11 @@ class StateMessages:
     """Clock, JointState, Imu, Odometry and contacts of one robot as CDR bytes per step."""
 
     def __init__(self) -> None:
-        zeros = np.zeros(C.NUM_JOINTS)
+        zeros = np.zeros(constants.NUM_JOINTS)
         self.clock = RawTemplate(Clock(), {})
-        js = JointState(name=list(C.JOINT_NAMES), position=zeros, velocity=zeros, effort=zeros)
+        js = JointState(
+            name=list(constants.JOINT_NAMES), position=zeros, velocity=zeros, effort=zeros
+        )
         self.joints = RawTemplate(
             js, {"position": "position", "velocity": "velocity", "effort": "effort"}
         )
@@ -61,7 +63,7 @@ class StateMessages:
         )
         odom = Odometry()
         odom.header.frame_id = "odom"
-        odom.child_frame_id = C.BASE_BODY
+        odom.child_frame_id = constants.BASE_BODY
         self.odom = RawTemplate(
             odom,
             {
@@ -71,7 +73,7 @@ class StateMessages:
                 "angular": _xyz("twist.twist.angular"),
             },
         )
-        contacts = Float64MultiArray(data=np.zeros(len(CONTACT_ROWS) * len(C.LEG_NAMES)))
+        contacts = Float64MultiArray(data=np.zeros(len(CONTACT_ROWS) * len(constants.LEG_NAMES)))
         contacts.layout.dim = contacts_layout()
         self.contacts = RawTemplate(contacts, {"data": "data"}, stamp=False)
 

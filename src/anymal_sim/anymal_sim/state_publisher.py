@@ -22,8 +22,11 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
+from anymal_ros.params import declare_params
+from anymal_ros.qos import latched_qos, reliable_qos
+from anymal_ros.spin import spin_node
+from anymal_ros.stamps import stamp_ns
 from anymal_sim import urdf
-from anymal_sim.ros_common import declare_params, latched_qos, reliable_qos, spin_node, stamp_ns
 
 try:
     from tf2_msgs.msg import TFMessage

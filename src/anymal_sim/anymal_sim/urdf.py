@@ -17,7 +17,7 @@ from xml.sax.saxutils import quoteattr
 import mujoco
 import numpy as np
 
-from anymal_sim import constants as C
+from anymal_sim import constants
 from anymal_sim.model import build_model
 
 ROBOT_NAME: str = "anymal_c"
@@ -68,7 +68,7 @@ def link_tree(model: mujoco.MjModel | None = None) -> list[Joint]:
                 limits_rad=tuple(float(x) for x in m.jnt_range[j]) if limited else None,
             )
         )  # fmt: skip
-    sites = [(IMU_SITE, IMU_FRAME)] + [(f, f) for f in C.FOOT_NAMES]
+    sites = [(IMU_SITE, IMU_FRAME)] + [(f, f) for f in constants.FOOT_NAMES]
     for site, frame in sites:
         s = m.site(site).id
         joints.append(
@@ -95,7 +95,7 @@ def forward_kinematics(
     joint_pos_rad: dict[str, float],
     base_pos_w: np.ndarray | None = None,
     base_quat_wxyz: np.ndarray | None = None,
-    base: str = C.BASE_BODY,
+    base: str = constants.BASE_BODY,
 ) -> dict[str, tuple[np.ndarray, np.ndarray]]:
     """World pose (position, quaternion w, x, y, z) of every frame by chaining `joints`.
 
@@ -177,7 +177,8 @@ def _joint_xml(j: Joint) -> str:
         lo, hi = j.limits_rad if j.limits_rad is not None else (-np.pi, np.pi)
         body += (
             f'<axis xyz="{_f(j.axis)}"/><limit lower="{lo:.9g}" upper="{hi:.9g}" '
-            f'effort="{C.TORQUE_LIMIT_NM:g}" velocity="{C.VELOCITY_LIMIT_RAD_S:g}"/>'
+            f'effort="{constants.TORQUE_LIMIT_NM:g}" '
+            f'velocity="{constants.VELOCITY_LIMIT_RAD_S:g}"/>'
         )
     return f"{head}{body}</joint>\n"
 

@@ -18,10 +18,11 @@ from geometry_msgs.msg import Twist, TwistStamped
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 
-from anymal_sim import lockstep as L
-from anymal_sim.ros_common import latched_qos, reliable_qos, stamp_ns
-from anymal_sim.ros_health import LogThrottle
-from anymal_sim.safety import InputError, TroubleTracker, check_vector
+from anymal_ros.health import LogThrottle
+from anymal_ros.input_validation import InputError, TroubleTracker, check_vector
+from anymal_ros.qos import latched_qos, reliable_qos
+from anymal_ros.stamps import stamp_ns
+from anymal_sim import lockstep
 
 
 class CommandInput:
@@ -46,7 +47,7 @@ class CommandInput:
         trouble: TroubleTracker,
     ) -> None:
         self.p, self.counters, self.log, self.trouble = p, counters, log, trouble
-        self.queue: L.StampedQueue[np.ndarray] = L.StampedQueue(np.zeros(3))
+        self.queue: lockstep.StampedQueue[np.ndarray] = lockstep.StampedQueue(np.zeros(3))
         self.latest_state_ns = 0  # newest joint-state stamp (sim time), set by the node
         self.last_tick_ns: int | None = None  # stamp of the last tick answered, by the node
         self._received_at_ns = 0  # sim time a plain Twist arrived (cmd_vel_timeout_s)
@@ -114,7 +115,9 @@ class CommandInput:
         its stamp" would mean never. A schedule is sent `lockstep.SCHEDULE_LEAD_S` ahead.
         """
         valid_from_ns = stamp_ns(msg.header.stamp)
-        if valid_from_ns - self.latest_state_ns <= L.seconds_to_ns(self.p.cmd_vel_max_lead_s):
+        if valid_from_ns - self.latest_state_ns <= lockstep.seconds_to_ns(
+            self.p.cmd_vel_max_lead_s
+        ):
             return valid_from_ns
         self.counters["cmd_vel_far_future"] += 1
         self.log.warning(
@@ -131,7 +134,9 @@ class CommandInput:
         timeout = self.p.cmd_vel_timeout_s
         if timeout > 0:
             since = self.queue.current_ns if self.p.cmd_vel_stamped else self._received_at_ns
-            if self.queue.current_ns is None or t_ns - (since or 0) > L.seconds_to_ns(timeout):
+            if self.queue.current_ns is None or t_ns - (since or 0) > lockstep.seconds_to_ns(
+                timeout
+            ):
                 self.trouble.report("no recent velocity command", "stale")
                 return np.zeros(3)
         return cmd

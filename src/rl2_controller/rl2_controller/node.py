@@ -36,25 +36,8 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float32MultiArray, Header, MultiArrayDimension, String
 
-from anymal_sim import constants as C
-from anymal_sim import lockstep as L
-from anymal_sim.cdr import JointStateView, name_key, odometry_fields
-from anymal_sim.ros_common import (
-    CountedPublisher,
-    MatchGate,
-    RawTemplate,
-    StartupError,
-    declare_params,
-    latched_qos,
-    non_negative,
-    positive,
-    published_counts,
-    reliable_qos,
-    spin_node,
-    stamp_ns,
-    steady_clock,
-)
-from anymal_sim.ros_health import (
+from anymal_ros.cdr import JointStateView, name_key, odometry_fields
+from anymal_ros.health import (
     DIAG_OK,
     DIAG_WARN,
     Diagnostics,
@@ -62,7 +45,7 @@ from anymal_sim.ros_health import (
     percentile_ms,
     trouble_values,
 )
-from anymal_sim.safety import (
+from anymal_ros.input_validation import (
     InputError,
     JointNameMap,
     ResetGate,
@@ -71,6 +54,13 @@ from anymal_sim.safety import (
     check_vector,
     reset_reason,
 )
+from anymal_ros.match_gate import MatchGate
+from anymal_ros.params import StartupError, declare_params, non_negative, positive
+from anymal_ros.qos import latched_qos, reliable_qos
+from anymal_ros.raw_messages import CountedPublisher, RawTemplate, published_counts
+from anymal_ros.spin import spin_node
+from anymal_ros.stamps import stamp_ns, steady_clock
+from anymal_sim import constants, lockstep
 from rl2_controller.command_input import CommandInput
 from rl2_controller.observation import OBSERVATIONS, build_observation, proprio_dim
 
@@ -149,16 +139,18 @@ def load_policy(path: str, backend: str = "auto", observation: str = "") -> obje
         )
     checks = {
         "obs_dim": (meta.get("obs_dim"), proprio_dim(trained_on)),
-        "action_dim": (meta.get("action_dim"), C.NUM_JOINTS),
-        "joint_names": (list(meta.get("joint_names", [])), list(C.JOINT_NAMES)),
-        "action_scale": (meta.get("action_scale"), C.ACTION_SCALE),
-        "policy_dt_s": (meta.get("policy_dt_s"), C.POLICY_DT_S),
+        "action_dim": (meta.get("action_dim"), constants.NUM_JOINTS),
+        "joint_names": (list(meta.get("joint_names", [])), list(constants.JOINT_NAMES)),
+        "action_scale": (meta.get("action_scale"), constants.ACTION_SCALE),
+        "policy_dt_s": (meta.get("policy_dt_s"), constants.POLICY_DT_S),
     }
     for key, (got, want) in checks.items():
         if got != want:
             raise StartupError(f"policy {target} is incompatible: {key} = {got}, need {want}")
     default = np.asarray(meta.get("default_joint_pos_rad", []), dtype=np.float64)
-    if default.shape != (C.NUM_JOINTS,) or not np.allclose(default, C.DEFAULT_JOINT_POS_RAD):
+    if default.shape != (constants.NUM_JOINTS,) or not np.allclose(
+        default, constants.DEFAULT_JOINT_POS_RAD
+    ):
         raise StartupError(f"policy {target} was trained with another default pose: {default}")
     return policy
 
@@ -223,14 +215,14 @@ class Rl2ControllerNode(Node):
         self.observation = self.policy.metadata["observation"]
         self.carry_hidden = bool(self.policy.metadata.get("rl2_carry_hidden", True))
         self._warm_up()
-        self._last_action = np.zeros(C.NUM_JOINTS)
+        self._last_action = np.zeros(constants.NUM_JOINTS)
         self._last_tick = -1
         self._state: tuple[int, np.ndarray, np.ndarray] | None = None
         self._odom: tuple[int, bytes] | None = None  # latest odometry (stamp, raw CDR)
-        self._names = JointNameMap()
-        self._known_names = (name_key(C.JOINT_NAMES), self._names.known)
-        self._state_stamps = StampGuard(max_forward_ns=L.seconds_to_ns(1.0))
-        self._odom_stamps = StampGuard(max_forward_ns=L.seconds_to_ns(1.0))
+        self._names = JointNameMap(constants.JOINT_NAMES)
+        self._known_names = (name_key(constants.JOINT_NAMES), self._names.known)
+        self._state_stamps = StampGuard(max_forward_ns=lockstep.seconds_to_ns(1.0))
+        self._odom_stamps = StampGuard(max_forward_ns=lockstep.seconds_to_ns(1.0))
         self._tick_ms = np.zeros((1 << 16, 2))  # wall, thread CPU (ms) per tick
         self._tick_t0 = (0.0, 0.0)
         self._state_parse = (0.0, 0.0)
@@ -252,9 +244,11 @@ class Rl2ControllerNode(Node):
             if p.publish_hidden
             else None
         )
-        zeros = np.zeros(C.NUM_JOINTS)  # target velocity 0 and no feed-forward torque
+        zeros = np.zeros(constants.NUM_JOINTS)  # target velocity 0 and no feed-forward torque
         self.raw_targets = RawTemplate(
-            JointState(name=list(C.JOINT_NAMES), position=zeros, velocity=zeros, effort=zeros),
+            JointState(
+                name=list(constants.JOINT_NAMES), position=zeros, velocity=zeros, effort=zeros
+            ),
             {"position": "position"},
         )
         self.msg_hidden = Float32MultiArray()
@@ -302,7 +296,7 @@ class Rl2ControllerNode(Node):
         zeros = np.zeros(proprio_dim(self.observation), dtype=np.float32)
         for _ in range(5):
             a = self.policy.act(zeros)
-            if np.asarray(a).shape != (C.NUM_JOINTS,):
+            if np.asarray(a).shape != (constants.NUM_JOINTS,):
                 raise StartupError(f"policy returned an action of shape {np.shape(a)}")
         self.policy.reset()
 
@@ -326,7 +320,7 @@ class Rl2ControllerNode(Node):
         try:
             msg = JointStateView(data, self._known_names)
             perm = self._names.permutation(msg.names)
-            n, p = C.NUM_JOINTS, self.p
+            n, p = constants.NUM_JOINTS, self.p
             q = check_vector(msg.position, n, p.max_joint_pos_rad, "position")
             qd = check_vector(msg.velocity, n, p.max_joint_vel_rad_s, "velocity")
         except InputError as exc:
@@ -338,7 +332,7 @@ class Rl2ControllerNode(Node):
         self._try_tick()
 
     def _is_new_tick(self, t_ns: int) -> bool:
-        return L.step_index(t_ns) // C.DECIMATION > self._last_tick
+        return lockstep.step_index(t_ns) // constants.DECIMATION > self._last_tick
 
     def _on_odom(self, data: bytes) -> None:
         try:
@@ -389,7 +383,7 @@ class Rl2ControllerNode(Node):
         """A live parameter changed (declare_params wrote it into self.p); apply side effects."""
         if "input_timeout_s" in names:
             period_s = self.p.input_timeout_s / WATCHDOG_CHECKS
-            self._watchdog.timer_period_ns = L.seconds_to_ns(period_s)
+            self._watchdog.timer_period_ns = lockstep.seconds_to_ns(period_s)
 
     def _on_watchdog(self) -> None:
         """The tick's odometry is late: use the latest one if fresh enough, else the safe pose."""
@@ -400,7 +394,7 @@ class Rl2ControllerNode(Node):
         t_ns = state[0]
         self.counters["timeouts"] += 1
         odom = self._odom
-        max_age = L.seconds_to_ns(self.p.max_input_age_s)
+        max_age = lockstep.seconds_to_ns(self.p.max_input_age_s)
         if odom is not None and t_ns - max_age <= odom[0] <= t_ns:
             self.trouble.report(f"odometry for t={t_ns * 1e-9:.3f} s late; using older", "late")
             self._tick_with(odom[1])
@@ -451,7 +445,7 @@ class Rl2ControllerNode(Node):
             self._publish_safe(t_ns)
             return
         action = np.clip(action, -self.p.action_clip, self.p.action_clip)
-        self._publish(t_ns, C.joint_targets_from_action(action), timed=True)
+        self._publish(t_ns, constants.joint_targets_from_action(action), timed=True)
         self._last_action = action
         self.trouble.clear()
 
@@ -465,12 +459,12 @@ class Rl2ControllerNode(Node):
         self.pub_estimate.publish(self.raw_estimate.data())
 
     def _publish_safe(self, t_ns: int) -> None:
-        self._last_action = np.zeros(C.NUM_JOINTS)
+        self._last_action = np.zeros(constants.NUM_JOINTS)
         self.counters["safe_ticks"] += 1
-        self._publish(t_ns, C.DEFAULT_JOINT_POS_RAD)
+        self._publish(t_ns, constants.DEFAULT_JOINT_POS_RAD)
 
     def _publish(self, t_ns: int, targets: np.ndarray, timed: bool = False) -> None:
-        self._last_tick = L.step_index(t_ns) // C.DECIMATION
+        self._last_tick = lockstep.step_index(t_ns) // constants.DECIMATION
         self.cmd.last_tick_ns = t_ns
         self._state = None
         self.raw_targets.set_stamp(t_ns)
@@ -516,7 +510,7 @@ class Rl2ControllerNode(Node):
         }
 
     def _diagnostics(self) -> tuple[int, str, dict[str, object]]:
-        """/diagnostics: counters, input trouble, safe state, tick latency (see ros_health)."""
+        """/diagnostics: counters, input trouble, safe state, tick latency (anymal_ros.health)."""
         safe = self.trouble.active
         level = DIAG_WARN if safe or self.cmd_trouble.active else DIAG_OK
         message = "safe state: default pose" if safe else "running policy"

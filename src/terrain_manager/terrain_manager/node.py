@@ -19,20 +19,12 @@ import numpy as np
 from rclpy.node import Node
 from std_msgs.msg import Float64MultiArray
 
-from anymal_sim import constants as C
-from anymal_sim import lockstep as L
-from anymal_sim.ros_common import (
-    CountedPublisher,
-    StartupError,
-    declare_params,
-    latched_qos,
-    published_counts,
-    spin_node,
-)
-from anymal_sim.ros_health import (
-    DIAG_OK,
-    Diagnostics,
-)
+from anymal_ros.health import DIAG_OK, Diagnostics
+from anymal_ros.params import StartupError, declare_params
+from anymal_ros.qos import latched_qos
+from anymal_ros.raw_messages import CountedPublisher, published_counts
+from anymal_ros.spin import spin_node
+from anymal_sim import constants, lockstep
 from anymal_sim.state_messages import friction_layout
 from terrain_manager.timeline import FrictionChange, resolve_changes
 
@@ -50,7 +42,10 @@ class TerrainManagerNode(Node):
                 "horizon_s": (600.0, "how far ahead RI is resolved (sim s)"),
                 "random_range": ([0.0, 1.0], "RR/RI static and dynamic coefficient range"),
                 "ri_interval_s": ([5.0, 10.0], "RI redraw interval range (s)"),
-                "lead_s": (L.SCHEDULE_LEAD_S, "publish each change this long (sim s) early"),
+                "lead_s": (
+                    lockstep.SCHEDULE_LEAD_S,
+                    "publish each change this long (sim s) early",
+                ),
                 "check_period_s": (0.02, "sim-time period of the schedule check"),
                 "friction_topic": ("friction", "std_msgs/Float64MultiArray out (latched)"),
                 "history_depth": (1000, "transient-local depth (current + pending values)"),
@@ -65,7 +60,7 @@ class TerrainManagerNode(Node):
             self.changes = resolve_changes(
                 p.condition,
                 p.horizon_s,
-                C.POLICY_DT_S,
+                constants.POLICY_DT_S,
                 p.seed,
                 tuple(p.random_range),
                 tuple(p.ri_interval_s),
@@ -111,7 +106,7 @@ class TerrainManagerNode(Node):
         }
 
     def _diagnostics(self) -> tuple[int, str, dict[str, object]]:
-        """/diagnostics: changes sent so far and the next one (see ros_health.Diagnostics)."""
+        """/diagnostics: changes sent so far and the next one (anymal_ros.health)."""
         nxt = self.changes[self._next] if self._next < len(self.changes) else None
         values: dict[str, object] = {
             "sim_s": self.get_clock().now().nanoseconds * 1e-9,
@@ -130,11 +125,14 @@ def check_deliverable(changes: list[FrictionChange], window_s: float, depth: int
     (up to lead_s, plus one timer period) must fit into the latched history, or a late joiner
     (the sim itself, the recorder) would miss it.
     """
-    boundaries = [L.snap_up_to_policy_grid_ns(L.seconds_to_ns(c.time_s)) for c in changes]
+    boundaries = [
+        lockstep.snap_up_to_policy_grid_ns(lockstep.seconds_to_ns(c.time_s)) for c in changes
+    ]
     for a, b, c in zip(boundaries, boundaries[1:], changes[1:]):
         if b == a:
             raise StartupError(
-                f"friction change at t={c.time_s:g} s falls on the same {C.POLICY_DT_S * 1e3:g} ms"
+                f"friction change at t={c.time_s:g} s falls on the same "
+                f"{constants.POLICY_DT_S * 1e3:g} ms"
                 " policy boundary as the one before it; the simulator applies friction once per"
                 " policy step, so changes must be at least one policy step apart"
             )

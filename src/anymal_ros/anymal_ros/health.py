@@ -15,7 +15,8 @@ from typing import Any
 import numpy as np
 from rclpy.node import Node
 
-from anymal_sim.ros_common import reliable_qos, steady_clock
+from anymal_ros.qos import reliable_qos
+from anymal_ros.stamps import steady_clock
 
 
 class LogThrottle:

@@ -14,8 +14,6 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
-from anymal_sim import constants as C
-
 
 class InputError(ValueError):
     """A message that a node refuses: the text is logged, `kind` is what gets counted."""
@@ -26,14 +24,14 @@ class InputError(ValueError):
 
 
 class JointNameMap:
-    """Maps a message's joint order onto JOINT_NAMES; caches the last name list seen.
+    """Maps a message's joint order onto the canonical one; caches the last name list seen.
 
     Args:
-        expected: canonical names (default: constants.JOINT_NAMES).
+        expected: canonical names (the nodes pass constants.JOINT_NAMES).
 
     """
 
-    def __init__(self, expected: Sequence[str] = C.JOINT_NAMES) -> None:
+    def __init__(self, expected: Sequence[str]) -> None:
         self.expected = list(expected)
         self.known = tuple(expected)  # handed to cdr.JointStateView for its fast path
         self._index = {n: i for i, n in enumerate(self.expected)}

@@ -20,11 +20,11 @@ from functools import lru_cache
 
 import numpy as np
 
-from anymal_sim.safety import InputError
+from anymal_ros.input_validation import InputError
+from anymal_ros.stamps import cdr_stamp_ns
 
 _CDR_LE = (b"\x00\x01", b"\x00\x03")  # CDR_LE, PL_CDR_LE (ROS 2 writes CDR_LE)
 _U32 = struct.Struct("<I")
-_STAMP = struct.Struct("<iI")
 _F64 = np.dtype("<f8")
 
 
@@ -48,9 +48,9 @@ class _Reader:
         return v
 
     def stamp_ns(self) -> int:
-        sec, nsec = _STAMP.unpack_from(self.data, self.pos)
+        """The Header's stamp (the reader is at byte 4, right after the encapsulation)."""
         self.pos += 8
-        return sec * 1_000_000_000 + nsec
+        return cdr_stamp_ns(self.data)
 
     def string_span(self) -> tuple[int, int]:
         """(start, end) of a string's bytes (without the NUL); moves past it."""
@@ -117,18 +117,13 @@ class JointStateView:
         layout, expected, offsets, end = _joint_layout(frame_len, known_names[1])
         if len(data) < end or layout.unpack_from(data) != expected:
             return False
-        self.stamp_ns = _stamp_ns(data)
+        self.stamp_ns = cdr_stamp_ns(data)
         self.name_key, self.names = known_names
         n = len(known_names[1])
         self.position, self.velocity, self.effort = (
             np.frombuffer(data, dtype=_F64, count=n, offset=o) for o in offsets
         )
         return True
-
-
-def _stamp_ns(data: bytes) -> int:
-    sec, nsec = _STAMP.unpack_from(data, 4)
-    return sec * 1_000_000_000 + nsec
 
 
 class _Layout:
@@ -192,7 +187,7 @@ def odometry_fields(data: bytes) -> tuple[int, np.ndarray, np.ndarray, np.ndarra
             if 1 <= child_len <= 256 and twist_at + 8 * (6 + 36) <= len(data):
                 pose = np.frombuffer(data, dtype=_F64, count=7, offset=pose_at)
                 twist = np.frombuffer(data, dtype=_F64, count=6, offset=twist_at)
-                return _stamp_ns(data), pose, twist[0:3], twist[3:6]
+                return cdr_stamp_ns(data), pose, twist[0:3], twist[3:6]
     r = _Reader(data)
     stamp = r.stamp_ns()
     r.string_span()  # header.frame_id
