@@ -7,15 +7,10 @@ import pytest
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 
-from anymal_bringup.analyze import (
-    BagData,
-    format_summary,
-    main,
-    policy_steps,
-    read_bag,
-    summarize,
-    time_above_s,
-)
+from anymal_bringup.analyze import main
+from anymal_bringup.bag_data import BagData, read_bag
+from anymal_bringup.report import format_summary
+from anymal_bringup.scoring import policy_steps, summarize, time_above_s
 from anymal_sim import constants, lockstep
 from rl2_controller import rewards as rew
 

@@ -6,7 +6,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from anymal_bringup.analyze import BagData
+from anymal_bringup.bag_data import BagData
 from anymal_bringup.gait import (
     GaitSeries,
     debounce,

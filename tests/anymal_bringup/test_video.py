@@ -7,7 +7,7 @@ import pytest
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 
-from anymal_bringup import analyze
+from anymal_bringup import analyze, bag_data
 from anymal_sim import constants, lockstep
 from anymal_sim.model import build_model
 
@@ -146,7 +146,7 @@ def test_frames_show_the_overlay_and_the_friction_tint(tmp_path):
 
     bag = tmp_path / "bag"
     write_walk_bag(bag)
-    data = analyze.read_bag(bag)
+    data = bag_data.read_bag(bag)
     frames = list(iter_frames(data, *read_odom_orientation(bag), width=160, height=96))
     assert len(frames) == 51 and frames[0].shape == (96, 160, 3)
     # Bottom rows are ground: ice (mu 0.1, after 1 s) is bluer than dry ground (mu 1.0).
@@ -194,7 +194,7 @@ def test_tf_bag_replays_the_robot_with_mujocos_foot_positions(tmp_path):
         mujoco.mju_mulQuat(out_q, q, np.array(quat))
         return p + rotated, out_q
 
-    data = analyze.read_bag(bag)
+    data = bag_data.read_bag(bag)
     model = build_model()
     d = mujoco.MjData(model)
     d.qpos[0:3], d.qpos[3:7] = data.pos_w[-1], (1, 0, 0, 0)
@@ -207,7 +207,7 @@ def test_tf_bag_replays_the_robot_with_mujocos_foot_positions(tmp_path):
 
 
 def test_after_run_reports_a_failed_render_instead_of_raising(tmp_path):
-    from anymal_bringup.video import after_run
+    from anymal_bringup.run_outputs import after_run
 
     bag = tmp_path / "bag"
     write_walk_bag(bag, topics=())

@@ -19,14 +19,14 @@ segment:
 from __future__ import annotations
 
 from dataclasses import dataclass
-from pathlib import Path
 
 import mujoco
 import numpy as np
 
-from anymal_bringup.analyze import BagData
+from anymal_bringup.bag_data import BagData
 from anymal_sim import constants
 from anymal_sim.batch_world import contact_point_slip_xy
+from anymal_sim.message_layouts import CONTACT_FORCE
 from anymal_sim.model import build_model
 
 FRONT_LEGS, HIND_LEGS = ("LF", "RF"), ("LH", "RH")
@@ -49,7 +49,8 @@ class GaitSeries:
     contact_slip_m_s: np.ndarray  # (N, 4) contact point xy speed (all samples)
 
 
-def _joint(name: str) -> int:
+def joint_index(name: str) -> int:
+    """Index of joint `name` in constants.JOINT_NAMES."""
     return constants.JOINT_NAMES.index(name)
 
 
@@ -109,7 +110,7 @@ def replay(data: BagData, model: mujoco.MjModel | None = None) -> GaitSeries:
             foot_z[i, k] = d.site_xpos[s, 2] - radius
     stance = None
     if data.contacts.shape[0] == n and n:
-        raw = data.contacts[:, 0:4] > constants.CONTACT_FORCE_THRESHOLD_N
+        raw = data.contacts[:, CONTACT_FORCE] > constants.CONTACT_FORCE_THRESHOLD_N
         stance = debounce(raw, round(MIN_PHASE_S / constants.PHYSICS_DT_S))
     return GaitSeries(
         t_s=data.state_ns * 1e-9,
@@ -135,16 +136,16 @@ def nominal_stance(model: mujoco.MjModel | None = None) -> dict[str, float]:
     q = constants.DEFAULT_JOINT_POS_RAD
     return {
         "base_height_m": float(radius - lowest),
-        "hip_flexion_front_rad": float(q[_joint("LF_HFE")]),
-        "hip_flexion_hind_rad": float(q[_joint("LH_HFE")]),
-        "knee_front_rad": float(q[_joint("LF_KFE")]),
-        "knee_hind_rad": float(q[_joint("LH_KFE")]),
+        "hip_flexion_front_rad": float(q[joint_index("LF_HFE")]),
+        "hip_flexion_hind_rad": float(q[joint_index("LH_HFE")]),
+        "knee_front_rad": float(q[joint_index("LF_KFE")]),
+        "knee_hind_rad": float(q[joint_index("LH_KFE")]),
     }
 
 
 def _angles(q: np.ndarray, kind: str, legs: tuple[str, ...]) -> tuple[float, float]:
     """(mean, mean over legs of max - min) of one joint kind on `legs`."""
-    cols = q[:, [_joint(f"{leg}_{kind}") for leg in legs]]
+    cols = q[:, [joint_index(f"{leg}_{kind}") for leg in legs]]
     return float(cols.mean()), float((cols.max(axis=0) - cols.min(axis=0)).mean())
 
 
@@ -233,55 +234,3 @@ def format_gait(gait: dict[str, object] | None, segments: list[dict]) -> str:
             f"{f(g['centre_slip_m_s'], '7.3f')}"
         )
     return "\n".join(lines)
-
-
-def plot_gait(
-    series: GaitSeries, gait: dict[str, object], summary: dict, path: str | Path
-) -> Path:
-    """One figure: base height, hip/knee angles, foot heights with stance, slip (cumulative)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    from anymal_bringup.plot import _shade
-
-    nom = gait["nominal"]
-    t = series.t_s
-    fig, axes = plt.subplots(4, 1, figsize=(11, 9), sharex=True, constrained_layout=True)
-    ax = axes[0]
-    _shade(ax, summary, label=True)
-    ax.plot(t, series.base_height_m, "C0", lw=1.0, label="base")
-    ax.axhline(nom["base_height_m"], color="k", ls="--", lw=1.0, label="nominal stance")
-    ax.set_ylabel("base height [m]")
-    ax.legend(loc="lower right", fontsize=7)
-    ax = axes[1]
-    _shade(ax, summary)
-    for name, color in (("LF_HFE", "C0"), ("LF_KFE", "C1"), ("LH_HFE", "C2"), ("LH_KFE", "C3")):
-        ax.plot(t, series.joint_pos_rad[:, _joint(name)], color, lw=0.7, label=name)
-        nominal = constants.DEFAULT_JOINT_POS_RAD[_joint(name)]
-        ax.axhline(nominal, color=color, ls="--", lw=0.8)
-    ax.set_ylabel("joint angle [rad]")
-    ax.legend(loc="lower right", fontsize=7, ncol=4)
-    ax = axes[2]
-    _shade(ax, summary)
-    for k, foot in enumerate(constants.FOOT_NAMES):
-        ax.plot(t, series.foot_height_m[:, k], lw=0.7, label=foot)
-    ax.set_ylabel("foot height [m]")
-    ax.legend(loc="upper right", fontsize=7, ncol=4)
-    ax = axes[3]
-    _shade(ax, summary)
-    if series.stance is not None:
-        dt = constants.PHYSICS_DT_S
-        centre = np.where(series.stance, series.centre_slip_m_s, 0).sum(axis=1)
-        contact = np.where(series.stance, series.contact_slip_m_s, 0).sum(axis=1)
-        ax.plot(t, np.cumsum(centre) * dt, "k", lw=1.0, label="foot centre (reward, /contacts)")
-        ax.plot(t, np.cumsum(contact) * dt, "C3", lw=1.2, label="contact point")
-        ax.legend(loc="upper left", fontsize=7)
-    ax.set_ylabel("cumulative slip, 4 feet [m]")
-    ax.set_xlabel("sim time [s]")
-    fig.suptitle("gait: base height, joint angles (dashed: nominal stance), feet, slip")
-    path = Path(path)
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
-    return path

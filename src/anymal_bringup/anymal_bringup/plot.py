@@ -1,4 +1,5 @@
-"""The slip-test figure: commanded vs actual velocity with friction shading, and foot slip.
+"""The slip-test figures: commanded vs actual velocity with friction shading, and foot slip;
+the gait figure beside it (`<name>_gait.png`).
 
 A policy with a ground estimator adds a panel: its estimate μ̂ beside the μ in force.
 """
@@ -13,8 +14,11 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from anymal_bringup.analyze import BagData, policy_steps  # noqa: E402
+from anymal_bringup.bag_data import BagData  # noqa: E402
+from anymal_bringup.gait import GaitSeries, joint_index, replay  # noqa: E402
+from anymal_bringup.scoring import policy_steps  # noqa: E402
 from anymal_sim import constants  # noqa: E402
+from anymal_sim.message_layouts import CONTACT_SLIP  # noqa: E402
 
 
 def _shade(ax: plt.Axes, summary: dict, label: bool = False) -> None:
@@ -54,7 +58,7 @@ def plot_run(data: BagData, summary: dict, path: str | Path) -> Path:
     _shade(ax, summary)
     if data.contacts.shape[0] == data.state_ns.size and data.contacts.size:
         t = data.state_ns * 1e-9
-        slip = data.contacts[:, 4:8]
+        slip = data.contacts[:, CONTACT_SLIP]
         for j, foot in enumerate(constants.FOOT_NAMES):
             ax.plot(t, slip[:, j], lw=0.6, label=foot)
         ax2 = ax.twinx()
@@ -83,7 +87,50 @@ def plot_run(data: BagData, summary: dict, path: str | Path) -> Path:
     fig.savefig(path, dpi=110)
     plt.close(fig)
     if summary.get("gait") and "error" not in summary["gait"]:  # also <name>_gait.png
-        from anymal_bringup.gait import plot_gait, replay
-
         plot_gait(replay(data), summary["gait"], summary, path.with_name(f"{path.stem}_gait.png"))
+    return path
+
+
+def plot_gait(
+    series: GaitSeries, gait: dict[str, object], summary: dict, path: str | Path
+) -> Path:
+    """One figure: base height, hip/knee angles, foot heights with stance, slip (cumulative)."""
+    nom = gait["nominal"]
+    t = series.t_s
+    fig, axes = plt.subplots(4, 1, figsize=(11, 9), sharex=True, constrained_layout=True)
+    ax = axes[0]
+    _shade(ax, summary, label=True)
+    ax.plot(t, series.base_height_m, "C0", lw=1.0, label="base")
+    ax.axhline(nom["base_height_m"], color="k", ls="--", lw=1.0, label="nominal stance")
+    ax.set_ylabel("base height [m]")
+    ax.legend(loc="lower right", fontsize=7)
+    ax = axes[1]
+    _shade(ax, summary)
+    for name, color in (("LF_HFE", "C0"), ("LF_KFE", "C1"), ("LH_HFE", "C2"), ("LH_KFE", "C3")):
+        ax.plot(t, series.joint_pos_rad[:, joint_index(name)], color, lw=0.7, label=name)
+        nominal = constants.DEFAULT_JOINT_POS_RAD[joint_index(name)]
+        ax.axhline(nominal, color=color, ls="--", lw=0.8)
+    ax.set_ylabel("joint angle [rad]")
+    ax.legend(loc="lower right", fontsize=7, ncol=4)
+    ax = axes[2]
+    _shade(ax, summary)
+    for k, foot in enumerate(constants.FOOT_NAMES):
+        ax.plot(t, series.foot_height_m[:, k], lw=0.7, label=foot)
+    ax.set_ylabel("foot height [m]")
+    ax.legend(loc="upper right", fontsize=7, ncol=4)
+    ax = axes[3]
+    _shade(ax, summary)
+    if series.stance is not None:
+        dt = constants.PHYSICS_DT_S
+        centre = np.where(series.stance, series.centre_slip_m_s, 0).sum(axis=1)
+        contact = np.where(series.stance, series.contact_slip_m_s, 0).sum(axis=1)
+        ax.plot(t, np.cumsum(centre) * dt, "k", lw=1.0, label="foot centre (reward, /contacts)")
+        ax.plot(t, np.cumsum(contact) * dt, "C3", lw=1.2, label="contact point")
+        ax.legend(loc="upper left", fontsize=7)
+    ax.set_ylabel("cumulative slip, 4 feet [m]")
+    ax.set_xlabel("sim time [s]")
+    fig.suptitle("gait: base height, joint angles (dashed: nominal stance), feet, slip")
+    path = Path(path)
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
     return path

@@ -20,7 +20,6 @@ chunk to disk, so a killed run loses at most the last flush interval (`anymal_an
 from __future__ import annotations
 
 import importlib
-import struct
 from collections.abc import Callable
 from pathlib import Path
 
@@ -37,6 +36,8 @@ from rosbags.interfaces import (
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 
+from anymal_ros.stamps import cdr_stamp
+
 EXCLUDED_TOPICS: tuple[str, ...] = ("/rosout", "/parameter_events", "/diagnostics")
 # Sensor types whose header stamp is the sample time: bag timestamp = header stamp.
 SAMPLE_STAMPED_TYPES: tuple[str, ...] = (
@@ -44,16 +45,15 @@ SAMPLE_STAMPED_TYPES: tuple[str, ...] = (
     "sensor_msgs/msg/Imu",
     "nav_msgs/msg/Odometry",
 )
-_STAMP = struct.Struct("<iI")  # builtin_interfaces/Time right after the 4-byte CDR header
 _NS_PER_S = 1_000_000_000
 UNKNOWN_NODE = "_NODE_NAME_UNKNOWN_"  # rmw's name for an endpoint whose node is not known yet
 
 
 def stamp_ns(data: bytes) -> int | None:
     """The leading header stamp of a CDR message in ns, None if it is no valid bag time."""
-    if len(data) < 4 + _STAMP.size:
+    if len(data) < 12:  # 4-byte CDR header + builtin_interfaces/Time
         return None
-    sec, nsec = _STAMP.unpack_from(data, 4)
+    sec, nsec = cdr_stamp(data)
     if sec < 0 or nsec >= _NS_PER_S:
         return None
     return sec * _NS_PER_S + nsec

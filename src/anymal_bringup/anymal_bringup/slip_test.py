@@ -36,10 +36,12 @@ from rclpy.signals import SignalHandlerOptions
 from std_srvs.srv import Trigger
 
 from anymal_bringup import integrity
-from anymal_bringup.analyze import format_summary, read_bag, summarize
+from anymal_bringup.bag_data import read_bag
 from anymal_bringup.launcher import NODES, Launcher, default_domain_id
 from anymal_bringup.recorder import BagRecorder
+from anymal_bringup.report import format_summary
 from anymal_bringup.scenario import Scenario
+from anymal_bringup.scoring import summarize
 from anymal_ros.qos import latched_qos
 from anymal_ros.spin import make_executor, spin_for
 from anymal_ros.stamps import set_stamp
@@ -421,7 +423,7 @@ def main(argv: list[str] | None = None) -> int:
 
         result["sim2sim"] = compare_with_env(scenario, a.policy, a.actuator, summary)
     if summary and (a.video or a.tf):  # after the bag is closed: never slows the lockstep run
-        from anymal_bringup.video import after_run
+        from anymal_bringup.run_outputs import after_run
 
         result.update(after_run(out / "bag", a.video, a.tf, getattr(test, "data", None)))
     (out / "summary.json").write_text(json.dumps(result, indent=1, default=str))

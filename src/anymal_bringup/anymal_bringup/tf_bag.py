@@ -26,7 +26,7 @@ from rosbags.interfaces import (
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 
-from anymal_bringup import analyze as A
+from anymal_bringup import bag_data
 from anymal_bringup.video import odom_orientation, require_video_topics
 from anymal_sim import constants, urdf
 
@@ -47,12 +47,12 @@ def _latched() -> Qos:
 def write_tf_bag(
     bag: str | Path,
     out: str | Path | None = None,
-    data: A.BagData | None = None,
+    data: bag_data.BagData | None = None,
     rate_hz: float = TF_RATE_HZ,
 ) -> Path:
     """Write the TF/URDF companion bag of `bag` and return its directory."""
     bag = Path(bag)
-    data = data if data is not None else A.read_bag(bag)
+    data = data if data is not None else bag_data.read_bag(bag)
     require_video_topics(data)  # the same two topics: joint states and odometry
     odom_ns, quat = odom_orientation(bag, data)
     out = Path(out) if out is not None else bag.parent / TF_BAG_NAME

@@ -25,7 +25,8 @@ from PIL import Image, ImageDraw, ImageFont
 from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
 
-from anymal_bringup import analyze as A
+from anymal_bringup import bag_data
+from anymal_ros.stamps import stamp_ns
 from anymal_sim import lockstep
 
 VIDEO_FPS: int = 25
@@ -38,14 +39,16 @@ OVERLAY_FONT_PX: int = 13
 NO_FFMPEG = "--video needs imageio-ffmpeg: pip install 'anymal-rl2[video]'"
 
 
-def require_video_topics(data: A.BagData) -> None:
+def require_video_topics(data: bag_data.BagData) -> None:
     """Raise a one-line ValueError unless the bag has what a video is made from."""
     missing = [
-        A.TOPICS[k] for k, arr in (("joint_states", data.q), ("odom", data.pos_w)) if not len(arr)
+        bag_data.TOPICS[k]
+        for k, arr in (("joint_states", data.q), ("odom", data.pos_w))
+        if not len(arr)
     ]
     if missing:
         raise ValueError(
-            f"--video needs {A.TOPICS['joint_states']} and {A.TOPICS['odom']}; "
+            f"--video needs {bag_data.TOPICS['joint_states']} and {bag_data.TOPICS['odom']}; "
             f"the bag has no {' and no '.join(missing)}"
         )
 
@@ -57,17 +60,17 @@ def read_odom_orientation(bag: str | Path) -> tuple[np.ndarray, np.ndarray]:
     """
     stamps, quats = [], []
     with AnyReader([Path(bag)], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as reader:
-        conns = [c for c in reader.connections if c.topic == A.TOPICS["odom"]]
+        conns = [c for c in reader.connections if c.topic == bag_data.TOPICS["odom"]]
         for conn, _t, raw in reader.messages(connections=conns):
-            msg = A._deserialize(reader, raw, conn.msgtype)
+            msg = bag_data.deserialize(reader, raw, conn.msgtype)
             o = msg.pose.pose.orientation
-            stamps.append(A._ns(msg.header.stamp))
+            stamps.append(stamp_ns(msg.header.stamp))
             quats.append((o.w, o.x, o.y, o.z))
     order = np.argsort(np.asarray(stamps, dtype=np.int64), kind="stable")
     return np.asarray(stamps, dtype=np.int64)[order], np.asarray(quats).reshape(-1, 4)[order]
 
 
-def odom_orientation(bag: str | Path, data: A.BagData) -> tuple[np.ndarray, np.ndarray]:
+def odom_orientation(bag: str | Path, data: bag_data.BagData) -> tuple[np.ndarray, np.ndarray]:
     """The odometry stamps and quaternions: from `data` when it has them, else from the bag."""
     if len(data.quat_wxyz) and len(data.quat_wxyz) == len(data.odom_ns):
         return data.odom_ns, data.quat_wxyz
@@ -86,9 +89,9 @@ def _latest(stamps_ns: np.ndarray, t_ns: np.ndarray) -> np.ndarray:
     return np.clip(i, 0, stamps_ns.size - 1)
 
 
-def _friction_at(data: A.BagData, t_ns: int) -> tuple[float, float, float]:
+def _friction_at(data: bag_data.BagData, t_ns: int) -> tuple[float, float, float]:
     """(static, dynamic, mujoco mu) in force at t (NaN before the first known value)."""
-    row = A._queue_value([(r[0], r[1:]) for r in data.friction], t_ns, (np.nan,) * 3)
+    row = bag_data.value_at([(r[0], r[1:]) for r in data.friction], t_ns, (np.nan,) * 3)
     return tuple(float(v) for v in row)
 
 
@@ -122,7 +125,7 @@ class FramePlan:
     odom_i: np.ndarray
 
 
-def plan_frames(data: A.BagData, odom_ns: np.ndarray, fps: int = VIDEO_FPS) -> FramePlan:
+def plan_frames(data: bag_data.BagData, odom_ns: np.ndarray, fps: int = VIDEO_FPS) -> FramePlan:
     """Frame times over the span covered by both joint states and odometry."""
     start = int(max(data.state_ns[0], odom_ns[0]))
     end = int(min(data.state_ns[-1], odom_ns[-1]))
@@ -131,7 +134,7 @@ def plan_frames(data: A.BagData, odom_ns: np.ndarray, fps: int = VIDEO_FPS) -> F
 
 
 def iter_frames(
-    data: A.BagData,
+    data: bag_data.BagData,
     odom_ns: np.ndarray,
     quat_wxyz: np.ndarray,
     fps: int = VIDEO_FPS,
@@ -147,7 +150,7 @@ def iter_frames(
         for t_ns, si, oi in zip(plan.t_ns, plan.state_i, plan.odom_i):
             renderer.set_state(data.pos_w[oi], quat_wxyz[oi], data.q[si])
             static, dynamic, mu = _friction_at(data, int(t_ns))
-            cmd = np.asarray(A._queue_value(data.cmd, int(t_ns), np.zeros(3)))
+            cmd = np.asarray(bag_data.value_at(data.cmd, int(t_ns), np.zeros(3)))
             v, w = data.lin_vel_b[oi], data.ang_vel_b[oi]
             lines = [
                 f"t {t_ns * 1e-9:6.2f} s   mu {mu:.2f} (static {static:.2f}, dyn {dynamic:.2f})",
@@ -184,57 +187,31 @@ def write_mp4(frames: Iterator[np.ndarray], out: str | Path, fps: int = VIDEO_FP
 def render_bag_video(
     bag: str | Path,
     out: str | Path | None = None,
-    data: A.BagData | None = None,
+    data: bag_data.BagData | None = None,
     fps: int = VIDEO_FPS,
     width: int | None = None,
     height: int | None = None,
 ) -> Path:
     """Write the video of `bag` (default `<bag dir>/slip_test.mp4`, next to the bag) and return
-    its path. `data` skips re-reading the topics `analyze.read_bag` already loaded.
+    its path. `data` skips re-reading the topics `bag_data.read_bag` already loaded.
     """
     import importlib.util
 
     if importlib.util.find_spec("imageio_ffmpeg") is None:  # fail before reading the bag
         raise RuntimeError(NO_FFMPEG)
     bag = Path(bag)
-    data = data if data is not None else A.read_bag(bag)
+    data = data if data is not None else bag_data.read_bag(bag)
     require_video_topics(data)
     odom_ns, quat = odom_orientation(bag, data)
     out = Path(out) if out is not None else bag.parent / VIDEO_NAME
     return write_mp4(iter_frames(data, odom_ns, quat, fps, width, height), out, fps)
 
 
-def after_run(
-    bag: Path, video: bool = True, tf: bool = False, data: A.BagData | None = None
-) -> dict[str, object]:
-    """`anymal_slip_test --video/--tf`: the outputs' paths and wall times, or why one failed
-    (one line each); a failed render must not lose the run's summary. `data`: the bag as the
-    slip test already read it (saves reading it again).
-    """
-    import time
-
-    result: dict[str, object] = {}
-    jobs = {"video": render_bag_video} if video else {}
-    if tf:
-        from anymal_bringup.tf_bag import write_tf_bag
-
-        jobs["tf_bag"] = write_tf_bag
-    for key, job in jobs.items():
-        t0 = time.perf_counter()
-        try:
-            result[key] = str(job(bag, data=data))
-        except Exception as exc:  # no GL backend, no ffmpeg, a bag without states, ...
-            result[f"{key}_error"] = f"{type(exc).__name__}: {exc}".splitlines()[0]
-            print(f"[slip_test] {key} failed: {result[f'{key}_error']}", file=sys.stderr)
-        result[f"{key}_wall_s"] = round(time.perf_counter() - t0, 3)
-    return result
-
-
 def render_strip(
     bag: str | Path, out: str | Path, times_s: list[float], tile_px: tuple[int, int] = (320, 180)
 ) -> Path:
     """A PNG strip of frames at `times_s` (rendered at 3x and downscaled: anti-aliased)."""
-    data = A.read_bag(bag)
+    data = bag_data.read_bag(bag)
     require_video_topics(data)
     odom_ns, quat = odom_orientation(bag, data)
     from anymal_sim.render import FrameRenderer

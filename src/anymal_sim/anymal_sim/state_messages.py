@@ -1,8 +1,7 @@
 """The simulator's per-step output messages, serialized once and patched in place.
 
-Layouts of the two Float64MultiArray topics live here too (the terrain manager and the bag
-analysis read them by these definitions): /contacts is 3 x 4 row-major, rows CONTACT_ROWS,
-columns the feet LF, RF, LH, RH; /friction is FRICTION_FIELDS.
+The layouts of the two Float64MultiArray topics are defined in `message_layouts` (ROS-free, so
+the bag analysis reads them by the same names); their MultiArrayDimension labels are built here.
 """
 
 from __future__ import annotations
@@ -16,10 +15,18 @@ from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 from anymal_ros.raw_messages import RawTemplate
 from anymal_sim import constants
 from anymal_sim.batch_world import BatchWorld
+from anymal_sim.message_layouts import (
+    CONTACT_FORCE,
+    CONTACT_ROWS,
+    CONTACT_SLIP,
+    CONTACT_THIGH,
+    CONTACTS_SIZE,
+    FRICTION_FIELDS,
+    FRICTION_SIZE,
+    NUM_FEET,
+)
 
 XYZW = [1, 2, 3, 0]  # wxyz (MuJoCo) -> xyzw (geometry_msgs/Quaternion) index order
-CONTACT_ROWS = ("foot_normal_force_n", "foot_slip_speed_m_s", "thigh_contact")
-FRICTION_FIELDS = ("static", "dynamic", "mujoco_mu", "effective_time_s")
 
 
 def _xyz(prefix: str, axes: str = "xyz") -> list[str]:
@@ -28,7 +35,7 @@ def _xyz(prefix: str, axes: str = "xyz") -> list[str]:
 
 def contacts_layout() -> list[MultiArrayDimension]:
     """(3 x 4) row-major: rows CONTACT_ROWS, columns the feet LF, RF, LH, RH."""
-    n = len(constants.LEG_NAMES)
+    n = NUM_FEET
     return [
         MultiArrayDimension(label=",".join(CONTACT_ROWS), size=len(CONTACT_ROWS), stride=3 * n),
         MultiArrayDimension(label=",".join(constants.FOOT_NAMES), size=n, stride=n),
@@ -36,7 +43,8 @@ def contacts_layout() -> list[MultiArrayDimension]:
 
 
 def friction_layout() -> list[MultiArrayDimension]:
-    return [MultiArrayDimension(label=",".join(FRICTION_FIELDS), size=4, stride=4)]
+    n = FRICTION_SIZE
+    return [MultiArrayDimension(label=",".join(FRICTION_FIELDS), size=n, stride=n)]
 
 
 class StateMessages:
@@ -73,7 +81,7 @@ class StateMessages:
                 "angular": _xyz("twist.twist.angular"),
             },
         )
-        contacts = Float64MultiArray(data=np.zeros(len(CONTACT_ROWS) * len(constants.LEG_NAMES)))
+        contacts = Float64MultiArray(data=np.zeros(CONTACTS_SIZE))
         contacts.layout.dim = contacts_layout()
         self.contacts = RawTemplate(contacts, {"data": "data"}, stamp=False)
 
@@ -105,7 +113,7 @@ class StateMessages:
         raw.views["angular"][:] = w.base_ang_vel_b[0]
         odom = raw.data()
         data = self.contacts.views["data"]
-        data[0:4] = w.foot_contact_force_n[0]
-        data[4:8] = w.foot_slip_vel_m_s[0]
-        data[8:12] = w.thigh_contacts[0]
+        data[CONTACT_FORCE] = w.foot_contact_force_n[0]
+        data[CONTACT_SLIP] = w.foot_slip_vel_m_s[0]
+        data[CONTACT_THIGH] = w.thigh_contacts[0]
         return clock, joints, imu, odom, self.contacts.data()

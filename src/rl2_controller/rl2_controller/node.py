@@ -25,7 +25,6 @@ A policy with a ground estimator (v2 exports) also publishes its estimate on
 from __future__ import annotations
 
 import math
-import struct
 import time
 from pathlib import Path
 
@@ -59,7 +58,7 @@ from anymal_ros.params import StartupError, declare_params, non_negative, positi
 from anymal_ros.qos import latched_qos, reliable_qos
 from anymal_ros.raw_messages import CountedPublisher, RawTemplate, published_counts
 from anymal_ros.spin import spin_node
-from anymal_ros.stamps import stamp_ns, steady_clock
+from anymal_ros.stamps import cdr_stamp_ns, stamp_ns, steady_clock
 from anymal_sim import constants, lockstep
 from rl2_controller.command_input import CommandInput
 from rl2_controller.observation import OBSERVATIONS, build_observation, proprio_dim
@@ -75,15 +74,11 @@ def cmd_limits_ok(value: list[float]) -> str | None:
     return None if len(value) == 3 and min(value) >= 0 else "must be 3 values >= 0"
 
 
-_STAMP = struct.Struct("<iI")
-
-
 def raw_stamp_ns(data: bytes) -> int:
     """Header stamp of a serialized message whose first field is std_msgs/Header."""
     if len(data) < 12:
         raise InputError(f"{len(data)}-byte message is too short", "malformed")
-    sec, nanosec = _STAMP.unpack_from(data, 4)
-    return sec * 1_000_000_000 + nanosec
+    return cdr_stamp_ns(data)
 
 
 def projected_gravity(quat_wxyz: np.ndarray) -> np.ndarray:
