@@ -24,7 +24,7 @@ import time
 import numpy as np
 import torch
 
-from actuator_net.base import IdealPD
+from actuator_net.ideal_pd import IdealPD
 from actuator_net.net import LearnedActuator
 from actuator_net.sea import SeaActuator
 from anymal_sim import constants as C

@@ -20,8 +20,6 @@
   <exec_depend>tf2_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-mujoco-pip</exec_depend>
-  <!-- terrain_manager (imported lazily for a non-flat `terrain`) is not declared:
-       it exec_depends on anymal_sim, and colcon refuses dependency cycles. -->
 
   <test_depend>python3-pytest</test_depend>
   <test_depend>ament_xmllint</test_depend>

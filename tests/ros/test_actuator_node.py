@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from sensor_msgs.msg import JointState
 
-from actuator_net.base import IdealPD
+from actuator_net.ideal_pd import IdealPD
 from anymal_ros.qos import reliable_qos
 from anymal_ros.stamps import set_stamp, stamp_ns
 from anymal_sim import constants, lockstep

@@ -42,8 +42,6 @@ ROS_MODULE = re.compile(
 )
 # Imports a package may make without declaring them, and why.
 UNDECLARED = {
-    # lazily, for a non-flat `terrain`; terrain_manager exec_depends on anymal_sim (no cycles)
-    ("anymal_sim", "terrain_manager"),
     # --sim2sim only; not a ROS package: refused with a clear message on a colcon install
     ("anymal_bringup", "training"),
     # optional extras ([video], [onnx]), imported lazily; a missing one is a one-line error

@@ -251,7 +251,10 @@ def test_sigint_exits_cleanly_and_writes_counters(sim, graph):
     assert data["published"]["/joint_states"] >= len(r.states)
 
 
-def test_rough_terrain_at_start_up_spawns_the_robot_on_the_tile(graph):
+def test_rough_terrain_at_start_up_spawns_the_robot_on_the_tile(graph, tmp_path):
+    from terrain_manager.terrain_file import write_terrain_file
+
+    terrain = write_terrain_file(tmp_path / "pyramid.npz", "pyramid_slope", difficulty=1.0)
     states: list[JointState] = []
     odom: list[Odometry] = []
     n = graph.node
@@ -268,7 +271,7 @@ def test_rough_terrain_at_start_up_spawns_the_robot_on_the_tile(graph):
     n.create_subscription(JointState, "/rough/joint_states", answer, reliable_qos(1000))
     n.create_subscription(Odometry, "/rough/odom", odom.append, reliable_qos(1000))
     proc = graph.start(
-        "anymal_sim", "anymal_sim_rough", terrain="pyramid_slope", terrain_difficulty=1.0,
+        "anymal_sim", "anymal_sim_rough", terrain_file=str(terrain),
         joint_states_topic="/rough/joint_states", odom_topic="/rough/odom",
         torques_topic="/rough/torques", imu_topic="/rough/imu", contacts_topic="/rough/contacts",
         applied_friction_topic="/rough/applied", reset_event_topic="/rough/reset",
@@ -282,6 +285,7 @@ def test_rough_terrain_at_start_up_spawns_the_robot_on_the_tile(graph):
     assert graph.stop(proc) == 0
 
 
-def test_unknown_terrain_stops_the_sim_at_start_up(run_to_exit):
-    code, out = run_to_exit("anymal_sim", {"terrain": "lava"})
+def test_unreadable_terrain_file_stops_the_sim_at_start_up(run_to_exit, tmp_path):
+    (tmp_path / "lava.npz").write_text("not a height field")
+    code, out = run_to_exit("anymal_sim", {"terrain_file": str(tmp_path / "lava.npz")})
     assert code == 2 and "terrain" in out, out

@@ -2,13 +2,14 @@
 
 The locomotion env calls `torques` once per physics step (200 Hz) for all envs x 12 joints, and
 `reset` for envs that start a new episode (models with memory clear their per-env state).
-A model that is an ideal PD may instead declare `mujoco_pd_gains`: the env then lets MuJoCo run
-the PD inside its physics step, which is mathematically identical and lets one C++ call advance
-all 4 substeps.
+A model that is an ideal PD (`actuator_net.ideal_pd.IdealPD`) may instead declare
+`mujoco_pd_gains`: the env then lets MuJoCo run the PD inside its physics step, which is
+mathematically identical and lets one C++ call advance all 4 substeps.
 """
 
 from __future__ import annotations
 
+import importlib
 from typing import Protocol
 
 import numpy as np
@@ -43,24 +44,8 @@ def check_actuator_inputs(*arrays: np.ndarray, num_envs: int | None = None) -> N
         raise ValueError(f"actuator expects {num_envs} envs, got {shape[0]}")
 
 
-class IdealPD:
-    """tau = kp (q* - q) - kd q_dot, clipped to +-80 N m (legged_gym's ANYmal C fallback)."""
-
-    def __init__(
-        self,
-        kp: float = constants.PD_KP_NM_PER_RAD,
-        kd: float = constants.PD_KD_NM_S_PER_RAD,
-        torque_limit_nm: float = constants.TORQUE_LIMIT_NM,
-    ) -> None:
-        self.kp, self.kd, self.torque_limit_nm = kp, kd, torque_limit_nm
-        self.mujoco_pd_gains = (kp, kd) if torque_limit_nm == constants.TORQUE_LIMIT_NM else None
-
-    def reset(self, env_ids: np.ndarray) -> None:
-        """Stateless: nothing to clear."""
-
-    def torques(
-        self, joint_targets_rad: np.ndarray, joint_pos_rad: np.ndarray, joint_vel_rad_s: np.ndarray
-    ) -> np.ndarray:
-        check_actuator_inputs(joint_targets_rad, joint_pos_rad, joint_vel_rad_s)
-        tau = self.kp * (joint_targets_rad - joint_pos_rad) - self.kd * joint_vel_rad_s
-        return np.clip(tau, -self.torque_limit_nm, self.torque_limit_nm)
+def __getattr__(name: str) -> object:
+    """`actuator_net.base.IdealPD` for importers not yet moved to `actuator_net.ideal_pd`."""
+    if name == "IdealPD":
+        return importlib.import_module("actuator_net.ideal_pd").IdealPD
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from actuator_net.base import IdealPD
+from actuator_net.ideal_pd import IdealPD
 from anymal_sim import constants
 
 

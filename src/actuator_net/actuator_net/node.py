@@ -29,7 +29,8 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Header, String
 
-from actuator_net.base import Actuator, IdealPD
+from actuator_net.base import Actuator
+from actuator_net.ideal_pd import IdealPD
 from anymal_ros.cdr import JointStateView, name_key
 from anymal_ros.health import (
     DIAG_OK,

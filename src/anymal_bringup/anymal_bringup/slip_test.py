@@ -46,6 +46,7 @@ from anymal_ros.qos import latched_qos
 from anymal_ros.spin import make_executor, spin_for
 from anymal_ros.stamps import set_stamp
 from anymal_sim import lockstep
+from terrain_manager.terrain_file import write_terrain_file
 
 SIM2SIM_NEEDS_TRAINING = (
     "anymal_slip_test: --sim2sim needs the repository's training/ package (not a ROS package, "
@@ -157,6 +158,7 @@ class SlipTest:
 
     def _node_overrides(self) -> dict[str, dict[str, object]]:
         a, s = self.a, self.scenario
+        rough = a.terrain not in (None, "flat")
         stats = {pkg: str(self.stats_dir / f"{pkg}.json") for pkg in
                  ("terrain_manager", "actuator_net", "rl2_controller", "anymal_sim")}  # fmt: skip
         return {
@@ -178,9 +180,13 @@ class SlipTest:
                 "autostart": False, "min_state_subscribers": 3, "min_odom_subscribers": 2,
                 "min_other_subscribers": 1,
                 "stats_file": stats["anymal_sim"],
-                **({"terrain": a.terrain} if a.terrain else {}),
+                **({"terrain_file": self._terrain_file()} if rough else {}),
             },
         }  # fmt: skip
+
+    def _terrain_file(self) -> str:
+        """`--terrain KIND`: the terrain manager writes the tile, the sim loads it as data."""
+        return str(write_terrain_file(self.out / "terrain.npz", self.a.terrain))
 
     def _log(self, text: str) -> None:
         print(f"[slip_test] {text}", flush=True)
@@ -377,7 +383,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     ap.add_argument(
         "--terrain",
         choices=("flat", "mixed", "boxes", "random_rough", "pyramid_slope", "pyramid_slope_inv"),
-        help="ground loaded by the sim node at start-up (default: its config, flat)",
+        help="ground tile (terrain_manager, difficulty 0.5) the sim loads (default: flat)",
     )
     ap.add_argument("--policy", default="", help="policy dir or .pt (default: shipped RR policy)")
     ap.add_argument("--actuator", default="auto", choices=("auto", *ACTUATOR_MODELS))

@@ -47,8 +47,10 @@ from anymal_ros.stamps import set_stamp, steady_clock
 from anymal_sim import constants, lockstep
 from anymal_sim.batch_world import BatchWorld
 from anymal_sim.model import HeightField
+from anymal_sim.pd import pd_torque
 from anymal_sim.randomize import ResetRandomization, sample_reset_state
 from anymal_sim.state_messages import StateMessages, friction_layout
+from anymal_sim.terrain_file import load_terrain
 
 
 class AnymalSimNode(Node):
@@ -75,11 +77,7 @@ class AnymalSimNode(Node):
                 "absurd_torque_nm": (1000.0, "torques beyond this are invalid; up to it: clip"),
                 "auto_reset_on_fall": (True, "reset the robot on base contact (a fall)"),
                 "initial_friction": (1.0, "ground coefficient until /friction says otherwise"),
-                "terrain": (
-                    "flat",
-                    "flat | boxes | random_rough | pyramid_slope | ... (start-up)",
-                ),
-                "terrain_difficulty": (0.5, "difficulty in [0, 1] of a non-flat terrain tile"),
+                "terrain_file": ("", "ground height field (.npz, terrain_manager); '' = flat"),
                 "clock_every_n_steps": (4, "publish /clock every n physics steps (4: 50 Hz)"),
                 "seed": (0, "reset randomization seed (reset_randomization only)"),
                 "reset_randomization": (False, "randomize resets like training (else default)"),
@@ -345,10 +343,8 @@ class AnymalSimNode(Node):
     def _safe_torques(self) -> np.ndarray:
         if self.p.safe_torque == "zero":
             return np.zeros(constants.NUM_JOINTS)
-        w = self.world
-        tau = constants.PD_KP_NM_PER_RAD * (constants.DEFAULT_JOINT_POS_RAD - w.joint_pos_rad[0])
-        tau -= constants.PD_KD_NM_S_PER_RAD * w.joint_vel_rad_s[0]
-        return np.clip(tau, -constants.TORQUE_LIMIT_NM, constants.TORQUE_LIMIT_NM)
+        w = self.world  # "hold": the training PD toward the default pose
+        return pd_torque(constants.DEFAULT_JOINT_POS_RAD, w.joint_pos_rad[0], w.joint_vel_rad_s[0])
 
     def _arm_watchdog(self, timeout_s: float) -> None:
         period_ns = int(timeout_s * 1e9)
@@ -443,22 +439,14 @@ class AnymalSimNode(Node):
         self.log.info("reset", f"reset ({reason}) at t={self.step * constants.PHYSICS_DT_S:.2f} s")
 
     def _height_field(self) -> HeightField | None:
-        """The start-up terrain: a terrain_manager tile (one level) as a MuJoCo height field."""
-        if self.p.terrain == "flat":
+        """The start-up ground: flat, or the height field of `terrain_file` (spawn on it)."""
+        if not self.p.terrain_file:
             return None
         try:
-            from terrain_manager.terrain import TerrainConfig, build_terrain
-
-            terrain = build_terrain(
-                TerrainConfig(
-                    kind=self.p.terrain, num_levels=1, max_difficulty=self.p.terrain_difficulty,
-                    seed=self.p.seed, curriculum=False,
-                )
-            )  # fmt: skip
-        except (ImportError, ValueError) as exc:
-            raise StartupError(f"terrain {self.p.terrain!r}: {exc}") from exc
-        self.spawn_origin_w = terrain.origins_w[0, 0].copy()
-        return HeightField(terrain.heights_m, terrain.horizontal_scale_m)
+            field, self.spawn_origin_w = load_terrain(self.p.terrain_file)
+        except (OSError, ValueError) as exc:
+            raise StartupError(f"terrain_file {self.p.terrain_file!r}: {exc}") from exc
+        return field
 
     def _reset_world(self) -> None:
         cfg = ResetRandomization() if self.p.reset_randomization else None

@@ -18,8 +18,7 @@
     absurd_torque_nm: 1000.0
     auto_reset_on_fall: true
     initial_friction: 1.0
-    terrain: flat                # or boxes | random_rough | pyramid_slope | pyramid_slope_inv | mixed
-    terrain_difficulty: 0.5      # one terrain_manager tile, built at start-up; the robot spawns on it
+    terrain_file: ""             # flat; or a height field .npz (python -m terrain_manager.terrain_file)
     clock_every_n_steps: 4       # /clock at 50 Hz: each /clock costs every use_sim_time node ~0.1 ms
     reset_randomization: false
     seed: 0

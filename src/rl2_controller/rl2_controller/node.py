@@ -132,10 +132,9 @@ def load_policy(path: str, backend: str = "auto", observation: str = "") -> obje
             f"policy {target} was trained on observation {trained_on!r}, but the node's "
             f"parameter observation is {observation!r}; set it to {trained_on!r} or leave it empty"
         )
+    # DeployedPolicy.load has checked the format, joint order, obs_dim of the observation and
+    # action_dim; what it does not know is this deployment's action scale, rate and pose.
     checks = {
-        "obs_dim": (meta.get("obs_dim"), proprio_dim(trained_on)),
-        "action_dim": (meta.get("action_dim"), constants.NUM_JOINTS),
-        "joint_names": (list(meta.get("joint_names", [])), list(constants.JOINT_NAMES)),
         "action_scale": (meta.get("action_scale"), constants.ACTION_SCALE),
         "policy_dt_s": (meta.get("policy_dt_s"), constants.POLICY_DT_S),
     }
