@@ -36,3 +36,22 @@ def test_gate_without_required_links_opens_at_once(graph):
         graph.node, [("readers", pub.get_subscription_count, 0)], lambda: opened.append(1)
     )
     assert gate.is_open and opened == [1]
+
+
+def test_gate_waits_settle_s_after_its_links_are_matched(graph):
+    opened = []
+    gate = MatchGate(graph.node, [], lambda: opened.append(1), settle_s=0.3)
+    assert not gate.is_open  # matched at once, but not settled
+    assert graph.spin_until(lambda: gate.is_open, 5.0) and opened == [1]
+
+
+def test_gate_opens_anyway_after_its_timeout(graph):
+    pub = graph.node.create_publisher(Header, "/gate/never", reliable_qos(10))
+    opened = []
+    gate = MatchGate(
+        graph.node, [("readers", pub.get_subscription_count, 1)], lambda: opened.append(1),
+        timeout_s=0.3, action="starting",
+    )  # fmt: skip
+    assert not gate.is_open
+    assert graph.spin_until(lambda: gate.is_open, 5.0) and opened == [1]
+    assert gate.missing() == ["readers (0/1)"]  # opened by the timeout, not by a reader

@@ -36,8 +36,8 @@ from anymal_ros.health import (
     DIAG_OK,
     DIAG_WARN,
     Diagnostics,
+    LatencyRing,
     LogThrottle,
-    percentile_ms,
     trouble_values,
 )
 from anymal_ros.input_validation import (
@@ -141,7 +141,7 @@ class ActuatorNetNode(Node):
         self._pending: tuple[int, np.ndarray, np.ndarray] | None = None
         self.counters = {"torques": 0, "hold_steps": 0, "zero_steps": 0, "waits": 0}
         self.counters.update({"timeouts": 0, "resets": 0, "rejected_resets": 0})
-        self._compute_s = np.zeros(1 << 16)
+        self._compute_ms = LatencyRing()
         self.reset_gate = ResetGate()
         log = self.get_logger()
         self.log = LogThrottle(log, p.log_throttle_s)
@@ -325,8 +325,7 @@ class ActuatorNetNode(Node):
             np.nan_to_num(tau, nan=0.0), -constants.TORQUE_LIMIT_NM, constants.TORQUE_LIMIT_NM
         )
         self._publish(t_ns, tau, q, qd)
-        n = self.counters["torques"]
-        self._compute_s[n % self._compute_s.size] = time.perf_counter() - t0
+        self._compute_ms.record((time.perf_counter() - t0) * 1e3)
 
     def _publish(self, t_ns: int, tau: np.ndarray, q: np.ndarray | None, qd: np.ndarray | None):
         """Torques in effort; position/velocity echo the state they answer (never empty)."""
@@ -339,15 +338,12 @@ class ActuatorNetNode(Node):
         self.counters["torques"] += 1
 
     def stats(self) -> dict[str, object]:
-        n = min(self.counters["torques"], self._compute_s.size)
-        ms = self._compute_s[:n] * 1e3
         return {
             "node": self.get_name(),
             "model": self.p.model,
             "published": published_counts(self.pub_torques),
             "counters": dict(self.counters),
-            "compute_ms_p50": float(np.percentile(ms, 50)) if n else None,
-            "compute_ms_p99": float(np.percentile(ms, 99)) if n else None,
+            **self._compute_ms.summary("compute_ms"),
             "state_input": self.state_trouble.stats(),
             "target_input": self.target_trouble.stats(),
             "log_lines_held_back": self.log.held_back,
@@ -364,8 +360,7 @@ class ActuatorNetNode(Node):
         if not self.input_gate.is_open:
             message = "waiting for " + ", ".join(self.input_gate.missing())
         values: dict[str, object] = dict(self.counters)
-        n = self.counters["torques"]
-        values["compute_ms_p99"] = percentile_ms(self._compute_s * 1e3, n, 99)
+        values["compute_ms_p99"] = self._compute_ms.recent_percentile(99)
         values.update(trouble_values("state_input", self.state_trouble))
         values.update(trouble_values("target_input", self.target_trouble))
         return DIAG_WARN if safe else DIAG_OK, message, values

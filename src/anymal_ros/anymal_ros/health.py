@@ -146,3 +146,35 @@ def percentile_ms(ring: np.ndarray, count: int, q: float, window: int = 256) -> 
     if not n:
         return None
     return float(np.percentile(ring[np.arange(count - n, count) % ring.shape[0]], q))
+
+
+class LatencyRing:
+    """Per-event wall times (ms) of a node, the last `size` of them: one ring for every node.
+
+    `record` writes one row (one value per column, e.g. wall and CPU time of a tick);
+    `recent_percentile` is what /diagnostics shows (the last 256 rows), `values` what the
+    stats file summarizes (every row still in the ring).
+    """
+
+    def __init__(self, size: int = 1 << 16, columns: int = 1) -> None:
+        self.rows = np.zeros((size, columns))
+        self.count = 0
+
+    def record(self, *values_ms: float) -> None:
+        self.rows[self.count % self.rows.shape[0]] = values_ms
+        self.count += 1
+
+    def values(self, column: int = 0) -> np.ndarray:
+        """The rows still in the ring, in slot order (slot = event index modulo size)."""
+        return self.rows[: min(self.count, self.rows.shape[0]), column]
+
+    def recent_percentile(self, q: float, column: int = 0) -> float | None:
+        return percentile_ms(self.rows[:, column], self.count, q)
+
+    def summary(self, name: str, quantiles: tuple[int, ...] = (50, 99)) -> dict[str, float | None]:
+        """{name_p50: ..., name_p99: ...} over `values()` (None before the first event)."""
+        values = self.values()
+        return {
+            f"{name}_p{q}": float(np.percentile(values, q)) if values.size else None
+            for q in quantiles
+        }

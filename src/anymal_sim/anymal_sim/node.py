@@ -28,8 +28,8 @@ from anymal_ros.health import (
     DIAG_OK,
     DIAG_WARN,
     Diagnostics,
+    LatencyRing,
     LogThrottle,
-    percentile_ms,
     trouble_values,
 )
 from anymal_ros.input_validation import (
@@ -39,6 +39,7 @@ from anymal_ros.input_validation import (
     check_vector,
     reset_frame_id,
 )
+from anymal_ros.match_gate import MatchGate
 from anymal_ros.params import StartupError, declare_params, non_negative, one_of, positive
 from anymal_ros.qos import latched_qos, reliable_qos
 from anymal_ros.raw_messages import CountedPublisher, published_counts
@@ -185,19 +186,19 @@ class AnymalSimNode(Node):
         steady = steady_clock()
         self._watchdog = self.create_timer(1.0, self._on_watchdog, clock=steady, autostart=False)
         self._rt_timer = None
-        self._startup_wall = time.monotonic()
-        self._ready_wall: float | None = None
         self._start_requested = False
-        self._start_timer = self.create_timer(0.05, self._poll_start, clock=steady)
+        self._start_gate: MatchGate | None = None
         self._publish_friction()
         self.wall_start = 0.0
         self.wall_end = 0.0
         # Per-step wall times (ring buffers): waiting for the torques, and our own step work.
-        self._wait_ms = np.zeros((1 << 15, 2))  # column 0: plain steps, 1: policy ticks
-        self._work_ms = np.zeros(1 << 15)
+        self._wait_ms = LatencyRing(1 << 15)  # slot k: step k (ticks: k % DECIMATION == 0)
+        self._work_ms = LatencyRing(1 << 15)
         self._published_at = 0.0
         self.diagnostics = Diagnostics(self, self._diagnostics)
         log.info(f"ready: {p.mode}, duration {p.duration_s:g} s, safe torque {p.safe_torque}")
+        if p.autostart:
+            self._open_start_gate()
 
     # ------------------------------------------------------------------ messages
     def _publish_state(self) -> None:
@@ -218,35 +219,29 @@ class AnymalSimNode(Node):
         self.pub_friction.publish(self.msg_friction)
 
     # ------------------------------------------------------------------ start-up
-    def _peers_ready(self) -> bool:
-        """Our own endpoints are matched (writer/reader side), not just visible in the graph.
+    def _open_start_gate(self) -> None:
+        """Start once our own endpoints are matched (writer/reader side) plus `settle_s`.
 
-        A reliable, volatile sample written before the writer has matched a reader never
-        reaches that reader; step 0 would then wait for its timeout.
+        Matched, not just visible in the graph: a reliable, volatile sample written before the
+        writer has matched a reader never reaches that reader; step 0 would then wait for its
+        timeout. After `start_timeout_s` the sim starts anyway.
         """
         p = self.p
-        return (
-            self._torque_sub.get_publisher_count() >= 1
-            and self.pub_joints.publisher.get_subscription_count() >= p.min_state_subscribers
-            and self.pub_odom.publisher.get_subscription_count() >= p.min_odom_subscribers
-            and all(
-                pub.publisher.get_subscription_count() >= p.min_other_subscribers
-                for pub in (self.pub_clock, self.pub_imu, self.pub_contacts)
-            )
-        )
-
-    def _poll_start(self) -> None:
-        if self.started or not (self.p.autostart or self._start_requested):
-            return
-        now = time.monotonic()
-        if self._ready_wall is None:
-            if self._peers_ready():
-                self._ready_wall = now
-            elif now - self._startup_wall > self.p.start_timeout_s:
-                self.get_logger().warning("peers not up after start_timeout_s; starting anyway")
-                self._ready_wall = now - self.p.settle_s
-        if self._ready_wall is not None and now - self._ready_wall >= self.p.settle_s:
-            self._start()
+        links = [
+            ("torque writers", self._torque_sub.get_publisher_count, 1),
+            ("state readers", self.pub_joints.publisher.get_subscription_count,
+             p.min_state_subscribers),
+            ("odometry readers", self.pub_odom.publisher.get_subscription_count,
+             p.min_odom_subscribers),
+        ] + [
+            (f"{pub.topic} readers", pub.publisher.get_subscription_count,
+             p.min_other_subscribers)
+            for pub in (self.pub_clock, self.pub_imu, self.pub_contacts)
+        ]  # fmt: skip
+        self._start_gate = MatchGate(
+            self, links, self._start, period_s=0.05, settle_s=p.settle_s,
+            timeout_s=p.start_timeout_s, action="starting",
+        )  # fmt: skip
 
     def _on_start_service(self, _req: Trigger.Request, res: Trigger.Response) -> Trigger.Response:
         """Start as soon as the peers are matched (or start_timeout_s has passed)."""
@@ -254,12 +249,12 @@ class AnymalSimNode(Node):
         res.message = "starting" if res.success else "already running"
         if res.success:
             self._start_requested = True
-            self._startup_wall = time.monotonic()
+            if self._start_gate is None:
+                self._open_start_gate()
         return res
 
     def _start(self) -> None:
         self.started = True
-        self._start_timer.cancel()
         self.wall_start = time.perf_counter()
         self.get_logger().info(f"stepping ({self.p.mode})")
         self._publish_state()
@@ -382,10 +377,7 @@ class AnymalSimNode(Node):
     def _advance(self, tau: np.ndarray | None, report: bool = True) -> None:
         """Apply `tau` (None: the safe torque) for one physics step and publish the new state."""
         t0 = time.perf_counter()
-        slot = self.step % self._work_ms.size
-        self._wait_ms[slot, int(lockstep.is_policy_step(self.step))] = (
-            t0 - self._published_at
-        ) * 1e3
+        self._wait_ms.record((t0 - self._published_at) * 1e3)
         self._watchdog.cancel()
         if tau is None:
             tau = self._safe_torques()
@@ -403,7 +395,7 @@ class AnymalSimNode(Node):
             self._finish()
         self._publish_state()
         self._published_at = time.perf_counter()
-        self._work_ms[slot] = (self._published_at - t0) * 1e3
+        self._work_ms.record((self._published_at - t0) * 1e3)
         if self.lockstep and not self.done:
             self._arm_watchdog(self.p.lockstep_timeout_s)
 
@@ -496,30 +488,29 @@ class AnymalSimNode(Node):
 
     def _diagnostics(self) -> tuple[int, str, dict[str, object]]:
         """/diagnostics: counters, input trouble, safe state, step timing (anymal_ros.health)."""
-        n = self.counters["steps"]
         safe = self.trouble.active or self.friction_trouble.active
         level = DIAG_WARN if safe else DIAG_OK
         state = "stepping" if self.started and not self.done else ("done" if self.done else "")
         message = ("safe torque: " if self.trouble.active else "") + (state or "waiting")
         values: dict[str, object] = {"sim_s": self.step * constants.PHYSICS_DT_S, **self.counters}
         values.update(self._friction_counts())
-        values["step_work_ms_p99"] = percentile_ms(self._work_ms, n, 99)
+        values["step_work_ms_p99"] = self._work_ms.recent_percentile(99)
         values.update(trouble_values("torque_input", self.trouble))
         values.update(trouble_values("friction_input", self.friction_trouble))
         return level, message, values
 
     def _timing_stats(self) -> dict[str, float]:
         """p50/p99 of the lockstep wait (state published -> torques back) and of our work."""
-        n = min(self.counters["steps"], self._work_ms.size)
+        wait, work = self._wait_ms.values(), self._work_ms.values()
+        n = min(wait.size, work.size)
         if n < 8:
             return {}
-        k = np.arange(n)
-        tick = (k % constants.DECIMATION) == 0
+        tick = (np.arange(n) % constants.DECIMATION) == 0  # ring size is a multiple of 4
         out = {}
         for name, values in (
-            ("wait_plain", self._wait_ms[:n, 0][~tick]),
-            ("wait_tick", self._wait_ms[:n, 1][tick]),
-            ("sim_work", self._work_ms[:n]),
+            ("wait_plain", wait[:n][~tick]),
+            ("wait_tick", wait[:n][tick]),
+            ("sim_work", work[:n]),
         ):
             out[f"{name}_p50"] = float(np.percentile(values, 50))
             out[f"{name}_p99"] = float(np.percentile(values, 99))

@@ -40,8 +40,8 @@ from anymal_ros.health import (
     DIAG_OK,
     DIAG_WARN,
     Diagnostics,
+    LatencyRing,
     LogThrottle,
-    percentile_ms,
     trouble_values,
 )
 from anymal_ros.input_validation import (
@@ -217,7 +217,7 @@ class Rl2ControllerNode(Node):
         self._known_names = (name_key(constants.JOINT_NAMES), self._names.known)
         self._state_stamps = StampGuard(max_forward_ns=lockstep.seconds_to_ns(1.0))
         self._odom_stamps = StampGuard(max_forward_ns=lockstep.seconds_to_ns(1.0))
-        self._tick_ms = np.zeros((1 << 16, 2))  # wall, thread CPU (ms) per tick
+        self._tick_ms = LatencyRing(columns=2)  # wall, thread CPU (ms) per tick
         self._tick_t0 = (0.0, 0.0)
         self._state_parse = (0.0, 0.0)
         self.counters = {"ticks": 0, "safe_ticks": 0, "timeouts": 0, "resets": 0}
@@ -466,9 +466,10 @@ class Rl2ControllerNode(Node):
         self.pub_targets.publish(self.raw_targets.data())
         if timed:
             wall0, cpu0 = self._tick_t0
-            slot = self.counters["ticks"] % self._tick_ms.shape[0]
-            self._tick_ms[slot, 0] = (time.perf_counter() - wall0 + self._state_parse[0]) * 1e3
-            self._tick_ms[slot, 1] = (time.thread_time() - cpu0 + self._state_parse[1]) * 1e3
+            self._tick_ms.record(
+                (time.perf_counter() - wall0 + self._state_parse[0]) * 1e3,
+                (time.thread_time() - cpu0 + self._state_parse[1]) * 1e3,
+            )
             self.counters["ticks"] += 1
         if self.pub_hidden is not None:
             h = self.policy.hidden_state
@@ -485,8 +486,8 @@ class Rl2ControllerNode(Node):
                 self.pub_hidden.publish(self.msg_hidden)
 
     def stats(self) -> dict[str, object]:
-        n = min(self.counters["ticks"], self._tick_ms.shape[0])
-        ms, cpu = self._tick_ms[:n, 0], self._tick_ms[:n, 1]
+        ms, cpu = self._tick_ms.values(0), self._tick_ms.values(1)
+        n = ms.size
         pubs = [self.pub_targets] + [x for x in (self.pub_hidden, self.pub_estimate) if x]
         return {
             "node": self.get_name(),
@@ -510,12 +511,11 @@ class Rl2ControllerNode(Node):
         message = "safe state: default pose" if safe else "running policy"
         if not self.input_gate.is_open:
             message = "waiting for " + ", ".join(self.input_gate.missing())
-        n = self.counters["ticks"]
         cmd = self.cmd.queue.current
         values: dict[str, object] = dict(self.counters)
         values["cmd_vel_in_force"] = "" if cmd is None else " ".join(f"{c:.3f}" for c in cmd)
-        values["tick_ms_p50"] = percentile_ms(self._tick_ms[:, 0], n, 50)
-        values["tick_ms_p99"] = percentile_ms(self._tick_ms[:, 0], n, 99)
+        values["tick_ms_p50"] = self._tick_ms.recent_percentile(50)
+        values["tick_ms_p99"] = self._tick_ms.recent_percentile(99)
         values.update(trouble_values("inputs", self.trouble))
         values.update(trouble_values("cmd_vel", self.cmd_trouble))
         return level, message, values
