@@ -325,3 +325,14 @@ def test_an_observation_parameter_that_disagrees_with_the_export_stops_at_start_
     )
     assert code == 2, out
     assert "trained on observation 'no_lin_vel'" in out and "with_lin_vel" in out
+
+
+def test_controller_projected_gravity_is_bit_identical_to_the_simulator():
+    from anymal_sim.batch_world import _quat_to_rotmat
+    from rl2_controller.node import projected_gravity
+
+    rng = np.random.default_rng(0)
+    for _ in range(2000):
+        q = rng.standard_normal(4)
+        q /= np.linalg.norm(q)
+        np.testing.assert_array_equal(projected_gravity(q), -_quat_to_rotmat(q[None])[:, 2, :])

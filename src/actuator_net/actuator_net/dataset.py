@@ -49,16 +49,6 @@ class Episodes:
         return cls(*(np.concatenate([getattr(p, f) for p in parts], axis=1 if f != "family"
                                     else 0) for f in cls.__dataclass_fields__))  # fmt: skip
 
-    def select(self, env_mask: np.ndarray) -> Episodes:
-        return Episodes(
-            self.target_rad[:, env_mask],
-            self.q_rad[:, env_mask],
-            self.qd_rad_s[:, env_mask],
-            self.tau_nm[:, env_mask],
-            self.segment_start[:, env_mask],
-            self.family[env_mask],
-        )
-
 
 def history_features(ep: Episodes, taps: tuple[int, ...]) -> np.ndarray:
     """(T, E, 12, 2 len(taps)) float32 net inputs [e(t - taps), qd(t - taps)] (net.py order)."""

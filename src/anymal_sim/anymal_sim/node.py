@@ -136,7 +136,7 @@ class AnymalSimNode(Node):
         self.counters = {"steps": 0, "safe_steps": 0, "timeouts": 0, "falls": 0, "resets": 0}
         self.counters.update({"late_torques": 0, "friction_changes": 0, "diverged": 0})
         self.counters.update({"late_friction": 0, "friction_received": 0})
-        self.session = secrets.token_hex(8)  # resets are accepted only with this (safety.py)
+        self.session = secrets.token_hex(8)  # resets carry it (input_validation.ResetGate)
         log = self.get_logger()
         self.log = LogThrottle(log, p.log_throttle_s)
         safe = "hold default pose (PD)" if p.safe_torque == "hold" else "zero torque"

@@ -296,8 +296,8 @@ class Rl2ControllerNode(Node):
 
     # ------------------------------------------------------------------ inputs
     # Joint states and odometry arrive at 200 Hz but only every 4th pair is used: both are
-    # subscribed raw, the stamp is read from the CDR bytes, and a message is parsed (cdr.py) and
-    # validated only when it belongs to a new policy tick.
+    # subscribed raw, the stamp is read from the CDR bytes, and a message is parsed
+    # (anymal_ros.cdr) and validated only when it belongs to a new policy tick.
     def _on_state(self, data: bytes) -> None:
         try:
             t_ns = raw_stamp_ns(data)
@@ -359,7 +359,8 @@ class Rl2ControllerNode(Node):
     def _on_reset(self, msg: Header) -> None:
         """A new episode: zero the last action; keep the GRU state (RL²) unless told not to.
 
-        Only the simulator's events count (safety.ResetGate); others are refused and counted.
+        Only the simulator's events count (input_validation.ResetGate); others are refused and
+        counted.
         """
         refused = self.reset_gate.check(msg.frame_id, stamp_ns(msg.stamp))
         if refused is not None:

@@ -91,9 +91,6 @@ class FrictionSchedule:
         dynamic = np.array([e.dynamic for e in self.entries])[idx]
         return static, dynamic
 
-    def change_times_s(self) -> list[float]:
-        return [e.time_s for e in self.entries]
-
     @staticmethod
     def from_dict(data: object) -> FrictionSchedule:
         """Parse a mapping with a 'schedule' list.

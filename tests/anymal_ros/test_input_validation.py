@@ -1,4 +1,4 @@
-"""The ROS-free helpers every node relies on: time grid, stamped queues, input validation."""
+"""Input validation shared by the nodes: joint names, vectors, stamps, trouble episodes, resets."""
 
 from __future__ import annotations
 
@@ -8,42 +8,14 @@ import pytest
 from anymal_ros.input_validation import (
     InputError,
     JointNameMap,
+    ResetGate,
     StampGuard,
     TroubleTracker,
     check_vector,
+    reset_frame_id,
+    reset_reason,
 )
 from anymal_sim import constants, lockstep
-
-
-def test_grid_is_integer_nanoseconds_and_policy_ticks_every_fourth_step():
-    assert lockstep.PHYSICS_DT_NS == 5_000_000 and lockstep.POLICY_DT_NS == 20_000_000
-    assert lockstep.step_index(lockstep.step_stamp_ns(123_457)) == 123_457
-    assert lockstep.step_index(lockstep.step_stamp_ns(10) + 2_000_000) == 10  # nearest step
-    ticks = [k for k in range(12) if lockstep.is_policy_step(k)]
-    assert ticks == [0, 4, 8]
-    assert lockstep.policy_tick_ns(lockstep.step_stamp_ns(7)) == lockstep.step_stamp_ns(4)
-
-
-@pytest.mark.parametrize(
-    ("t_s", "expected_s"), [(0.0, 0.0), (5.22, 5.22), (5.21, 5.22), (5.2200001, 5.22), (10, 10.0)]
-)
-def test_changes_snap_up_to_the_next_policy_boundary(t_s, expected_s):
-    assert lockstep.snap_up_to_policy_grid_ns(
-        lockstep.seconds_to_ns(t_s)
-    ) == lockstep.seconds_to_ns(expected_s)
-
-
-def test_stamped_queue_applies_items_from_their_stamp_and_keeps_the_latest():
-    q: lockstep.StampedQueue[str] = lockstep.StampedQueue("init")
-    q.push(lockstep.seconds_to_ns(1.0), "a")
-    q.push(lockstep.seconds_to_ns(2.0), "b")
-    q.push(lockstep.seconds_to_ns(1.5), "c")  # out of order is fine
-    assert q.value_at(lockstep.seconds_to_ns(0.99)) == "init"
-    assert q.due(lockstep.seconds_to_ns(1.0)) and q.value_at(lockstep.seconds_to_ns(1.0)) == "a"
-    assert q.value_at(lockstep.seconds_to_ns(1.7)) == "c"
-    assert q.value_at(lockstep.seconds_to_ns(5.0)) == "b" and q.pending == 0
-    q.push(0, "now")  # stamp 0: effective at once
-    assert q.value_at(lockstep.seconds_to_ns(5.0)) == "now"
 
 
 def test_joint_name_map_reorders_by_name_and_refuses_unknown_missing_duplicate():
@@ -124,3 +96,17 @@ def test_trouble_tracker_logs_once_per_episode_and_counts_every_message():
     for _ in range(3):
         flappy.clear()
     assert not flappy.active
+
+
+def test_reset_gate_accepts_only_the_sessions_events_once_each():
+    gate = ResetGate()
+    assert gate.check(reset_frame_id("fall", "abc"), 100) is not None  # no session yet
+    gate.set_session("abc")
+    assert gate.check("fall", 100) is not None  # no token: a forged or foreign event
+    assert gate.check(reset_frame_id("fall", "xyz"), 100) is not None
+    assert gate.check(reset_frame_id("fall", "abc"), 100) is None
+    assert gate.check(reset_frame_id("fall", "abc"), 100) is not None  # a replay
+    assert gate.check(reset_frame_id("service", "abc"), 200) is None
+    assert (gate.accepted, gate.refused) == (2, 4)
+    assert reset_reason(reset_frame_id("service", "abc")) == "service"
+    assert reset_reason("fall") == "fall"

@@ -1,4 +1,4 @@
-"""The nodes' fast paths equal the reference code: CDR readers vs rclpy, gravity vs BatchWorld."""
+"""The zero-copy CDR readers equal rclpy's own deserialization, and refuse foreign bytes."""
 
 from __future__ import annotations
 
@@ -89,14 +89,3 @@ def test_truncated_or_foreign_bytes_are_input_errors(cut):
     odom = bytes(serialize_message(Odometry()))
     with pytest.raises(InputError):
         odometry_fields(odom[: -cut * 8])
-
-
-def test_controller_projected_gravity_is_bit_identical_to_the_simulator():
-    from anymal_sim.batch_world import _quat_to_rotmat
-    from rl2_controller.node import projected_gravity
-
-    rng = np.random.default_rng(0)
-    for _ in range(2000):
-        q = rng.standard_normal(4)
-        q /= np.linalg.norm(q)
-        np.testing.assert_array_equal(projected_gravity(q), -_quat_to_rotmat(q[None])[:, 2, :])
