@@ -23,7 +23,7 @@ REPO = Path(__file__).resolve().parents[1]
 
 
 def one_run(args: argparse.Namespace, policy: str, out: Path, domain: int) -> dict:
-    cmd = [sys.executable, "-m", "anymal_bringup.slip_test", "--duration", str(args.duration),
+    cmd = [sys.executable, "-m", "anymal_bringup.slip_run", "--duration", str(args.duration),
            "--out", str(out), "--domain-id", str(domain), "--json", "--no-plot"]  # fmt: skip
     if policy:
         cmd += ["--policy", policy]

@@ -29,7 +29,7 @@ def main() -> None:
     ap.add_argument("--timeout", type=float, default=1800.0)
     a = ap.parse_args()
     out = a.out or Path(tempfile.mkdtemp(prefix="video_overhead_")) / "run"
-    cmd = [sys.executable, "-m", "anymal_bringup.slip_test", "--duration", str(a.duration),
+    cmd = [sys.executable, "-m", "anymal_bringup.slip_run", "--duration", str(a.duration),
            "--out", str(out), "--json", "--no-plot", "--video"]  # fmt: skip
     t0 = time.perf_counter()
     proc = subprocess.run(cmd, capture_output=True, text=True, timeout=a.timeout)

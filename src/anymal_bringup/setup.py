@@ -35,7 +35,7 @@ setup(
     license=manifest("license"),
     entry_points={
         "console_scripts": [
-            "anymal_slip_test = anymal_bringup.slip_test:main",
+            "anymal_slip_test = anymal_bringup.slip_run:main",
             "anymal_analyze = anymal_bringup.analyze:main",
         ]
     },

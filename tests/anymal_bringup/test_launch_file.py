@@ -92,7 +92,7 @@ def test_launch_arguments_set_parameters_the_node_yaml_declares():
 
 
 def test_sim2sim_without_the_training_package_is_refused_in_one_line(monkeypatch, capsys):
-    import anymal_bringup.slip_test as st
+    import anymal_bringup.slip_run as st
 
     real = importlib.util.find_spec
     monkeypatch.setattr(

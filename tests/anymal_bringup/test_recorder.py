@@ -98,10 +98,10 @@ def test_an_unreadable_bag_makes_the_slip_test_report_false_not_true(tmp_path):
 
     from anymal_bringup.launcher import Launcher
     from anymal_bringup.scenario import Scenario
-    from anymal_bringup.slip_test import SlipTest
+    from anymal_bringup.slip_session import SlipRun
 
     args = argparse.Namespace(mode="lockstep", no_plot=True)
-    run = SlipTest(Scenario(), tmp_path, args)  # no bag was ever written
+    run = SlipRun(Scenario(), tmp_path, args)  # no bag was ever written
     result = run._report("completed", {}, 2, Launcher(tmp_path / "logs", 50), 1.0)
     assert "cannot read the bag" in result["error"] and not result["integrity"]["ok"]
     assert integrity.line(result["integrity"]).startswith("recorded == published: False")

@@ -33,7 +33,7 @@ def run(tmp_path_factory, untrained_policy):
     schedule.write_text(SCHEDULE)
     domain = 10 + (os.getpid() * 31 + zlib.crc32(b"test_graph")) % 90
     cmd = [
-        sys.executable, "-m", "anymal_bringup.slip_test", "--duration", str(DURATION_S),
+        sys.executable, "-m", "anymal_bringup.slip_run", "--duration", str(DURATION_S),
         "--friction", str(schedule), "--policy", str(untrained_policy), "--actuator",
         "ideal_pd", "--out", str(out), "--domain-id", str(domain), "--sim2sim", "--json",
     ]  # fmt: skip
@@ -113,7 +113,7 @@ def test_analyze_cli_reproduces_the_summary(run):
 def test_realtime_mode_paces_on_the_wall_clock_and_records_everything(tmp_path, untrained_policy):
     domain = 10 + (os.getpid() * 31 + zlib.crc32(b"test_graph_rt")) % 90
     cmd = [
-        sys.executable, "-m", "anymal_bringup.slip_test", "--duration", "2", "--mode", "realtime",
+        sys.executable, "-m", "anymal_bringup.slip_run", "--duration", "2", "--mode", "realtime",
         "--rtf", "0.5", "--policy", str(untrained_policy), "--actuator", "ideal_pd", "--out",
         str(tmp_path / "rt"), "--domain-id", str(domain), "--json", "--no-plot",
     ]  # fmt: skip
@@ -132,7 +132,7 @@ def test_ctrl_c_stops_the_nodes_and_finalizes_the_bag(tmp_path, untrained_policy
     domain = 10 + (os.getpid() * 31 + zlib.crc32(b"test_graph_sigint")) % 90
     out = tmp_path / "interrupted"
     cmd = [
-        sys.executable, "-m", "anymal_bringup.slip_test", "--duration", "60", "--policy",
+        sys.executable, "-m", "anymal_bringup.slip_run", "--duration", "60", "--policy",
         str(untrained_policy), "--actuator", "ideal_pd", "--out", str(out), "--domain-id",
         str(domain), "--json", "--no-plot",
     ]  # fmt: skip

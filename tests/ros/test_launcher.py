@@ -53,7 +53,7 @@ def test_sigkill_of_the_launcher_leaves_no_node_running_and_a_repairable_bag(
 ):
     out = tmp_path / "run"
     cmd = [
-        sys.executable, "-m", "anymal_bringup.slip_test", "--duration", "60", "--no-plot",
+        sys.executable, "-m", "anymal_bringup.slip_run", "--duration", "60", "--no-plot",
         "--policy", str(untrained_policy), "--actuator", "ideal_pd", "--out", str(out),
         "--domain-id", str(_domain("test_launcher_kill")),
     ]  # fmt: skip

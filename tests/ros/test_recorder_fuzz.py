@@ -91,7 +91,7 @@ def test_slip_test_survives_hostile_publishers_and_reports_honestly(
     domain = 10 + (os.getpid() * 31 + zlib.crc32(b"test_recorder_fuzz")) % 90
     out = tmp_path / "run"
     cmd = [
-        sys.executable, "-m", "anymal_bringup.slip_test", "--duration", "2", "--no-plot",
+        sys.executable, "-m", "anymal_bringup.slip_run", "--duration", "2", "--no-plot",
         "--policy", str(untrained_policy), "--actuator", "ideal_pd", "--out", str(out),
         "--domain-id", str(domain), "--startup-timeout", "40", "--json",
     ]  # fmt: skip
