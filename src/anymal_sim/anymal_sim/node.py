@@ -36,22 +36,18 @@ from anymal_ros.input_validation import (
     InputError,
     JointNameMap,
     TroubleTracker,
-    check_vector,
     reset_frame_id,
 )
 from anymal_ros.match_gate import MatchGate
-from anymal_ros.params import StartupError, declare_params, non_negative, one_of, positive
+from anymal_ros.params import StartupError, declare_params
 from anymal_ros.qos import latched_qos, reliable_qos
 from anymal_ros.raw_messages import CountedPublisher, published_counts
 from anymal_ros.spin import spin_node
 from anymal_ros.stamps import set_stamp, steady_clock
 from anymal_sim import constants, lockstep
-from anymal_sim.batch_world import BatchWorld
-from anymal_sim.model import HeightField
-from anymal_sim.pd import pd_torque
-from anymal_sim.randomize import ResetRandomization, sample_reset_state
+from anymal_sim.sim_core import SimCore, parse_friction, parse_torques, step_timing_stats
+from anymal_sim.sim_params import LIVE_PARAMS, SIM_PARAMS
 from anymal_sim.state_messages import StateMessages, friction_layout
-from anymal_sim.terrain_file import load_terrain
 
 
 class AnymalSimNode(Node):
@@ -59,54 +55,7 @@ class AnymalSimNode(Node):
 
     def __init__(self) -> None:
         super().__init__("anymal_sim")
-        p = declare_params(
-            self,
-            {
-                "mode": ("lockstep", "lockstep | realtime"),
-                "real_time_factor": (1.0, "realtime mode: sim seconds per wall second"),
-                "duration_s": (0.0, "stop stepping at this sim time (0 = never)"),
-                "autostart": (True, "start when peers are up (else wait for ~/start)"),
-                "min_state_subscribers": (1, "start waits for this many matched state readers"),
-                "min_odom_subscribers": (0, "start waits for this many matched odom readers"),
-                "min_other_subscribers": (0, "... and clock, IMU and contact readers (recorder)"),
-                "start_timeout_s": (30.0, "autostart anyway after this wall time"),
-                "settle_s": (0.3, "wall time between 'peers up' and step 0 (DDS matching)"),
-                "lockstep_timeout_s": (2.0, "wall time to wait for the torques of a step"),
-                "first_step_timeout_s": (10.0, "the same for step 0 (peers warming up)"),
-                "max_torque_age_s": (0.02, "realtime: older torques are stale (sim s)"),
-                "safe_torque": ("hold", "late/invalid torques: hold (default-pose PD) | zero"),
-                "absurd_torque_nm": (1000.0, "torques beyond this are invalid; up to it: clip"),
-                "auto_reset_on_fall": (True, "reset the robot on base contact (a fall)"),
-                "initial_friction": (1.0, "ground coefficient until /friction says otherwise"),
-                "terrain_file": ("", "ground height field (.npz, terrain_manager); '' = flat"),
-                "clock_every_n_steps": (4, "publish /clock every n physics steps (4: 50 Hz)"),
-                "seed": (0, "reset randomization seed (reset_randomization only)"),
-                "reset_randomization": (False, "randomize resets like training (else default)"),
-                "clock_topic": ("/clock", "rosgraph_msgs/Clock out (per robot: 'clock')"),
-                "joint_states_topic": ("joint_states", "sensor_msgs/JointState out"),
-                "imu_topic": ("imu", "sensor_msgs/Imu out"),
-                "odom_topic": ("odom", "nav_msgs/Odometry out (state-estimator stand-in)"),
-                "contacts_topic": ("contacts", "std_msgs/Float64MultiArray out (3 x 4)"),
-                "torques_topic": ("joint_torques", "sensor_msgs/JointState in (effort)"),
-                "friction_topic": ("friction", "std_msgs/Float64MultiArray in (latched)"),
-                "applied_friction_topic": ("~/applied_friction", "friction in force (latched)"),
-                "reset_event_topic": ("~/reset_event", "std_msgs/Header: stamp, reason;session"),
-                "session_topic": ("~/session", "std_msgs/String: this run's reset token"),
-                "qos_depth": (1000, "history depth of the 200 Hz topics"),
-                "latched_depth": (10, "history depth of latched topics"),
-                "friction_depth": (1000, "/friction reader depth (>= the sender's history)"),
-                "log_throttle_s": (10.0, "repeated warnings: at most one line per this (wall s)"),
-                "stats_file": ("", "write counters as JSON here at exit"),
-                "executor": ("events", "events | single"),
-            },
-            live={
-                "lockstep_timeout_s": positive,
-                "max_torque_age_s": non_negative,
-                "safe_torque": one_of("hold", "zero"),
-                "absurd_torque_nm": positive,
-                "auto_reset_on_fall": lambda _value: None,
-            },
-        )
+        p = declare_params(self, SIM_PARAMS, live=LIVE_PARAMS)
         if p.mode not in ("lockstep", "realtime"):
             raise StartupError(f"mode must be lockstep or realtime, got {p.mode!r}")
         if not p.real_time_factor > 0 or p.clock_every_n_steps < 1:
@@ -115,22 +64,16 @@ class AnymalSimNode(Node):
         self.stats_file = p.stats_file
         self.executor_kind = p.executor
         self.lockstep = p.mode == "lockstep"
-        self.rng = np.random.default_rng(p.seed)
-        self.spawn_origin_w = np.zeros(3)
-        self.world = BatchWorld(1, nthread=0, terrain=self._height_field())
-        self.world.set_torque_mode()
-        self._reset_world()
-        self.world.set_ground_friction([0], p.initial_friction)
-        self.friction = (p.initial_friction, p.initial_friction, p.initial_friction)
-        self.step = 0
+        try:
+            self.core = SimCore(p.terrain_file, p.seed, p.reset_randomization, p.initial_friction)
+        except (OSError, ValueError) as exc:
+            raise StartupError(f"terrain_file {p.terrain_file!r}: {exc}") from exc
+        self.world = self.core.world
         self.end_step = round(p.duration_s / constants.PHYSICS_DT_S) if p.duration_s > 0 else -1
         self.started = False
         self.done = False
         self._reset_reason: str | None = None
         self._names = JointNameMap(constants.JOINT_NAMES)
-        self._friction_queue: lockstep.StampedQueue[tuple[float, float, float]] = (
-            lockstep.StampedQueue()
-        )
         self._latest_tau: np.ndarray | None = None  # realtime mode
         self._latest_tau_ns = -1
         self.counters = {"steps": 0, "safe_steps": 0, "timeouts": 0, "falls": 0, "resets": 0}
@@ -160,16 +103,7 @@ class AnymalSimNode(Node):
         self.pub_reset = CountedPublisher(self, Header, p.reset_event_topic, latched)
         self.pub_session = CountedPublisher(self, String, p.session_topic, latched_qos(1))
         self.pub_session.publish(String(data=self.session))
-        self._counted = (
-            self.pub_clock,
-            self.pub_joints,
-            self.pub_imu,
-            self.pub_odom,
-            self.pub_contacts,
-            self.pub_friction,
-            self.pub_reset,
-            self.pub_session,
-        )
+        self._counted = [v for v in vars(self).values() if isinstance(v, CountedPublisher)]
         self.messages = StateMessages()
         self.msg_friction = Float64MultiArray()
         self.msg_friction.layout.dim = friction_layout()
@@ -200,6 +134,11 @@ class AnymalSimNode(Node):
         if p.autostart:
             self._open_start_gate()
 
+    @property
+    def step(self) -> int:
+        """The current physics step k (its state is the one published, stamped t_k)."""
+        return self.core.step
+
     # ------------------------------------------------------------------ messages
     def _publish_state(self) -> None:
         """Publish /clock (every n steps), joint states, IMU, odometry and contacts of step k."""
@@ -215,16 +154,13 @@ class AnymalSimNode(Node):
         self.pub_contacts.publish(contacts)
 
     def _publish_friction(self) -> None:
-        self.msg_friction.data = [*self.friction, lockstep.step_stamp_ns(self.step) * 1e-9]
+        self.msg_friction.data = [*self.core.friction, lockstep.step_stamp_ns(self.step) * 1e-9]
         self.pub_friction.publish(self.msg_friction)
 
     # ------------------------------------------------------------------ start-up
     def _open_start_gate(self) -> None:
-        """Start once our own endpoints are matched (writer/reader side) plus `settle_s`.
-
-        Matched, not just visible in the graph: a reliable, volatile sample written before the
-        writer has matched a reader never reaches that reader; step 0 would then wait for its
-        timeout. After `start_timeout_s` the sim starts anyway.
+        """Start once our own endpoints are matched (not just visible) plus `settle_s`: a sample
+        written before its writer matched a reader is never delivered (docs/ROS.md, Start-up).
         """
         p = self.p
         links = [
@@ -279,15 +215,7 @@ class AnymalSimNode(Node):
             self.counters["late_torques"] += 1  # an answer to an older step, or bogus
             return
         try:
-            perm = self._names.permutation(view.names)
-            tau = check_vector(
-                view.effort, constants.NUM_JOINTS, self.p.absurd_torque_nm, "effort"
-            )
-            tau = np.clip(
-                self._names.reorder(tau, perm),
-                -constants.TORQUE_LIMIT_NM,
-                constants.TORQUE_LIMIT_NM,
-            )
+            tau = parse_torques(view, self._names, self.p.absurd_torque_nm)
         except InputError as exc:
             self.trouble.report(str(exc), exc.kind)
             if self.lockstep:  # the answer for this step is garbage: safe step now
@@ -300,13 +228,7 @@ class AnymalSimNode(Node):
 
     def _on_friction(self, msg: Float64MultiArray) -> None:
         try:
-            values = np.asarray(msg.data, dtype=np.float64)
-            if values.size == 3:  # no effective time: from now
-                values = np.append(values, 0.0)
-            check_vector(values, 4, 1e6, "friction")
-            static, dynamic, mu, eff_s = (float(v) for v in values)
-            if min(static, dynamic, mu, eff_s) < 0 or max(static, dynamic, mu) > 10:
-                raise InputError(f"friction values {values[:3]} outside [0, 10]", "range")
+            value, eff_s = parse_friction(msg.data)
         except InputError as exc:
             self.friction_trouble.report(str(exc), exc.kind)
             return
@@ -323,7 +245,7 @@ class AnymalSimNode(Node):
                 f"t={self.step * constants.PHYSICS_DT_S:.3f} s; "
                 "applying it at the next policy boundary (raise the sender's lead_s)",
             )
-        if not self._friction_queue.push(effective_ns, (static, dynamic, mu)):
+        if not self.core.friction_queue.push(effective_ns, value):
             self.friction_trouble.report("more pending friction changes than fit", "overflow")
         if not self.started:  # before step 0: everything due at t = 0 applies now
             self._apply_friction()
@@ -335,12 +257,6 @@ class AnymalSimNode(Node):
         return res
 
     # ------------------------------------------------------------------ stepping
-    def _safe_torques(self) -> np.ndarray:
-        if self.p.safe_torque == "zero":
-            return np.zeros(constants.NUM_JOINTS)
-        w = self.world  # "hold": the training PD toward the default pose
-        return pd_torque(constants.DEFAULT_JOINT_POS_RAD, w.joint_pos_rad[0], w.joint_vel_rad_s[0])
-
     def _arm_watchdog(self, timeout_s: float) -> None:
         period_ns = int(timeout_s * 1e9)
         if self._watchdog.timer_period_ns != period_ns:
@@ -380,14 +296,13 @@ class AnymalSimNode(Node):
         self._wait_ms.record((t0 - self._published_at) * 1e3)
         self._watchdog.cancel()
         if tau is None:
-            tau = self._safe_torques()
+            tau = self.core.safe_torques(self.p.safe_torque)
             self.counters["safe_steps"] += 1
         elif report:
             self.trouble.clear()
         if lockstep.is_policy_step(self.step):
             self._apply_friction()
-        self.world.step(tau[None], nstep=1)
-        self.step += 1
+        self.core.physics_step(tau)
         self.counters["steps"] += 1
         if lockstep.is_policy_step(self.step):
             self._check_reset()
@@ -400,51 +315,22 @@ class AnymalSimNode(Node):
             self._arm_watchdog(self.p.lockstep_timeout_s)
 
     def _apply_friction(self) -> None:
-        now = lockstep.step_stamp_ns(self.step)
-        if not self._friction_queue.due(now):
-            return
-        value = self._friction_queue.value_at(now)
-        if value is None or value == self.friction:  # counted as applied all the same
-            return
-        self.friction = value
-        self.world.set_ground_friction([0], value[2])
-        self.counters["friction_changes"] += 1
-        self._publish_friction()
+        if self.core.apply_due_friction():
+            self.counters["friction_changes"] += 1
+            self._publish_friction()
 
     def _check_reset(self) -> None:
-        w = self.world
-        reason = self._reset_reason
-        if w.diverged()[0]:
-            reason = "diverged"
-            self.counters["diverged"] += 1
-        elif self.p.auto_reset_on_fall and w.base_contact[0]:
-            reason = "fall"
-            self.counters["falls"] += 1
+        reason = self.core.reset_if_needed(self._reset_reason, self.p.auto_reset_on_fall)
         if reason is None:
             return
+        if reason in ("diverged", "fall"):
+            self.counters["diverged" if reason == "diverged" else "falls"] += 1
         self._reset_reason = None
-        self._reset_world()
         self.counters["resets"] += 1
         event = Header(frame_id=reset_frame_id(reason, self.session))
         set_stamp(event.stamp, lockstep.step_stamp_ns(self.step))
         self.pub_reset.publish(event)
         self.log.info("reset", f"reset ({reason}) at t={self.step * constants.PHYSICS_DT_S:.2f} s")
-
-    def _height_field(self) -> HeightField | None:
-        """The start-up ground: flat, or the height field of `terrain_file` (spawn on it)."""
-        if not self.p.terrain_file:
-            return None
-        try:
-            field, self.spawn_origin_w = load_terrain(self.p.terrain_file)
-        except (OSError, ValueError) as exc:
-            raise StartupError(f"terrain_file {self.p.terrain_file!r}: {exc}") from exc
-        return field
-
-    def _reset_world(self) -> None:
-        cfg = ResetRandomization() if self.p.reset_randomization else None
-        state = sample_reset_state(self.rng, 1, cfg)
-        state["base_pos"] = state["base_pos"] + self.spawn_origin_w
-        self.world.reset(np.array([0]), **state)
 
     def _finish(self) -> None:
         self.done = True
@@ -477,7 +363,7 @@ class AnymalSimNode(Node):
 
     def _friction_counts(self) -> dict[str, int]:
         """Scheduled friction changes that came into force, were superseded or refused."""
-        q = self._friction_queue
+        q = self.core.friction_queue
         return {
             "friction_changes_received": self.counters["friction_received"],
             "friction_changes_applied": q.applied,
@@ -501,20 +387,7 @@ class AnymalSimNode(Node):
 
     def _timing_stats(self) -> dict[str, float]:
         """p50/p99 of the lockstep wait (state published -> torques back) and of our work."""
-        wait, work = self._wait_ms.values(), self._work_ms.values()
-        n = min(wait.size, work.size)
-        if n < 8:
-            return {}
-        tick = (np.arange(n) % constants.DECIMATION) == 0  # ring size is a multiple of 4
-        out = {}
-        for name, values in (
-            ("wait_plain", wait[:n][~tick]),
-            ("wait_tick", wait[:n][tick]),
-            ("sim_work", work[:n]),
-        ):
-            out[f"{name}_p50"] = float(np.percentile(values, 50))
-            out[f"{name}_p99"] = float(np.percentile(values, 99))
-        return out
+        return step_timing_stats(self._wait_ms.values(), self._work_ms.values())
 
 
 def main(args: list[str] | None = None) -> None:
