@@ -53,7 +53,7 @@ def test_sigkill_of_the_launcher_leaves_no_node_running_and_a_repairable_bag(
 ):
     out = tmp_path / "run"
     cmd = [
-        sys.executable, "-m", "anymal_bringup.slip_test", "--duration", "60", "--no-plot",
+        sys.executable, "-m", "anymal_bringup.slip_run", "--duration", "60", "--no-plot",
         "--policy", str(untrained_policy), "--actuator", "ideal_pd", "--out", str(out),
         "--domain-id", str(_domain("test_launcher_kill")),
     ]  # fmt: skip
@@ -100,7 +100,7 @@ def test_format_param_keeps_numeric_looking_strings_strings(condition):
 
 
 def test_terrain_manager_starts_with_an_fi_condition_through_the_launcher(tmp_path):
-    from anymal_sim.ros_common import spin_for
+    from anymal_ros.spin import spin_for
 
     rclpy = pytest.importorskip("rclpy")
     domain = _domain("test_launcher_fi")

@@ -16,8 +16,8 @@ from pathlib import Path
 
 import numpy as np
 
-from actuator_net.base import IdealPD
-from anymal_sim import constants as C
+from actuator_net.ideal_pd import IdealPD
+from anymal_sim import constants
 
 
 @dataclass(frozen=True)
@@ -49,16 +49,6 @@ class Episodes:
         return cls(*(np.concatenate([getattr(p, f) for p in parts], axis=1 if f != "family"
                                     else 0) for f in cls.__dataclass_fields__))  # fmt: skip
 
-    def select(self, env_mask: np.ndarray) -> Episodes:
-        return Episodes(
-            self.target_rad[:, env_mask],
-            self.q_rad[:, env_mask],
-            self.qd_rad_s[:, env_mask],
-            self.tau_nm[:, env_mask],
-            self.segment_start[:, env_mask],
-            self.family[env_mask],
-        )
-
 
 def history_features(ep: Episodes, taps: tuple[int, ...]) -> np.ndarray:
     """(T, E, 12, 2 len(taps)) float32 net inputs [e(t - taps), qd(t - taps)] (net.py order)."""
@@ -78,7 +68,7 @@ def history_features(ep: Episodes, taps: tuple[int, ...]) -> np.ndarray:
 def ideal_pd_torque(ep: Episodes) -> np.ndarray:
     """Ideal PD (Kp 80, Kd 2, +-80 N m) on the logged states: the baseline (T, E, 12)."""
     shape = ep.tau_nm.shape
-    flat = (-1, C.NUM_JOINTS)
+    flat = (-1, constants.NUM_JOINTS)
     tau = IdealPD().torques(
         ep.target_rad.reshape(flat).astype(np.float64),
         ep.q_rad.reshape(flat).astype(np.float64),

@@ -26,10 +26,9 @@ from rosbags.interfaces import (
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 
-from anymal_bringup import analyze as A
+from anymal_bringup import bag_data
 from anymal_bringup.video import odom_orientation, require_video_topics
-from anymal_sim import constants as C
-from anymal_sim import urdf
+from anymal_sim import constants, urdf
 
 TF_BAG_NAME = "tf_bag"
 TF_RATE_HZ = 50.0
@@ -48,12 +47,12 @@ def _latched() -> Qos:
 def write_tf_bag(
     bag: str | Path,
     out: str | Path | None = None,
-    data: A.BagData | None = None,
+    data: bag_data.BagData | None = None,
     rate_hz: float = TF_RATE_HZ,
 ) -> Path:
     """Write the TF/URDF companion bag of `bag` and return its directory."""
     bag = Path(bag)
-    data = data if data is not None else A.read_bag(bag)
+    data = data if data is not None else bag_data.read_bag(bag)
     require_video_topics(data)  # the same two topics: joint states and odometry
     odom_ns, quat = odom_orientation(bag, data)
     out = Path(out) if out is not None else bag.parent / TF_BAG_NAME
@@ -101,8 +100,8 @@ def write_tf_bag(
         si = np.clip(np.searchsorted(data.state_ns, times, side="right") - 1, 0, None)
         oi = np.clip(np.searchsorted(odom_ns, times, side="right") - 1, 0, None)
         for t_ns, i, j in zip(times, si, oi):
-            base = ("odom", C.BASE_BODY, data.pos_w[j], quat[j])
-            q = dict(zip(C.JOINT_NAMES, data.q[i]))
+            base = ("odom", constants.BASE_BODY, data.pos_w[j], quat[j])
+            q = dict(zip(constants.JOINT_NAMES, data.q[i]))
             put(tf, int(t_ns), tf_msg(int(data.state_ns[i]), urdf.tf_rows(joints, q)))
             put(tf, int(t_ns), tf_msg(int(odom_ns[j]), [base]))
     return out

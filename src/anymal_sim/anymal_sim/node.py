@@ -23,41 +23,30 @@ from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import Float64MultiArray, Header, String
 from std_srvs.srv import Trigger
 
-from anymal_sim import constants as C
-from anymal_sim import lockstep as L
-from anymal_sim.batch_world import BatchWorld
-from anymal_sim.cdr import JointStateView, name_key
-from anymal_sim.model import HeightField
-from anymal_sim.randomize import ResetRandomization, sample_reset_state
-from anymal_sim.ros_common import (
-    CountedPublisher,
-    StartupError,
-    declare_params,
-    latched_qos,
-    non_negative,
-    one_of,
-    positive,
-    published_counts,
-    reliable_qos,
-    set_stamp,
-    spin_node,
-    steady_clock,
-)
-from anymal_sim.ros_health import (
+from anymal_ros.cdr import JointStateView, name_key
+from anymal_ros.health import (
     DIAG_OK,
     DIAG_WARN,
     Diagnostics,
+    LatencyRing,
     LogThrottle,
-    percentile_ms,
     trouble_values,
 )
-from anymal_sim.safety import (
+from anymal_ros.input_validation import (
     InputError,
     JointNameMap,
     TroubleTracker,
-    check_vector,
     reset_frame_id,
 )
+from anymal_ros.match_gate import MatchGate
+from anymal_ros.params import StartupError, declare_params
+from anymal_ros.qos import latched_qos, reliable_qos
+from anymal_ros.raw_messages import CountedPublisher, published_counts
+from anymal_ros.spin import spin_node
+from anymal_ros.stamps import set_stamp, steady_clock
+from anymal_sim import constants, lockstep
+from anymal_sim.sim_core import SimCore, parse_friction, parse_torques, step_timing_stats
+from anymal_sim.sim_params import LIVE_PARAMS, SIM_PARAMS
 from anymal_sim.state_messages import StateMessages, friction_layout
 
 
@@ -66,58 +55,7 @@ class AnymalSimNode(Node):
 
     def __init__(self) -> None:
         super().__init__("anymal_sim")
-        p = declare_params(
-            self,
-            {
-                "mode": ("lockstep", "lockstep | realtime"),
-                "real_time_factor": (1.0, "realtime mode: sim seconds per wall second"),
-                "duration_s": (0.0, "stop stepping at this sim time (0 = never)"),
-                "autostart": (True, "start when peers are up (else wait for ~/start)"),
-                "min_state_subscribers": (1, "start waits for this many matched state readers"),
-                "min_odom_subscribers": (0, "start waits for this many matched odom readers"),
-                "min_other_subscribers": (0, "... and clock, IMU and contact readers (recorder)"),
-                "start_timeout_s": (30.0, "autostart anyway after this wall time"),
-                "settle_s": (0.3, "wall time between 'peers up' and step 0 (DDS matching)"),
-                "lockstep_timeout_s": (2.0, "wall time to wait for the torques of a step"),
-                "first_step_timeout_s": (10.0, "the same for step 0 (peers warming up)"),
-                "max_torque_age_s": (0.02, "realtime: older torques are stale (sim s)"),
-                "safe_torque": ("hold", "late/invalid torques: hold (default-pose PD) | zero"),
-                "absurd_torque_nm": (1000.0, "torques beyond this are invalid; up to it: clip"),
-                "auto_reset_on_fall": (True, "reset the robot on base contact (a fall)"),
-                "initial_friction": (1.0, "ground coefficient until /friction says otherwise"),
-                "terrain": (
-                    "flat",
-                    "flat | boxes | random_rough | pyramid_slope | ... (start-up)",
-                ),
-                "terrain_difficulty": (0.5, "difficulty in [0, 1] of a non-flat terrain tile"),
-                "clock_every_n_steps": (4, "publish /clock every n physics steps (4: 50 Hz)"),
-                "seed": (0, "reset randomization seed (reset_randomization only)"),
-                "reset_randomization": (False, "randomize resets like training (else default)"),
-                "clock_topic": ("/clock", "rosgraph_msgs/Clock out (per robot: 'clock')"),
-                "joint_states_topic": ("joint_states", "sensor_msgs/JointState out"),
-                "imu_topic": ("imu", "sensor_msgs/Imu out"),
-                "odom_topic": ("odom", "nav_msgs/Odometry out (state-estimator stand-in)"),
-                "contacts_topic": ("contacts", "std_msgs/Float64MultiArray out (3 x 4)"),
-                "torques_topic": ("joint_torques", "sensor_msgs/JointState in (effort)"),
-                "friction_topic": ("friction", "std_msgs/Float64MultiArray in (latched)"),
-                "applied_friction_topic": ("~/applied_friction", "friction in force (latched)"),
-                "reset_event_topic": ("~/reset_event", "std_msgs/Header: stamp, reason;session"),
-                "session_topic": ("~/session", "std_msgs/String: this run's reset token"),
-                "qos_depth": (1000, "history depth of the 200 Hz topics"),
-                "latched_depth": (10, "history depth of latched topics"),
-                "friction_depth": (1000, "/friction reader depth (>= the sender's history)"),
-                "log_throttle_s": (10.0, "repeated warnings: at most one line per this (wall s)"),
-                "stats_file": ("", "write counters as JSON here at exit"),
-                "executor": ("events", "events | single"),
-            },
-            live={
-                "lockstep_timeout_s": positive,
-                "max_torque_age_s": non_negative,
-                "safe_torque": one_of("hold", "zero"),
-                "absurd_torque_nm": positive,
-                "auto_reset_on_fall": lambda _value: None,
-            },
-        )
+        p = declare_params(self, SIM_PARAMS, live=LIVE_PARAMS)
         if p.mode not in ("lockstep", "realtime"):
             raise StartupError(f"mode must be lockstep or realtime, got {p.mode!r}")
         if not p.real_time_factor > 0 or p.clock_every_n_steps < 1:
@@ -126,26 +64,22 @@ class AnymalSimNode(Node):
         self.stats_file = p.stats_file
         self.executor_kind = p.executor
         self.lockstep = p.mode == "lockstep"
-        self.rng = np.random.default_rng(p.seed)
-        self.spawn_origin_w = np.zeros(3)
-        self.world = BatchWorld(1, nthread=0, terrain=self._height_field())
-        self.world.set_torque_mode()
-        self._reset_world()
-        self.world.set_ground_friction([0], p.initial_friction)
-        self.friction = (p.initial_friction, p.initial_friction, p.initial_friction)
-        self.step = 0
-        self.end_step = round(p.duration_s / C.PHYSICS_DT_S) if p.duration_s > 0 else -1
+        try:
+            self.core = SimCore(p.terrain_file, p.seed, p.reset_randomization, p.initial_friction)
+        except (OSError, ValueError) as exc:
+            raise StartupError(f"terrain_file {p.terrain_file!r}: {exc}") from exc
+        self.world = self.core.world
+        self.end_step = round(p.duration_s / constants.PHYSICS_DT_S) if p.duration_s > 0 else -1
         self.started = False
         self.done = False
         self._reset_reason: str | None = None
-        self._names = JointNameMap()
-        self._friction_queue: L.StampedQueue[tuple[float, float, float]] = L.StampedQueue()
+        self._names = JointNameMap(constants.JOINT_NAMES)
         self._latest_tau: np.ndarray | None = None  # realtime mode
         self._latest_tau_ns = -1
         self.counters = {"steps": 0, "safe_steps": 0, "timeouts": 0, "falls": 0, "resets": 0}
         self.counters.update({"late_torques": 0, "friction_changes": 0, "diverged": 0})
         self.counters.update({"late_friction": 0, "friction_received": 0})
-        self.session = secrets.token_hex(8)  # resets are accepted only with this (safety.py)
+        self.session = secrets.token_hex(8)  # resets carry it (input_validation.ResetGate)
         log = self.get_logger()
         self.log = LogThrottle(log, p.log_throttle_s)
         safe = "hold default pose (PD)" if p.safe_torque == "hold" else "zero torque"
@@ -169,20 +103,11 @@ class AnymalSimNode(Node):
         self.pub_reset = CountedPublisher(self, Header, p.reset_event_topic, latched)
         self.pub_session = CountedPublisher(self, String, p.session_topic, latched_qos(1))
         self.pub_session.publish(String(data=self.session))
-        self._counted = (
-            self.pub_clock,
-            self.pub_joints,
-            self.pub_imu,
-            self.pub_odom,
-            self.pub_contacts,
-            self.pub_friction,
-            self.pub_reset,
-            self.pub_session,
-        )
+        self._counted = [v for v in vars(self).values() if isinstance(v, CountedPublisher)]
         self.messages = StateMessages()
         self.msg_friction = Float64MultiArray()
         self.msg_friction.layout.dim = friction_layout()
-        self._known_names = (name_key(C.JOINT_NAMES), self._names.known)
+        self._known_names = (name_key(constants.JOINT_NAMES), self._names.known)
         self._torque_sub = self.create_subscription(
             JointState, p.torques_topic, self._on_torques, reliable_qos(100), raw=True
         )
@@ -195,26 +120,31 @@ class AnymalSimNode(Node):
         steady = steady_clock()
         self._watchdog = self.create_timer(1.0, self._on_watchdog, clock=steady, autostart=False)
         self._rt_timer = None
-        self._startup_wall = time.monotonic()
-        self._ready_wall: float | None = None
         self._start_requested = False
-        self._start_timer = self.create_timer(0.05, self._poll_start, clock=steady)
+        self._start_gate: MatchGate | None = None
         self._publish_friction()
         self.wall_start = 0.0
         self.wall_end = 0.0
         # Per-step wall times (ring buffers): waiting for the torques, and our own step work.
-        self._wait_ms = np.zeros((1 << 15, 2))  # column 0: plain steps, 1: policy ticks
-        self._work_ms = np.zeros(1 << 15)
+        self._wait_ms = LatencyRing(1 << 15)  # slot k: step k (ticks: k % DECIMATION == 0)
+        self._work_ms = LatencyRing(1 << 15)
         self._published_at = 0.0
         self.diagnostics = Diagnostics(self, self._diagnostics)
         log.info(f"ready: {p.mode}, duration {p.duration_s:g} s, safe torque {p.safe_torque}")
+        if p.autostart:
+            self._open_start_gate()
+
+    @property
+    def step(self) -> int:
+        """The current physics step k (its state is the one published, stamped t_k)."""
+        return self.core.step
 
     # ------------------------------------------------------------------ messages
     def _publish_state(self) -> None:
         """Publish /clock (every n steps), joint states, IMU, odometry and contacts of step k."""
         with_clock = self.step % self.p.clock_every_n_steps == 0
         clock, joints, imu, odom, contacts = self.messages.fill(
-            self.world, L.step_stamp_ns(self.step), with_clock
+            self.world, lockstep.step_stamp_ns(self.step), with_clock
         )
         if clock is not None:
             self.pub_clock.publish(clock)
@@ -224,39 +154,30 @@ class AnymalSimNode(Node):
         self.pub_contacts.publish(contacts)
 
     def _publish_friction(self) -> None:
-        self.msg_friction.data = [*self.friction, L.step_stamp_ns(self.step) * 1e-9]
+        self.msg_friction.data = [*self.core.friction, lockstep.step_stamp_ns(self.step) * 1e-9]
         self.pub_friction.publish(self.msg_friction)
 
     # ------------------------------------------------------------------ start-up
-    def _peers_ready(self) -> bool:
-        """Our own endpoints are matched (writer/reader side), not just visible in the graph.
-
-        A reliable, volatile sample written before the writer has matched a reader never
-        reaches that reader; step 0 would then wait for its timeout.
+    def _open_start_gate(self) -> None:
+        """Start once our own endpoints are matched (not just visible) plus `settle_s`: a sample
+        written before its writer matched a reader is never delivered (docs/ROS.md, Start-up).
         """
         p = self.p
-        return (
-            self._torque_sub.get_publisher_count() >= 1
-            and self.pub_joints.publisher.get_subscription_count() >= p.min_state_subscribers
-            and self.pub_odom.publisher.get_subscription_count() >= p.min_odom_subscribers
-            and all(
-                pub.publisher.get_subscription_count() >= p.min_other_subscribers
-                for pub in (self.pub_clock, self.pub_imu, self.pub_contacts)
-            )
-        )
-
-    def _poll_start(self) -> None:
-        if self.started or not (self.p.autostart or self._start_requested):
-            return
-        now = time.monotonic()
-        if self._ready_wall is None:
-            if self._peers_ready():
-                self._ready_wall = now
-            elif now - self._startup_wall > self.p.start_timeout_s:
-                self.get_logger().warning("peers not up after start_timeout_s; starting anyway")
-                self._ready_wall = now - self.p.settle_s
-        if self._ready_wall is not None and now - self._ready_wall >= self.p.settle_s:
-            self._start()
+        links = [
+            ("torque writers", self._torque_sub.get_publisher_count, 1),
+            ("state readers", self.pub_joints.publisher.get_subscription_count,
+             p.min_state_subscribers),
+            ("odometry readers", self.pub_odom.publisher.get_subscription_count,
+             p.min_odom_subscribers),
+        ] + [
+            (f"{pub.topic} readers", pub.publisher.get_subscription_count,
+             p.min_other_subscribers)
+            for pub in (self.pub_clock, self.pub_imu, self.pub_contacts)
+        ]  # fmt: skip
+        self._start_gate = MatchGate(
+            self, links, self._start, period_s=0.05, settle_s=p.settle_s,
+            timeout_s=p.start_timeout_s, action="starting",
+        )  # fmt: skip
 
     def _on_start_service(self, _req: Trigger.Request, res: Trigger.Response) -> Trigger.Response:
         """Start as soon as the peers are matched (or start_timeout_s has passed)."""
@@ -264,12 +185,12 @@ class AnymalSimNode(Node):
         res.message = "starting" if res.success else "already running"
         if res.success:
             self._start_requested = True
-            self._startup_wall = time.monotonic()
+            if self._start_gate is None:
+                self._open_start_gate()
         return res
 
     def _start(self) -> None:
         self.started = True
-        self._start_timer.cancel()
         self.wall_start = time.perf_counter()
         self.get_logger().info(f"stepping ({self.p.mode})")
         self._publish_state()
@@ -277,7 +198,7 @@ class AnymalSimNode(Node):
         if self.lockstep:
             self._arm_watchdog(self.p.first_step_timeout_s)
         else:
-            period = C.PHYSICS_DT_S / self.p.real_time_factor
+            period = constants.PHYSICS_DT_S / self.p.real_time_factor
             self._rt_timer = self.create_timer(period, self._on_rt_tick, clock=steady_clock())
 
     # ------------------------------------------------------------------ inputs
@@ -290,13 +211,11 @@ class AnymalSimNode(Node):
             self.trouble.report(str(exc), exc.kind)
             return
         t_ns = view.stamp_ns
-        if self.lockstep and t_ns != L.step_stamp_ns(self.step):
+        if self.lockstep and t_ns != lockstep.step_stamp_ns(self.step):
             self.counters["late_torques"] += 1  # an answer to an older step, or bogus
             return
         try:
-            perm = self._names.permutation(view.names)
-            tau = check_vector(view.effort, C.NUM_JOINTS, self.p.absurd_torque_nm, "effort")
-            tau = np.clip(self._names.reorder(tau, perm), -C.TORQUE_LIMIT_NM, C.TORQUE_LIMIT_NM)
+            tau = parse_torques(view, self._names, self.p.absurd_torque_nm)
         except InputError as exc:
             self.trouble.report(str(exc), exc.kind)
             if self.lockstep:  # the answer for this step is garbage: safe step now
@@ -309,29 +228,24 @@ class AnymalSimNode(Node):
 
     def _on_friction(self, msg: Float64MultiArray) -> None:
         try:
-            values = np.asarray(msg.data, dtype=np.float64)
-            if values.size == 3:  # no effective time: from now
-                values = np.append(values, 0.0)
-            check_vector(values, 4, 1e6, "friction")
-            static, dynamic, mu, eff_s = (float(v) for v in values)
-            if min(static, dynamic, mu, eff_s) < 0 or max(static, dynamic, mu) > 10:
-                raise InputError(f"friction values {values[:3]} outside [0, 10]", "range")
+            value, eff_s = parse_friction(msg.data)
         except InputError as exc:
             self.friction_trouble.report(str(exc), exc.kind)
             return
         self.friction_trouble.clear()
         self.counters["friction_received"] += 1
-        effective_ns = L.snap_up_to_policy_grid_ns(L.seconds_to_ns(eff_s))
-        if self.started and 0 < effective_ns < L.step_stamp_ns(self.step):
+        effective_ns = lockstep.snap_up_to_policy_grid_ns(lockstep.seconds_to_ns(eff_s))
+        if self.started and 0 < effective_ns < lockstep.step_stamp_ns(self.step):
             # Not an input error (the value is applied now), but the run no longer follows
             # the schedule to the step: a lockstep run is not reproducible from here.
             self.counters["late_friction"] += 1
             self.log.warning(
                 "late_friction",
-                f"friction for t={eff_s:.3f} s arrived at t={self.step * C.PHYSICS_DT_S:.3f} s; "
+                f"friction for t={eff_s:.3f} s arrived at "
+                f"t={self.step * constants.PHYSICS_DT_S:.3f} s; "
                 "applying it at the next policy boundary (raise the sender's lead_s)",
             )
-        if not self._friction_queue.push(effective_ns, (static, dynamic, mu)):
+        if not self.core.friction_queue.push(effective_ns, value):
             self.friction_trouble.report("more pending friction changes than fit", "overflow")
         if not self.started:  # before step 0: everything due at t = 0 applies now
             self._apply_friction()
@@ -343,14 +257,6 @@ class AnymalSimNode(Node):
         return res
 
     # ------------------------------------------------------------------ stepping
-    def _safe_torques(self) -> np.ndarray:
-        if self.p.safe_torque == "zero":
-            return np.zeros(C.NUM_JOINTS)
-        w = self.world
-        tau = C.PD_KP_NM_PER_RAD * (C.DEFAULT_JOINT_POS_RAD - w.joint_pos_rad[0])
-        tau -= C.PD_KD_NM_S_PER_RAD * w.joint_vel_rad_s[0]
-        return np.clip(tau, -C.TORQUE_LIMIT_NM, C.TORQUE_LIMIT_NM)
-
     def _arm_watchdog(self, timeout_s: float) -> None:
         period_ns = int(timeout_s * 1e9)
         if self._watchdog.timer_period_ns != period_ns:
@@ -362,7 +268,7 @@ class AnymalSimNode(Node):
         if self.lockstep and self.started and not self.done:
             self.counters["timeouts"] += 1
             self.trouble.report(
-                f"no torques for t={self.step * C.PHYSICS_DT_S:.3f} s within "
+                f"no torques for t={self.step * constants.PHYSICS_DT_S:.3f} s within "
                 f"{self.p.lockstep_timeout_s:g} s",
                 "timeout",
             )
@@ -371,12 +277,14 @@ class AnymalSimNode(Node):
     def _on_rt_tick(self) -> None:
         """Real-time mode: step until sim time catches up with wall time x real_time_factor."""
         elapsed = time.perf_counter() - self.wall_start
-        due = int(elapsed * self.p.real_time_factor / C.PHYSICS_DT_S)
+        due = int(elapsed * self.p.real_time_factor / constants.PHYSICS_DT_S)
         for _ in range(min(due - self.step, 4)):  # at most 4 catch-up steps per timer tick
             if self.done:
                 return
-            age_ns = L.step_stamp_ns(self.step) - self._latest_tau_ns
-            if self._latest_tau is None or age_ns > L.seconds_to_ns(self.p.max_torque_age_s):
+            age_ns = lockstep.step_stamp_ns(self.step) - self._latest_tau_ns
+            if self._latest_tau is None or age_ns > lockstep.seconds_to_ns(
+                self.p.max_torque_age_s
+            ):
                 self.trouble.report("torques missing or stale", "stale")
                 self._advance(None, report=False)
             else:
@@ -385,83 +293,44 @@ class AnymalSimNode(Node):
     def _advance(self, tau: np.ndarray | None, report: bool = True) -> None:
         """Apply `tau` (None: the safe torque) for one physics step and publish the new state."""
         t0 = time.perf_counter()
-        slot = self.step % self._work_ms.size
-        self._wait_ms[slot, int(L.is_policy_step(self.step))] = (t0 - self._published_at) * 1e3
+        self._wait_ms.record((t0 - self._published_at) * 1e3)
         self._watchdog.cancel()
         if tau is None:
-            tau = self._safe_torques()
+            tau = self.core.safe_torques(self.p.safe_torque)
             self.counters["safe_steps"] += 1
         elif report:
             self.trouble.clear()
-        if L.is_policy_step(self.step):
+        if lockstep.is_policy_step(self.step):
             self._apply_friction()
-        self.world.step(tau[None], nstep=1)
-        self.step += 1
+        self.core.physics_step(tau)
         self.counters["steps"] += 1
-        if L.is_policy_step(self.step):
+        if lockstep.is_policy_step(self.step):
             self._check_reset()
         if self.step == self.end_step:
             self._finish()
         self._publish_state()
         self._published_at = time.perf_counter()
-        self._work_ms[slot] = (self._published_at - t0) * 1e3
+        self._work_ms.record((self._published_at - t0) * 1e3)
         if self.lockstep and not self.done:
             self._arm_watchdog(self.p.lockstep_timeout_s)
 
     def _apply_friction(self) -> None:
-        now = L.step_stamp_ns(self.step)
-        if not self._friction_queue.due(now):
-            return
-        value = self._friction_queue.value_at(now)
-        if value is None or value == self.friction:  # counted as applied all the same
-            return
-        self.friction = value
-        self.world.set_ground_friction([0], value[2])
-        self.counters["friction_changes"] += 1
-        self._publish_friction()
+        if self.core.apply_due_friction():
+            self.counters["friction_changes"] += 1
+            self._publish_friction()
 
     def _check_reset(self) -> None:
-        w = self.world
-        reason = self._reset_reason
-        if w.diverged()[0]:
-            reason = "diverged"
-            self.counters["diverged"] += 1
-        elif self.p.auto_reset_on_fall and w.base_contact[0]:
-            reason = "fall"
-            self.counters["falls"] += 1
+        reason = self.core.reset_if_needed(self._reset_reason, self.p.auto_reset_on_fall)
         if reason is None:
             return
+        if reason in ("diverged", "fall"):
+            self.counters["diverged" if reason == "diverged" else "falls"] += 1
         self._reset_reason = None
-        self._reset_world()
         self.counters["resets"] += 1
         event = Header(frame_id=reset_frame_id(reason, self.session))
-        set_stamp(event.stamp, L.step_stamp_ns(self.step))
+        set_stamp(event.stamp, lockstep.step_stamp_ns(self.step))
         self.pub_reset.publish(event)
-        self.log.info("reset", f"reset ({reason}) at t={self.step * C.PHYSICS_DT_S:.2f} s")
-
-    def _height_field(self) -> HeightField | None:
-        """The start-up terrain: a terrain_manager tile (one level) as a MuJoCo height field."""
-        if self.p.terrain == "flat":
-            return None
-        try:
-            from terrain_manager.terrain import TerrainConfig, build_terrain
-
-            terrain = build_terrain(
-                TerrainConfig(
-                    kind=self.p.terrain, num_levels=1, max_difficulty=self.p.terrain_difficulty,
-                    seed=self.p.seed, curriculum=False,
-                )
-            )  # fmt: skip
-        except (ImportError, ValueError) as exc:
-            raise StartupError(f"terrain {self.p.terrain!r}: {exc}") from exc
-        self.spawn_origin_w = terrain.origins_w[0, 0].copy()
-        return HeightField(terrain.heights_m, terrain.horizontal_scale_m)
-
-    def _reset_world(self) -> None:
-        cfg = ResetRandomization() if self.p.reset_randomization else None
-        state = sample_reset_state(self.rng, 1, cfg)
-        state["base_pos"] = state["base_pos"] + self.spawn_origin_w
-        self.world.reset(np.array([0]), **state)
+        self.log.info("reset", f"reset ({reason}) at t={self.step * constants.PHYSICS_DT_S:.2f} s")
 
     def _finish(self) -> None:
         self.done = True
@@ -469,7 +338,7 @@ class AnymalSimNode(Node):
         if self._rt_timer is not None:
             self._rt_timer.cancel()
         wall = self.wall_end - self.wall_start
-        sim = self.step * C.PHYSICS_DT_S
+        sim = self.step * constants.PHYSICS_DT_S
         self.get_logger().info(
             f"done: {sim:.2f} s sim in {wall:.2f} s wall (RTF {sim / max(wall, 1e-9):.2f}), "
             f"{self.counters['timeouts']} timeouts, {self.counters['falls']} falls"
@@ -481,7 +350,7 @@ class AnymalSimNode(Node):
         return {
             "node": self.get_name(),
             "published": published_counts(*self._counted),
-            "sim_s": self.step * C.PHYSICS_DT_S,
+            "sim_s": self.step * constants.PHYSICS_DT_S,
             "wall_s": end - self.wall_start if self.started else 0.0,
             "done": self.done,
             "counters": dict(self.counters),
@@ -494,7 +363,7 @@ class AnymalSimNode(Node):
 
     def _friction_counts(self) -> dict[str, int]:
         """Scheduled friction changes that came into force, were superseded or refused."""
-        q = self._friction_queue
+        q = self.core.friction_queue
         return {
             "friction_changes_received": self.counters["friction_received"],
             "friction_changes_applied": q.applied,
@@ -504,35 +373,21 @@ class AnymalSimNode(Node):
         }
 
     def _diagnostics(self) -> tuple[int, str, dict[str, object]]:
-        """/diagnostics: counters, input trouble, safe state, step timing (see ros_health)."""
-        n = self.counters["steps"]
+        """/diagnostics: counters, input trouble, safe state, step timing (anymal_ros.health)."""
         safe = self.trouble.active or self.friction_trouble.active
         level = DIAG_WARN if safe else DIAG_OK
         state = "stepping" if self.started and not self.done else ("done" if self.done else "")
         message = ("safe torque: " if self.trouble.active else "") + (state or "waiting")
-        values: dict[str, object] = {"sim_s": self.step * C.PHYSICS_DT_S, **self.counters}
+        values: dict[str, object] = {"sim_s": self.step * constants.PHYSICS_DT_S, **self.counters}
         values.update(self._friction_counts())
-        values["step_work_ms_p99"] = percentile_ms(self._work_ms, n, 99)
+        values["step_work_ms_p99"] = self._work_ms.recent_percentile(99)
         values.update(trouble_values("torque_input", self.trouble))
         values.update(trouble_values("friction_input", self.friction_trouble))
         return level, message, values
 
     def _timing_stats(self) -> dict[str, float]:
         """p50/p99 of the lockstep wait (state published -> torques back) and of our work."""
-        n = min(self.counters["steps"], self._work_ms.size)
-        if n < 8:
-            return {}
-        k = np.arange(n)
-        tick = (k % C.DECIMATION) == 0
-        out = {}
-        for name, values in (
-            ("wait_plain", self._wait_ms[:n, 0][~tick]),
-            ("wait_tick", self._wait_ms[:n, 1][tick]),
-            ("sim_work", self._work_ms[:n]),
-        ):
-            out[f"{name}_p50"] = float(np.percentile(values, 50))
-            out[f"{name}_p99"] = float(np.percentile(values, 99))
-        return out
+        return step_timing_stats(self._wait_ms.values(), self._work_ms.values())
 
 
 def main(args: list[str] | None = None) -> None:

@@ -1,8 +1,7 @@
 """The simulator's per-step output messages, serialized once and patched in place.
 
-Layouts of the two Float64MultiArray topics live here too (the terrain manager and the bag
-analysis read them by these definitions): /contacts is 3 x 4 row-major, rows CONTACT_ROWS,
-columns the feet LF, RF, LH, RH; /friction is FRICTION_FIELDS.
+The layouts of the two Float64MultiArray topics are defined in `message_layouts` (ROS-free, so
+the bag analysis reads them by the same names); their MultiArrayDimension labels are built here.
 """
 
 from __future__ import annotations
@@ -13,13 +12,21 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
-from anymal_sim import constants as C
+from anymal_ros.raw_messages import RawTemplate
+from anymal_sim import constants
 from anymal_sim.batch_world import BatchWorld
-from anymal_sim.ros_common import RawTemplate
+from anymal_sim.message_layouts import (
+    CONTACT_FORCE,
+    CONTACT_ROWS,
+    CONTACT_SLIP,
+    CONTACT_THIGH,
+    CONTACTS_SIZE,
+    FRICTION_FIELDS,
+    FRICTION_SIZE,
+    NUM_FEET,
+)
 
 XYZW = [1, 2, 3, 0]  # wxyz (MuJoCo) -> xyzw (geometry_msgs/Quaternion) index order
-CONTACT_ROWS = ("foot_normal_force_n", "foot_slip_speed_m_s", "thigh_contact")
-FRICTION_FIELDS = ("static", "dynamic", "mujoco_mu", "effective_time_s")
 
 
 def _xyz(prefix: str, axes: str = "xyz") -> list[str]:
@@ -28,24 +35,27 @@ def _xyz(prefix: str, axes: str = "xyz") -> list[str]:
 
 def contacts_layout() -> list[MultiArrayDimension]:
     """(3 x 4) row-major: rows CONTACT_ROWS, columns the feet LF, RF, LH, RH."""
-    n = len(C.LEG_NAMES)
+    n = NUM_FEET
     return [
         MultiArrayDimension(label=",".join(CONTACT_ROWS), size=len(CONTACT_ROWS), stride=3 * n),
-        MultiArrayDimension(label=",".join(C.FOOT_NAMES), size=n, stride=n),
+        MultiArrayDimension(label=",".join(constants.FOOT_NAMES), size=n, stride=n),
     ]
 
 
 def friction_layout() -> list[MultiArrayDimension]:
-    return [MultiArrayDimension(label=",".join(FRICTION_FIELDS), size=4, stride=4)]
+    n = FRICTION_SIZE
+    return [MultiArrayDimension(label=",".join(FRICTION_FIELDS), size=n, stride=n)]
 
 
 class StateMessages:
     """Clock, JointState, Imu, Odometry and contacts of one robot as CDR bytes per step."""
 
     def __init__(self) -> None:
-        zeros = np.zeros(C.NUM_JOINTS)
+        zeros = np.zeros(constants.NUM_JOINTS)
         self.clock = RawTemplate(Clock(), {})
-        js = JointState(name=list(C.JOINT_NAMES), position=zeros, velocity=zeros, effort=zeros)
+        js = JointState(
+            name=list(constants.JOINT_NAMES), position=zeros, velocity=zeros, effort=zeros
+        )
         self.joints = RawTemplate(
             js, {"position": "position", "velocity": "velocity", "effort": "effort"}
         )
@@ -61,7 +71,7 @@ class StateMessages:
         )
         odom = Odometry()
         odom.header.frame_id = "odom"
-        odom.child_frame_id = C.BASE_BODY
+        odom.child_frame_id = constants.BASE_BODY
         self.odom = RawTemplate(
             odom,
             {
@@ -71,7 +81,7 @@ class StateMessages:
                 "angular": _xyz("twist.twist.angular"),
             },
         )
-        contacts = Float64MultiArray(data=np.zeros(len(CONTACT_ROWS) * len(C.LEG_NAMES)))
+        contacts = Float64MultiArray(data=np.zeros(CONTACTS_SIZE))
         contacts.layout.dim = contacts_layout()
         self.contacts = RawTemplate(contacts, {"data": "data"}, stamp=False)
 
@@ -103,7 +113,7 @@ class StateMessages:
         raw.views["angular"][:] = w.base_ang_vel_b[0]
         odom = raw.data()
         data = self.contacts.views["data"]
-        data[0:4] = w.foot_contact_force_n[0]
-        data[4:8] = w.foot_slip_vel_m_s[0]
-        data[8:12] = w.thigh_contacts[0]
+        data[CONTACT_FORCE] = w.foot_contact_force_n[0]
+        data[CONTACT_SLIP] = w.foot_slip_vel_m_s[0]
+        data[CONTACT_THIGH] = w.thigh_contacts[0]
         return clock, joints, imu, odom, self.contacts.data()

@@ -25,7 +25,6 @@ A policy with a ground estimator (v2 exports) also publishes its estimate on
 from __future__ import annotations
 
 import math
-import struct
 import time
 from pathlib import Path
 
@@ -36,33 +35,16 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float32MultiArray, Header, MultiArrayDimension, String
 
-from anymal_sim import constants as C
-from anymal_sim import lockstep as L
-from anymal_sim.cdr import JointStateView, name_key, odometry_fields
-from anymal_sim.ros_common import (
-    CountedPublisher,
-    MatchGate,
-    RawTemplate,
-    StartupError,
-    declare_params,
-    latched_qos,
-    non_negative,
-    positive,
-    published_counts,
-    reliable_qos,
-    spin_node,
-    stamp_ns,
-    steady_clock,
-)
-from anymal_sim.ros_health import (
+from anymal_ros.cdr import JointStateView, name_key, odometry_fields
+from anymal_ros.health import (
     DIAG_OK,
     DIAG_WARN,
     Diagnostics,
+    LatencyRing,
     LogThrottle,
-    percentile_ms,
     trouble_values,
 )
-from anymal_sim.safety import (
+from anymal_ros.input_validation import (
     InputError,
     JointNameMap,
     ResetGate,
@@ -71,6 +53,13 @@ from anymal_sim.safety import (
     check_vector,
     reset_reason,
 )
+from anymal_ros.match_gate import MatchGate
+from anymal_ros.params import StartupError, declare_params, non_negative, positive
+from anymal_ros.qos import latched_qos, reliable_qos
+from anymal_ros.raw_messages import CountedPublisher, RawTemplate, published_counts
+from anymal_ros.spin import spin_node
+from anymal_ros.stamps import cdr_stamp_ns, stamp_ns, steady_clock
+from anymal_sim import constants, lockstep
 from rl2_controller.command_input import CommandInput
 from rl2_controller.observation import OBSERVATIONS, build_observation, proprio_dim
 
@@ -85,15 +74,11 @@ def cmd_limits_ok(value: list[float]) -> str | None:
     return None if len(value) == 3 and min(value) >= 0 else "must be 3 values >= 0"
 
 
-_STAMP = struct.Struct("<iI")
-
-
 def raw_stamp_ns(data: bytes) -> int:
     """Header stamp of a serialized message whose first field is std_msgs/Header."""
     if len(data) < 12:
         raise InputError(f"{len(data)}-byte message is too short", "malformed")
-    sec, nanosec = _STAMP.unpack_from(data, 4)
-    return sec * 1_000_000_000 + nanosec
+    return cdr_stamp_ns(data)
 
 
 def projected_gravity(quat_wxyz: np.ndarray) -> np.ndarray:
@@ -147,18 +132,19 @@ def load_policy(path: str, backend: str = "auto", observation: str = "") -> obje
             f"policy {target} was trained on observation {trained_on!r}, but the node's "
             f"parameter observation is {observation!r}; set it to {trained_on!r} or leave it empty"
         )
+    # DeployedPolicy.load has checked the format, joint order, obs_dim of the observation and
+    # action_dim; what it does not know is this deployment's action scale, rate and pose.
     checks = {
-        "obs_dim": (meta.get("obs_dim"), proprio_dim(trained_on)),
-        "action_dim": (meta.get("action_dim"), C.NUM_JOINTS),
-        "joint_names": (list(meta.get("joint_names", [])), list(C.JOINT_NAMES)),
-        "action_scale": (meta.get("action_scale"), C.ACTION_SCALE),
-        "policy_dt_s": (meta.get("policy_dt_s"), C.POLICY_DT_S),
+        "action_scale": (meta.get("action_scale"), constants.ACTION_SCALE),
+        "policy_dt_s": (meta.get("policy_dt_s"), constants.POLICY_DT_S),
     }
     for key, (got, want) in checks.items():
         if got != want:
             raise StartupError(f"policy {target} is incompatible: {key} = {got}, need {want}")
     default = np.asarray(meta.get("default_joint_pos_rad", []), dtype=np.float64)
-    if default.shape != (C.NUM_JOINTS,) or not np.allclose(default, C.DEFAULT_JOINT_POS_RAD):
+    if default.shape != (constants.NUM_JOINTS,) or not np.allclose(
+        default, constants.DEFAULT_JOINT_POS_RAD
+    ):
         raise StartupError(f"policy {target} was trained with another default pose: {default}")
     return policy
 
@@ -223,15 +209,15 @@ class Rl2ControllerNode(Node):
         self.observation = self.policy.metadata["observation"]
         self.carry_hidden = bool(self.policy.metadata.get("rl2_carry_hidden", True))
         self._warm_up()
-        self._last_action = np.zeros(C.NUM_JOINTS)
+        self._last_action = np.zeros(constants.NUM_JOINTS)
         self._last_tick = -1
         self._state: tuple[int, np.ndarray, np.ndarray] | None = None
         self._odom: tuple[int, bytes] | None = None  # latest odometry (stamp, raw CDR)
-        self._names = JointNameMap()
-        self._known_names = (name_key(C.JOINT_NAMES), self._names.known)
-        self._state_stamps = StampGuard(max_forward_ns=L.seconds_to_ns(1.0))
-        self._odom_stamps = StampGuard(max_forward_ns=L.seconds_to_ns(1.0))
-        self._tick_ms = np.zeros((1 << 16, 2))  # wall, thread CPU (ms) per tick
+        self._names = JointNameMap(constants.JOINT_NAMES)
+        self._known_names = (name_key(constants.JOINT_NAMES), self._names.known)
+        self._state_stamps = StampGuard(max_forward_ns=lockstep.seconds_to_ns(1.0))
+        self._odom_stamps = StampGuard(max_forward_ns=lockstep.seconds_to_ns(1.0))
+        self._tick_ms = LatencyRing(columns=2)  # wall, thread CPU (ms) per tick
         self._tick_t0 = (0.0, 0.0)
         self._state_parse = (0.0, 0.0)
         self.counters = {"ticks": 0, "safe_ticks": 0, "timeouts": 0, "resets": 0}
@@ -252,9 +238,11 @@ class Rl2ControllerNode(Node):
             if p.publish_hidden
             else None
         )
-        zeros = np.zeros(C.NUM_JOINTS)  # target velocity 0 and no feed-forward torque
+        zeros = np.zeros(constants.NUM_JOINTS)  # target velocity 0 and no feed-forward torque
         self.raw_targets = RawTemplate(
-            JointState(name=list(C.JOINT_NAMES), position=zeros, velocity=zeros, effort=zeros),
+            JointState(
+                name=list(constants.JOINT_NAMES), position=zeros, velocity=zeros, effort=zeros
+            ),
             {"position": "position"},
         )
         self.msg_hidden = Float32MultiArray()
@@ -302,14 +290,14 @@ class Rl2ControllerNode(Node):
         zeros = np.zeros(proprio_dim(self.observation), dtype=np.float32)
         for _ in range(5):
             a = self.policy.act(zeros)
-            if np.asarray(a).shape != (C.NUM_JOINTS,):
+            if np.asarray(a).shape != (constants.NUM_JOINTS,):
                 raise StartupError(f"policy returned an action of shape {np.shape(a)}")
         self.policy.reset()
 
     # ------------------------------------------------------------------ inputs
     # Joint states and odometry arrive at 200 Hz but only every 4th pair is used: both are
-    # subscribed raw, the stamp is read from the CDR bytes, and a message is parsed (cdr.py) and
-    # validated only when it belongs to a new policy tick.
+    # subscribed raw, the stamp is read from the CDR bytes, and a message is parsed
+    # (anymal_ros.cdr) and validated only when it belongs to a new policy tick.
     def _on_state(self, data: bytes) -> None:
         try:
             t_ns = raw_stamp_ns(data)
@@ -326,7 +314,7 @@ class Rl2ControllerNode(Node):
         try:
             msg = JointStateView(data, self._known_names)
             perm = self._names.permutation(msg.names)
-            n, p = C.NUM_JOINTS, self.p
+            n, p = constants.NUM_JOINTS, self.p
             q = check_vector(msg.position, n, p.max_joint_pos_rad, "position")
             qd = check_vector(msg.velocity, n, p.max_joint_vel_rad_s, "velocity")
         except InputError as exc:
@@ -338,7 +326,7 @@ class Rl2ControllerNode(Node):
         self._try_tick()
 
     def _is_new_tick(self, t_ns: int) -> bool:
-        return L.step_index(t_ns) // C.DECIMATION > self._last_tick
+        return lockstep.step_index(t_ns) // constants.DECIMATION > self._last_tick
 
     def _on_odom(self, data: bytes) -> None:
         try:
@@ -371,7 +359,8 @@ class Rl2ControllerNode(Node):
     def _on_reset(self, msg: Header) -> None:
         """A new episode: zero the last action; keep the GRU state (RL²) unless told not to.
 
-        Only the simulator's events count (safety.ResetGate); others are refused and counted.
+        Only the simulator's events count (input_validation.ResetGate); others are refused and
+        counted.
         """
         refused = self.reset_gate.check(msg.frame_id, stamp_ns(msg.stamp))
         if refused is not None:
@@ -389,7 +378,7 @@ class Rl2ControllerNode(Node):
         """A live parameter changed (declare_params wrote it into self.p); apply side effects."""
         if "input_timeout_s" in names:
             period_s = self.p.input_timeout_s / WATCHDOG_CHECKS
-            self._watchdog.timer_period_ns = L.seconds_to_ns(period_s)
+            self._watchdog.timer_period_ns = lockstep.seconds_to_ns(period_s)
 
     def _on_watchdog(self) -> None:
         """The tick's odometry is late: use the latest one if fresh enough, else the safe pose."""
@@ -400,7 +389,7 @@ class Rl2ControllerNode(Node):
         t_ns = state[0]
         self.counters["timeouts"] += 1
         odom = self._odom
-        max_age = L.seconds_to_ns(self.p.max_input_age_s)
+        max_age = lockstep.seconds_to_ns(self.p.max_input_age_s)
         if odom is not None and t_ns - max_age <= odom[0] <= t_ns:
             self.trouble.report(f"odometry for t={t_ns * 1e-9:.3f} s late; using older", "late")
             self._tick_with(odom[1])
@@ -451,7 +440,7 @@ class Rl2ControllerNode(Node):
             self._publish_safe(t_ns)
             return
         action = np.clip(action, -self.p.action_clip, self.p.action_clip)
-        self._publish(t_ns, C.joint_targets_from_action(action), timed=True)
+        self._publish(t_ns, constants.joint_targets_from_action(action), timed=True)
         self._last_action = action
         self.trouble.clear()
 
@@ -465,12 +454,12 @@ class Rl2ControllerNode(Node):
         self.pub_estimate.publish(self.raw_estimate.data())
 
     def _publish_safe(self, t_ns: int) -> None:
-        self._last_action = np.zeros(C.NUM_JOINTS)
+        self._last_action = np.zeros(constants.NUM_JOINTS)
         self.counters["safe_ticks"] += 1
-        self._publish(t_ns, C.DEFAULT_JOINT_POS_RAD)
+        self._publish(t_ns, constants.DEFAULT_JOINT_POS_RAD)
 
     def _publish(self, t_ns: int, targets: np.ndarray, timed: bool = False) -> None:
-        self._last_tick = L.step_index(t_ns) // C.DECIMATION
+        self._last_tick = lockstep.step_index(t_ns) // constants.DECIMATION
         self.cmd.last_tick_ns = t_ns
         self._state = None
         self.raw_targets.set_stamp(t_ns)
@@ -478,9 +467,10 @@ class Rl2ControllerNode(Node):
         self.pub_targets.publish(self.raw_targets.data())
         if timed:
             wall0, cpu0 = self._tick_t0
-            slot = self.counters["ticks"] % self._tick_ms.shape[0]
-            self._tick_ms[slot, 0] = (time.perf_counter() - wall0 + self._state_parse[0]) * 1e3
-            self._tick_ms[slot, 1] = (time.thread_time() - cpu0 + self._state_parse[1]) * 1e3
+            self._tick_ms.record(
+                (time.perf_counter() - wall0 + self._state_parse[0]) * 1e3,
+                (time.thread_time() - cpu0 + self._state_parse[1]) * 1e3,
+            )
             self.counters["ticks"] += 1
         if self.pub_hidden is not None:
             h = self.policy.hidden_state
@@ -497,8 +487,8 @@ class Rl2ControllerNode(Node):
                 self.pub_hidden.publish(self.msg_hidden)
 
     def stats(self) -> dict[str, object]:
-        n = min(self.counters["ticks"], self._tick_ms.shape[0])
-        ms, cpu = self._tick_ms[:n, 0], self._tick_ms[:n, 1]
+        ms, cpu = self._tick_ms.values(0), self._tick_ms.values(1)
+        n = ms.size
         pubs = [self.pub_targets] + [x for x in (self.pub_hidden, self.pub_estimate) if x]
         return {
             "node": self.get_name(),
@@ -516,18 +506,17 @@ class Rl2ControllerNode(Node):
         }
 
     def _diagnostics(self) -> tuple[int, str, dict[str, object]]:
-        """/diagnostics: counters, input trouble, safe state, tick latency (see ros_health)."""
+        """/diagnostics: counters, input trouble, safe state, tick latency (anymal_ros.health)."""
         safe = self.trouble.active
         level = DIAG_WARN if safe or self.cmd_trouble.active else DIAG_OK
         message = "safe state: default pose" if safe else "running policy"
         if not self.input_gate.is_open:
             message = "waiting for " + ", ".join(self.input_gate.missing())
-        n = self.counters["ticks"]
         cmd = self.cmd.queue.current
         values: dict[str, object] = dict(self.counters)
         values["cmd_vel_in_force"] = "" if cmd is None else " ".join(f"{c:.3f}" for c in cmd)
-        values["tick_ms_p50"] = percentile_ms(self._tick_ms[:, 0], n, 50)
-        values["tick_ms_p99"] = percentile_ms(self._tick_ms[:, 0], n, 99)
+        values["tick_ms_p50"] = self._tick_ms.recent_percentile(50)
+        values["tick_ms_p99"] = self._tick_ms.recent_percentile(99)
         values.update(trouble_values("inputs", self.trouble))
         values.update(trouble_values("cmd_vel", self.cmd_trouble))
         return level, message, values
