@@ -25,7 +25,7 @@ import time
 
 import numpy as np
 
-from anymal_sim import constants as C
+from anymal_sim import constants
 from anymal_sim.batch_world import BatchWorld
 from anymal_sim.warp_world import WarpWorld
 
@@ -36,7 +36,7 @@ def warp_rate(worlds: int, device: str, seconds: float) -> dict[str, float]:
     import warp as wp
 
     w = WarpWorld(worlds, device, pd_gains=PD_GAINS)
-    w.step(np.tile(C.DEFAULT_JOINT_POS_RAD, (worlds, 1)))  # compile / load the kernels
+    w.step(np.tile(constants.DEFAULT_JOINT_POS_RAD, (worlds, 1)))  # compile / load the kernels
     step = lambda: w._mjw.step(w._m, w._d)  # noqa: E731 - the bare device step, no host copy
     graph = None
     if device.startswith("cuda"):
@@ -52,21 +52,26 @@ def warp_rate(worlds: int, device: str, seconds: float) -> dict[str, float]:
             n += 20
     dt = time.perf_counter() - t0
     fell = float(np.mean(w.base_pos_w[:, 2] < 0.3))
-    return {"worlds": worlds, "physics_steps_per_s": n / dt,
-            "env_steps_per_s": worlds * n / dt / C.DECIMATION, "fallen_share": fell}  # fmt: skip
+    rate = n / dt
+    return {
+        "worlds": worlds,
+        "physics_steps_per_s": rate,
+        "env_steps_per_s": worlds * rate / constants.DECIMATION,
+        "fallen_share": fell,
+    }
 
 
 def cpu_reference(worlds: int, seconds: float) -> dict[str, float]:
     w = BatchWorld(worlds, nthread=os.cpu_count())
     w.set_pd_mode(*PD_GAINS)
-    target = np.tile(C.DEFAULT_JOINT_POS_RAD, (worlds, 1))
+    target = np.tile(constants.DEFAULT_JOINT_POS_RAD, (worlds, 1))
     n, t0 = 0, time.perf_counter()
     while time.perf_counter() - t0 < seconds:
         w.step(target, nstep=4)
         n += 4
     dt = time.perf_counter() - t0
     return {"worlds": worlds, "physics_steps_per_s": n / dt,
-            "env_steps_per_s": worlds * n / dt / C.DECIMATION}  # fmt: skip
+            "env_steps_per_s": worlds * n / dt / constants.DECIMATION}  # fmt: skip
 
 
 def main() -> None:

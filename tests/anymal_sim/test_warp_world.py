@@ -7,7 +7,7 @@ The first run compiles Warp's kernels (~1 min on 2 cores, cached in ~/.cache/war
 import numpy as np
 import pytest
 
-from anymal_sim import constants as C
+from anymal_sim import constants
 from anymal_sim.batch_world import BatchWorld
 
 pytest.importorskip("mujoco_warp", reason="the Warp backend needs the gpu extra: .[gpu]")
@@ -40,9 +40,9 @@ def test_fifty_policy_steps_on_warp_track_c_mujoco_at_mu_1_and_0_1(worlds):
     np.testing.assert_allclose(warp.ground_friction(), MU, rtol=1e-6)
     worst_base, worst_joint = np.zeros(2), np.zeros(2)
     for k in range(50):
-        wave = 0.3 * np.sin(2 * np.pi * 1.5 * k * C.POLICY_DT_S + np.arange(12))
-        target = np.tile(C.DEFAULT_JOINT_POS_RAD + wave, (2, 1))
-        for _ in range(C.DECIMATION):
+        wave = 0.3 * np.sin(2 * np.pi * 1.5 * k * constants.POLICY_DT_S + np.arange(12))
+        target = np.tile(constants.DEFAULT_JOINT_POS_RAD + wave, (2, 1))
+        for _ in range(constants.DECIMATION):
             cpu.step(_pd(cpu.joint_pos_rad, cpu.joint_vel_rad_s, target))
             warp.step(_pd(warp.joint_pos_rad, warp.joint_vel_rad_s, target))
         worst_base = np.maximum(worst_base, np.abs(cpu.base_pos_w - warp.base_pos_w).max(axis=1))

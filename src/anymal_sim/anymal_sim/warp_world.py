@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from anymal_sim import constants as C
+from anymal_sim import constants
 from anymal_sim.model import HeightField, SolverConfig, build_model, set_actuator_mode
 
 # Per world: a fallen robot touches the ground with base, thighs, shanks and feet (~14 contacts);
@@ -84,9 +84,9 @@ class WarpWorld:
         self.pd_gains = pd_gains
         set_actuator_mode(self.model, *(pd_gains or (None, None)))
         m = self.model
-        self._ground_geom = m.geom(C.GROUND_GEOM).id
-        self._joint_qpos = np.array([m.jnt_qposadr[m.joint(n).id] for n in C.JOINT_NAMES])
-        self._joint_qvel = np.array([m.jnt_dofadr[m.joint(n).id] for n in C.JOINT_NAMES])
+        self._ground_geom = m.geom(constants.GROUND_GEOM).id
+        self._joint_qpos = np.array([m.jnt_qposadr[m.joint(n).id] for n in constants.JOINT_NAMES])
+        self._joint_qvel = np.array([m.jnt_dofadr[m.joint(n).id] for n in constants.JOINT_NAMES])
         data = mujoco.MjData(m)
         with wp.ScopedDevice(self.device):
             self._m = mjw.put_model(m, batch_sizes={"geom_friction": num_envs})
@@ -104,7 +104,7 @@ class WarpWorld:
     def step(self, ctrl: np.ndarray, nstep: int = 1) -> None:
         """Hold `ctrl` (N, 12: torques in N m, or targets in rad with `pd_gains`) for `nstep`."""
         tau = np.asarray(ctrl, dtype=np.float32)
-        if tau.shape != (self.num_envs, C.NUM_JOINTS):
+        if tau.shape != (self.num_envs, constants.NUM_JOINTS):
             raise ValueError(f"ctrl must have shape ({self.num_envs}, 12), got {tau.shape}")
         if not np.all(np.isfinite(tau)):
             raise ValueError("ctrl contains NaN or Inf")
@@ -129,9 +129,9 @@ class WarpWorld:
         qpos, qvel = self._d.qpos.numpy(), self._d.qvel.numpy()
         qpos[ids] = 0.0
         qvel[ids] = 0.0
-        qpos[ids, 0:3] = (0.0, 0.0, C.SPAWN_HEIGHT_M) if base_pos is None else base_pos
+        qpos[ids, 0:3] = (0.0, 0.0, constants.SPAWN_HEIGHT_M) if base_pos is None else base_pos
         qpos[ids, 3:7] = (1.0, 0.0, 0.0, 0.0) if base_quat_wxyz is None else base_quat_wxyz
-        jp = C.DEFAULT_JOINT_POS_RAD if joint_pos_rad is None else joint_pos_rad
+        jp = constants.DEFAULT_JOINT_POS_RAD if joint_pos_rad is None else joint_pos_rad
         qpos[np.ix_(ids, self._joint_qpos)] = jp
         ctrl = self._d.ctrl.numpy()
         ctrl[ids] = 0.0
