@@ -5,7 +5,7 @@ Deserializing a sensor_msgs/JointState or nav_msgs/Odometry into rclpy message o
 stamp, the joint names and a few float64 arrays. These functions walk the XCDR1 little-endian
 layout (4-byte encapsulation header, then fields aligned to their size relative to byte 4) and
 return numpy views into the buffer. Anything else (big-endian, XCDR2, truncated bytes) raises
-`InputError`; `tests/ros/test_fast_paths.py` checks them against rclpy's own deserialization.
+`InputError`; `tests/anymal_ros/test_cdr.py` checks them against rclpy's own deserialization.
 
 The usual message (the canonical joint names, the same frame ids as the last one) has a fixed
 layout once the frame-id lengths are known, so both readers cache it: one `struct` call checks
