@@ -13,12 +13,12 @@ from rl2_controller.checkpoint import (
     policy_metadata,
     save_checkpoint,
 )
-from rl2_controller.networks import ActorCritic, default_model
+from rl2_controller.networks import default_model, make_actor_critic
 
 
 def _save(tmp_path):
     cfg = default_model("ppo-rnn-hidden")
-    m = ActorCritic(48, 12, cfg)
+    m = make_actor_critic(48, 12, cfg)
     meta = policy_metadata(cfg, 48, 12, "RR", "ideal_pd")
     return save_checkpoint(tmp_path / "c.pt", meta, model=m.state_dict()), m
 
@@ -77,7 +77,7 @@ def test_missing_checkpoint(tmp_path):
 def test_sensor_checkpoint_from_before_the_raw_height_scan_keeps_its_normalization(tmp_path):
     """Older PPO-Sensor checkpoints normalized all 235 dims; loading them must not change that."""
     cfg = default_model("ppo", normalize_height_scan=True)
-    m = ActorCritic(235, 12, cfg)
+    m = make_actor_critic(235, 12, cfg)
     m.normalizer.update(torch.randn(200, 235) * 2.0 + 0.5)
     meta = policy_metadata(cfg, 235, 12, "1.0", "ideal_pd")
     del meta["model_config"]["normalize_height_scan"]

@@ -3,7 +3,7 @@
 import pytest
 import torch
 
-from rl2_controller.networks import ActorCritic, ModelConfig, default_model
+from rl2_controller.networks import ModelConfig, default_model, make_actor_critic
 from rl2_controller.normalizer import EmpiricalNormalizer
 from rl2_controller.observation import PROPRIO_OBS_DIM, SENSOR_OBS_DIM
 
@@ -18,9 +18,9 @@ def test_thesis_gru_configs_are_the_defaults():
 
 
 def test_mlp_input_size_differs_between_hidden_and_concat():
-    mlp = ActorCritic(OBS, ACT, default_model("ppo"))
-    hidden = ActorCritic(OBS, ACT, default_model("ppo-rnn-hidden"))
-    concat = ActorCritic(OBS, ACT, default_model("ppo-rnn-concat"))
+    mlp = make_actor_critic(OBS, ACT, default_model("ppo"))
+    hidden = make_actor_critic(OBS, ACT, default_model("ppo-rnn-hidden"))
+    concat = make_actor_critic(OBS, ACT, default_model("ppo-rnn-concat"))
     assert mlp.trunk[0].in_features == OBS
     assert hidden.trunk[0].in_features == 48  # GRU output only
     assert concat.trunk[0].in_features == 8 + OBS  # [GRU output, observation]
@@ -29,18 +29,20 @@ def test_mlp_input_size_differs_between_hidden_and_concat():
 
 
 def test_gru_size_is_configurable():
-    m = ActorCritic(OBS, ACT, default_model("ppo-rnn-concat", gru_layers=3, gru_hidden_size=16))
+    m = make_actor_critic(
+        OBS, ACT, default_model("ppo-rnn-concat", gru_layers=3, gru_hidden_size=16)
+    )
     assert m.get_hidden_state().shape == (3, 1, 16)
     assert m.trunk[0].in_features == 16 + OBS
 
 
-def test_unknown_algo_is_rejected():
-    with pytest.raises(ValueError, match="algo"):
-        ModelConfig(algo="ppo-lstm")
+def test_unknown_architecture_is_rejected():
+    with pytest.raises(ValueError, match="architecture"):
+        ModelConfig(architecture="ppo-lstm")
 
 
 def test_reset_zeroes_only_done_envs():
-    m = ActorCritic(OBS, ACT, default_model("ppo-rnn-concat"), num_envs=4)
+    m = make_actor_critic(OBS, ACT, default_model("ppo-rnn-concat"), num_envs=4)
     m.step(torch.randn(4, OBS))
     m.reset(torch.tensor([True, False, True, False]))
     h = m.get_hidden_state()
@@ -50,7 +52,7 @@ def test_reset_zeroes_only_done_envs():
 def test_sequence_forward_matches_step_by_step_rollout():
     """One GRU call over a window equals stepping the rollout (carry-over, no resets)."""
     torch.manual_seed(0)
-    m = ActorCritic(OBS, ACT, default_model("ppo-rnn-concat"), num_envs=3)
+    m = make_actor_critic(OBS, ACT, default_model("ppo-rnn-concat"), num_envs=3)
     obs = torch.randn(10, 3, OBS)
     h0 = m.get_hidden_state().clone()
     means = torch.stack([m.step(o)[0] for o in obs])
@@ -60,7 +62,7 @@ def test_sequence_forward_matches_step_by_step_rollout():
 
 def test_masked_sequence_forward_matches_rollout_with_resets():
     torch.manual_seed(0)
-    m = ActorCritic(OBS, ACT, default_model("ppo-rnn-hidden"), num_envs=2)
+    m = make_actor_critic(OBS, ACT, default_model("ppo-rnn-hidden"), num_envs=2)
     obs = torch.randn(6, 2, OBS)
     starts = torch.zeros(6, 2)
     starts[3, 0] = 1.0  # env 0 begins a new episode at step 3
@@ -87,12 +89,14 @@ def test_normalizer_tracks_mean_and_std():
 def test_sensor_model_passes_the_height_scan_raw_and_normalizes_the_rest():
     torch.manual_seed(0)
     obs = torch.randn(500, SENSOR_OBS_DIM) * 3.0 + 1.0
-    raw = ActorCritic(SENSOR_OBS_DIM, 12, default_model("ppo"))
+    raw = make_actor_critic(SENSOR_OBS_DIM, 12, default_model("ppo"))
     raw.normalizer.update(obs)
     y = raw.normalizer(obs[:10])
     torch.testing.assert_close(y[:, PROPRIO_OBS_DIM:], obs[:10, PROPRIO_OBS_DIM:])
     assert y[:, :PROPRIO_OBS_DIM].abs().mean() < 0.9 * obs[:10, :PROPRIO_OBS_DIM].abs().mean()
-    normalized = ActorCritic(SENSOR_OBS_DIM, 12, default_model("ppo", normalize_height_scan=True))
+    normalized = make_actor_critic(
+        SENSOR_OBS_DIM, 12, default_model("ppo", normalize_height_scan=True)
+    )
     normalized.normalizer.update(obs)
     assert not torch.allclose(normalized.normalizer(obs[:10])[:, PROPRIO_OBS_DIM:],
                               obs[:10, PROPRIO_OBS_DIM:])  # fmt: skip

@@ -6,7 +6,7 @@ import torch
 
 from rl2_controller.checkpoint import policy_metadata
 from rl2_controller.export import export_policy
-from rl2_controller.networks import ActorCritic, default_model
+from rl2_controller.networks import default_model, make_actor_critic
 from rl2_controller.numpy_actor import NumpyActor
 from rl2_controller.policy import (
     NUMPY_TOLERANCE,
@@ -66,7 +66,7 @@ def test_unknown_backend_is_refused(tmp_path):
 
 def test_numpy_actor_passes_the_sensor_height_scan_raw_like_the_export(tmp_path):
     torch.manual_seed(0)
-    m = ActorCritic(235, 12, default_model("ppo"))
+    m = make_actor_critic(235, 12, default_model("ppo"))
     m.normalizer.update(torch.randn(300, 235) * 2.0 + 0.5)
     d = export_policy(m, policy_metadata(m.cfg, 235, 12, "1.0", "ideal_pd"), tmp_path / "s")
     module = torch.jit.load(str(d / "policy.pt"))

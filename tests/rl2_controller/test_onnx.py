@@ -12,7 +12,7 @@ pytest.importorskip("onnx", reason="the [onnx] extra (onnx, onnxruntime) is not 
 ort = pytest.importorskip("onnxruntime", reason="the [onnx] extra is not installed")
 
 from rl2_controller.export import ONNX_FILE, export_onnx, scripted_actor  # noqa: E402
-from rl2_controller.networks import ActorCritic, default_model  # noqa: E402
+from rl2_controller.networks import ActorCritic, default_model, make_actor_critic  # noqa: E402
 from rl2_controller.policy import (  # noqa: E402
     DeployedPolicy,
     PolicyLoadError,
@@ -65,7 +65,7 @@ def test_onnx_numpy_and_torchscript_backends_agree_over_32_steps(tmp_path, algo)
 def test_every_shipped_policy_has_an_onnx_export_with_the_same_numbers(policy_dir):
     import onnx
 
-    assert (policy_dir / ONNX_FILE).is_file(), "run training/ship_policy.py --reexport"
+    assert (policy_dir / ONNX_FILE).is_file(), "run training/experiments/ship_policy.py --reexport"
     ts = DeployedPolicy.load(policy_dir, backend="torchscript")
     assert onnx_parity(_session(policy_dir / ONNX_FILE), ts.module, ts.metadata) <= 1e-5
     props = {p.key: p.value for p in onnx.load(str(policy_dir / ONNX_FILE)).metadata_props}
@@ -88,7 +88,7 @@ class _WithEstimator(nn.Module):
 @pytest.mark.parametrize("obs_dim", [48, 45])
 def test_a_third_output_is_exported_as_ground_estimate_for_any_obs_size(tmp_path, obs_dim):
     torch.manual_seed(0)
-    ac = ActorCritic(obs_dim, 12, default_model("ppo-rnn-concat"))
+    ac = make_actor_critic(obs_dim, 12, default_model("ppo-rnn-concat"))
     module = torch.jit.script(_WithEstimator(ac, 2).eval())
     meta = {"obs_dim": obs_dim, "gru": {"layers": 2, "hidden_size": 8, "seq_len": 128},
             "estimator": {"outputs": ["mu", "height"]}}  # fmt: skip
@@ -104,7 +104,7 @@ def test_the_onnx_backend_returns_the_ground_estimate(tmp_path):
 
     torch.manual_seed(0)
     cfg = default_model("ppo-rnn-concat")
-    module = torch.jit.script(_WithEstimator(ActorCritic(48, 12, cfg), 3).eval())
+    module = torch.jit.script(_WithEstimator(make_actor_critic(48, 12, cfg), 3).eval())
     meta = {**policy_metadata(cfg, 48, 12, "none", "none"), "estimator": {"outputs": list("abc")}}
     blob = json.dumps(meta)
     torch.jit.save(module, str(tmp_path / "policy.pt"), _extra_files={"metadata.json": blob})

@@ -9,7 +9,7 @@ import torch
 from anymal_sim import constants as C
 from rl2_controller.checkpoint import policy_metadata
 from rl2_controller.export import export_policy
-from rl2_controller.networks import ActorCritic, default_model
+from rl2_controller.networks import default_model, make_actor_critic
 from rl2_controller.policy import DeployedPolicy, PolicyLoadError, export_untrained_policy
 
 
@@ -45,7 +45,7 @@ def test_export_matches_the_training_network(tmp_path):
     """Checkpoint network (normalizer + mean head) and TorchScript export give the same actions."""
     torch.manual_seed(0)
     cfg = default_model("ppo-rnn-concat")
-    m = ActorCritic(48, 12, cfg, num_envs=1)
+    m = make_actor_critic(48, 12, cfg, num_envs=1)
     m.normalizer.update(torch.randn(500, 48) * 3 + 1)
     meta = policy_metadata(cfg, 48, 12, "RR", "ideal_pd")
     p = DeployedPolicy.load(export_policy(m, meta, tmp_path))

@@ -7,11 +7,11 @@ import torch
 from rl2_controller import observation as obs_lib
 from rl2_controller.checkpoint import policy_metadata
 from rl2_controller.export import export_policy
-from rl2_controller.networks import ActorCritic, default_model
+from rl2_controller.networks import default_model, make_actor_critic
 from rl2_controller.policy import DeployedPolicy
-from training.locomotion_env import EnvConfig, LocomotionEnv
-from training.ppo import PPO, PPOConfig
-from training.storage import RolloutStorage
+from training.rl.ppo import PPO, PPOConfig
+from training.rl.storage import RolloutStorage
+from training.task.locomotion_env import EnvConfig, LocomotionEnv
 
 K = len(obs_lib.ESTIMATOR_OUTPUTS)
 
@@ -44,7 +44,7 @@ def test_no_lin_vel_env_gives_45_dim_observations():
 
 def test_asymmetric_critic_reads_privileged_inputs_and_refuses_to_run_without():
     cfg = default_model("ppo-rnn-concat", asymmetric_critic=True, estimator=True)
-    m = ActorCritic(48, 12, cfg, num_envs=4, privileged_dim=24, estimator_dim=K)
+    m = make_actor_critic(48, 12, cfg, num_envs=4, privileged_dim=24, estimator_dim=K)
     obs, priv = torch.randn(4, 48), torch.randn(4, 24)
     _, v1 = m.step(obs, priv)
     m.reset()
@@ -60,7 +60,7 @@ def test_asymmetric_critic_reads_privileged_inputs_and_refuses_to_run_without():
 @pytest.mark.parametrize("algo", ["ppo", "ppo-rnn-concat"])
 def test_exported_actor_runs_on_the_blind_observation_only(tmp_path, algo):
     cfg = default_model(algo, asymmetric_critic=True, estimator=True)
-    m = ActorCritic(45, 12, cfg, privileged_dim=24, estimator_dim=K)
+    m = make_actor_critic(45, 12, cfg, privileged_dim=24, estimator_dim=K)
     meta = policy_metadata(cfg, 45, 12, "RR", "learned", observation="no_lin_vel")
     d = export_policy(m, meta, tmp_path / "p")
     module = torch.jit.load(str(d / "policy.pt"))
@@ -81,7 +81,7 @@ def test_estimator_loss_falls_on_a_small_fixed_dataset():
     torch.manual_seed(0)
     T, N, D, P = 16, 32, 48, 24
     cfg = default_model("ppo", asymmetric_critic=True, estimator=True)
-    model = ActorCritic(D, 12, cfg, num_envs=N, privileged_dim=P, estimator_dim=K)
+    model = make_actor_critic(D, 12, cfg, num_envs=N, privileged_dim=P, estimator_dim=K)
     storage = RolloutStorage(T, N, D, 12, None, privileged_dim=P, estimator_dim=K)
     alg = PPO(model, storage, PPOConfig(num_learning_epochs=1, num_mini_batches=1))
     obs = torch.randn(T, N, D)

@@ -7,7 +7,9 @@ import pytest
 import yaml
 
 from training import train
-from training.campaign import DEFAULT_CONFIG, Campaign, load_campaign, training_progress_md
+from training.experiments.campaign.plan import DEFAULT_CONFIG, load_campaign
+from training.experiments.campaign.runs import Campaign
+from training.experiments.campaign.tables import training_progress_md
 
 TINY_TRAIN = {
     "runner": {"num_envs": 4, "num_steps_per_env": 16, "save_interval_minutes": 0.0},

@@ -63,7 +63,13 @@ def test_train_refuses_a_nan_budget_flag(tmp_path):
 
 
 @pytest.mark.parametrize(
-    "tool", ["evaluate.py", "friction_sweep.py", "rl2_carryover.py", "hardware_gap.py"]
+    "tool",
+    [
+        "evaluate.py",
+        "friction_sweep.py",
+        "experiments/rl2_carryover.py",
+        "experiments/hardware_gap.py",
+    ],
 )
 def test_evaluation_tools_name_a_missing_run_in_one_line(tmp_path, tool):
     proc = run_cli([str(REPO / "training" / tool), str(tmp_path / "no_such_run")], tmp_path)

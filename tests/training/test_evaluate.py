@@ -2,16 +2,11 @@
 
 import numpy as np
 
-from training.evaluate import (
-    build_tables,
-    ci95,
-    condition_env_config,
-    evaluate_run,
-    flat_ground_scan,
-    results_from_json,
-    results_to_json,
-    trailing_median,
-)
+from training.evaluation.grounds import condition_env_config
+from training.evaluation.plots import trailing_median
+from training.evaluation.rollout import evaluate_run, flat_ground_scan
+from training.evaluation.stats import ci95
+from training.evaluation.tables import build_tables, results_from_json, results_to_json
 
 
 def _res(algo, test, values):
@@ -110,7 +105,7 @@ def test_a_single_absurd_logged_value_does_not_flatten_the_learning_curve(tmp_pa
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from training.evaluate import _clip_outliers
+    from training.evaluation.plots import _clip_outliers
 
     y = np.linspace(-5.0, 20.0, 200)
     y[50] = -7e8  # a diverged world's step in the episode log
@@ -135,7 +130,7 @@ def test_learning_curves_are_smoothed_by_a_trailing_median_that_ignores_one_outl
 def test_flat_ground_scan_keeps_proprioception_and_reads_the_ground_under_the_base():
     from terrain_manager.height_scan import height_scan
     from terrain_manager.terrain import TerrainConfig
-    from training.locomotion_env import EnvConfig, LocomotionEnv, PushConfig
+    from training.task.locomotion_env import EnvConfig, LocomotionEnv, PushConfig
 
     terrain = TerrainConfig(kind="boxes", num_levels=2, max_init_level=1, tile_size_m=4.0)
     cfg = EnvConfig(terrain=terrain, height_scan=True, observation_noise=False,
@@ -183,7 +178,7 @@ def test_learning_curve_plot_draws_every_seed_and_a_ci_band_only_from_three_seed
     matplotlib.use("Agg")
     from matplotlib.axes import Axes
 
-    from training.evaluate import plot_curves
+    from training.evaluation.plots import plot_curves
 
     calls = {"plot": 0, "fill_between": 0}
     for name in calls:
@@ -210,7 +205,7 @@ def test_an_export_acts_like_its_checkpoint_with_the_gru_carried(tiny_run):
     """The exported TorchScript (normalizer baked in) and the checkpoint's training module give
     the same actions for the same observations, step after step, with a partial GRU reset.
     """
-    from training.policy_source import load_policy
+    from training.evaluation.policy_source import load_policy
 
     ckpt, export = load_policy(tiny_run), load_policy(tiny_run / "policy")
     assert ckpt.checkpoint is not None and export.module is not None
@@ -230,7 +225,7 @@ def test_an_export_acts_like_its_checkpoint_with_the_gru_carried(tiny_run):
 def test_evaluating_the_export_gives_the_returns_of_the_checkpoint(tiny_run):
     from dataclasses import replace
 
-    from training.policy_source import load_policy
+    from training.evaluation.policy_source import load_policy
 
     ckpt = load_policy(tiny_run / "checkpoints" / "last.pt")
     # an export has no training config; give it the run's (1 s episodes) to compare like for like
@@ -264,7 +259,7 @@ def test_load_policy_names_what_it_looked_for(tmp_path):
     import pytest
 
     from rl2_controller.checkpoint import CheckpointError
-    from training.policy_source import load_policy
+    from training.evaluation.policy_source import load_policy
 
     with pytest.raises(CheckpointError, match="policy.pt"):
         load_policy(tmp_path)

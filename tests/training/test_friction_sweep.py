@@ -5,9 +5,10 @@ import json
 import numpy as np
 import pytest
 
-from training import friction_sweep as fs
-from training.evaluate import condition_env_config, constant_mu, evaluate_run
-from training.locomotion_env import LocomotionEnv
+from training.evaluation.grounds import condition_env_config, constant_mu
+from training.evaluation.rollout import evaluate_run
+from training.experiments import friction_sweep as fs
+from training.task.locomotion_env import LocomotionEnv
 
 
 def test_a_constant_mu_ground_is_the_same_as_the_fi_condition_of_that_value(tiny_run):

@@ -6,11 +6,11 @@ import pytest
 import torch
 from torch import nn
 
-from rl2_controller.networks import ActorCritic, default_model
-from training.fused_gru import fused_gru
-from training.ppo import PPO, PPOConfig
-from training.runner import OtherProcessesLoad
-from training.storage import RolloutStorage
+from rl2_controller.networks import default_model, make_actor_critic
+from training.rl.fused_gru import fused_gru
+from training.rl.logger import OtherProcessesLoad
+from training.rl.ppo import PPO, PPOConfig
+from training.rl.storage import RolloutStorage
 
 
 def _reference(gru, x, h0, starts):
@@ -79,7 +79,7 @@ def test_unsupported_gru_is_a_clear_error():
 def _ppo(fused: bool, carry: bool) -> PPO:
     torch.manual_seed(0)
     cfg = default_model("ppo-rnn-concat", rl2_carry_hidden=carry, seq_len=8)
-    model = ActorCritic(48, 12, cfg, num_envs=4)
+    model = make_actor_critic(48, 12, cfg, num_envs=4)
     storage = RolloutStorage(16, 4, 48, 12, (cfg.gru_layers, cfg.gru_hidden_size))
     cfg_ppo = PPOConfig(num_mini_batches=2, num_learning_epochs=2, fused_gru=fused)
     return PPO(model, storage, cfg_ppo)

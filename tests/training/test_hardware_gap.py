@@ -4,8 +4,9 @@ import json
 
 import yaml
 
-from training import hardware_gap, train
-from training.evaluate import evaluate_run
+from training import train
+from training.evaluation.rollout import evaluate_run
+from training.experiments import hardware_gap
 
 TINY = {
     "runner": {"num_envs": 4, "num_steps_per_env": 16, "save_interval_minutes": 0.0},
@@ -41,7 +42,7 @@ def test_walking_actuator_data_logs_every_physics_step_with_segment_starts(tmp_p
 
     from actuator_net.dataset import Episodes
     from rl2_controller.policy import export_untrained_policy
-    from training import walking_actuator_data as wad
+    from training.experiments import walking_actuator_data as wad
 
     policy = export_untrained_policy(tmp_path / "policy")
     data = wad.walking_episodes(policy, num_envs=2, seconds=0.2, seed=0)

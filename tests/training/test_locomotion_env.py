@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from anymal_sim import constants as C
-from training.commands import CommandConfig
-from training.locomotion_env import EnvConfig, LocomotionEnv, PushConfig
+from training.task.locomotion_env import EnvConfig, LocomotionEnv, PushConfig
+from training.task.velocity_commands import CommandConfig
 
 TABLE_3_2 = {
     "track_lin_vel_xy_exp": 1.0,

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from anymal_sim import constants as C
-from training import memory_probe as mp
+from training.experiments import memory_probe as mp
 
 ROOT = Path(__file__).resolve().parents[2]
 CONCAT = ROOT / "policies" / "ppo_rnn_concat_rr"

@@ -1,6 +1,6 @@
 import numpy as np
 
-from training.memory_probe import identification_times_s, probe
+from training.experiments.memory_probe import identification_times_s, probe
 
 
 def _data(estimate_lag_samples: int) -> dict:

@@ -1,14 +1,15 @@
 """Every evaluation tool takes a shipped policy directory or a lone exported policy.pt.
 
 A clone has policies/<name>/ (policy.pt + policy.json) and no checkpoints/last.pt; each tool must
-evaluate it through the one shared loader (training.policy_source), not fail on a missing file.
+evaluate it through the one shared loader (training.evaluation.policy_source), not fail on a
+missing file.
 """
 
 import pytest
 
 from rl2_controller.policy import export_untrained_policy
-from training import friction_sweep, hardware_gap, memory_probe, rl2_carryover
-from training.policy_source import load_policy
+from training.evaluation.policy_source import load_policy
+from training.experiments import friction_sweep, hardware_gap, memory_probe, rl2_carryover
 
 
 @pytest.fixture(scope="module")

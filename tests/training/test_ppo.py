@@ -2,16 +2,16 @@
 
 import torch
 
-from rl2_controller.networks import ActorCritic, default_model
-from training.ppo import PPO, PPOConfig
-from training.storage import RolloutStorage
+from rl2_controller.networks import default_model, make_actor_critic
+from training.rl.ppo import PPO, PPOConfig
+from training.rl.storage import RolloutStorage
 
 OBS, ACT = 48, 12
 
 
 def _alg(algo="ppo-rnn-concat", carry=True, T=8, N=3, seq_len=4):
     cfg = default_model(algo, rl2_carry_hidden=carry, seq_len=seq_len)
-    model = ActorCritic(OBS, ACT, cfg, num_envs=N)
+    model = make_actor_critic(OBS, ACT, cfg, num_envs=N)
     hid = model.hidden_shape(N)
     storage = RolloutStorage(T, N, OBS, ACT, (hid[0], hid[2]) if model.is_recurrent else None)
     return PPO(model, storage, PPOConfig(num_mini_batches=2, num_learning_epochs=2)), model

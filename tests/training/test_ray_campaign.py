@@ -6,8 +6,9 @@ import shutil
 import pytest
 import yaml
 
-from training import campaign as campaign_mod
-from training.campaign import Campaign, load_campaign
+from training.experiments.campaign import cli as campaign_mod
+from training.experiments.campaign.plan import load_campaign
+from training.experiments.campaign.runs import Campaign
 
 HAVE_RAY = importlib.util.find_spec("ray") is not None
 needs_ray = pytest.mark.skipif(
@@ -83,7 +84,7 @@ def test_ray_run_of_two_trials_writes_the_tables_the_plain_driver_writes(tmp_pat
 def test_the_ray_trial_resumes_a_run_the_plain_driver_left_partial(tmp_path):
     """One resume mechanism: a trial on a run dir with checkpoints/last.pt continues it."""
     from training import train
-    from training.ray_campaign import one_run_campaign
+    from training.experiments.campaign.ray_driver import one_run_campaign
 
     path = _campaign_yaml(tmp_path, algos=("ppo",))
     c = Campaign(load_campaign(path), tmp_path / "runs", tmp_path / "results", tmp_path / "docs")

@@ -5,8 +5,8 @@ import json
 import numpy as np
 import pytest
 
-from training import rl2_carryover as rc
-from training.evaluate import evaluate_run
+from training.evaluation.rollout import evaluate_run
+from training.experiments import rl2_carryover as rc
 
 
 def test_the_gain_is_the_later_episodes_mean_minus_the_first_per_robot():

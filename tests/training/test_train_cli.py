@@ -1,7 +1,7 @@
 import pytest
 
-from training.evaluate import algo_name
-from training.train import _cli_overrides, build_config, model_algo, parse_args
+from training.evaluation.tables import algo_name
+from training.train import _cli_overrides, build_config, model_architecture, parse_args
 
 
 def test_terrain_flag_selects_rough_ground_in_the_env_config():
@@ -23,8 +23,8 @@ def test_unknown_terrain_is_refused_by_the_cli():
 
 def test_ppo_sensor_is_the_ppo_network_on_the_height_scan_observation():
     a = parse_args(["--algo", "ppo-sensor", "--terrain", "mixed"])
-    cfg = build_config(model_algo(a.algo), None, _cli_overrides(a))
-    assert cfg.model.algo == "ppo" and cfg.env.height_scan
+    cfg = build_config(model_architecture(a.algo), None, _cli_overrides(a))
+    assert cfg.model.architecture == "ppo" and cfg.env.height_scan
     assert cfg.env.terrain.kind == "mixed"
 
 

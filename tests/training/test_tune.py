@@ -11,8 +11,8 @@ from pathlib import Path
 import pytest
 import yaml
 
-from training import tune
-from training.tune import load_setup, trial_name, trial_overrides
+from training.experiments.tune import search as tune
+from training.experiments.tune.setup import load_setup, trial_name, trial_overrides
 
 REPO = Path(__file__).resolve().parents[2]
 TINY = {

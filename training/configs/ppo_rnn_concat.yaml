@@ -1,6 +1,6 @@
 # Defaults for --algo ppo-rnn-concat. The thesis GRU config (Table 3.5) comes from code
 # (rl2_controller.networks.default_model) and the PPO hyper-parameters are the rsl_rl ANYmal C
-# ones (training.ppo.PPOConfig). Set here: the CPU-budget remedies, identical for all three
+# ones (training.rl.ppo.PPOConfig). Set here: the CPU-budget remedies, identical for all three
 # algorithms so comparisons stay fair (docs/DECISIONS.md, Learning, says why each is kept).
 env:
   friction: RR

@@ -29,6 +29,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Header, String
 
+from actuator_net import factory
 from actuator_net.base import Actuator, IdealPD
 from anymal_sim import constants as C
 from anymal_sim import lockstep as L
@@ -138,7 +139,9 @@ class ActuatorNetNode(Node):
         self.executor_kind = p.executor
         self.lockstep = p.mode == "lockstep"
         torch.set_num_threads(max(1, p.torch_threads))
-        self.model = make_actuator(p.model, p.weights_path)
+        self.model = factory.make_actuator(
+            p.model, 1, weights=p.weights_path or None, error=StartupError
+        )
         self._check_model()
         self._state_names = JointNameMap()
         self._target_names = JointNameMap()

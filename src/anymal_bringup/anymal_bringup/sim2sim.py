@@ -53,6 +53,7 @@ def make_env_actuator(name: str) -> Actuator:
 
 def run_training_env(scenario: Scenario, policy_path: str, actuator: str) -> dict[str, object]:
     """Play `scenario` in LocomotionEnv (N = 1) with the exported policy; totals and traces."""
+    from actuator_net.factory import make_actuator
     from rl2_controller.node import load_policy
     from training.commands import CommandConfig
     from training.locomotion_env import EnvConfig, LocomotionEnv, PushConfig
@@ -69,7 +70,8 @@ def run_training_env(scenario: Scenario, policy_path: str, actuator: str) -> dic
         push=PushConfig(enabled=False),
         nthread=0,
     )
-    env = LocomotionEnv(cfg, 1, make_env_actuator(actuator), seed=scenario.seed)
+    drive = make_actuator(actuator.removesuffix("_mujoco"), 1, explicit_pd=actuator == "ideal_pd")
+    env = LocomotionEnv(cfg, 1, drive, seed=scenario.seed)
     env.reset()
     w = env.world
     total, errors, falls = 0.0, [], 0

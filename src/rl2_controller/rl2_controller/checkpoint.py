@@ -25,7 +25,12 @@ from typing import Any
 import torch
 
 from anymal_sim import constants as C
-from rl2_controller.networks import ActorCritic, ModelConfig
+from rl2_controller.networks import (
+    ActorCritic,
+    ModelConfig,
+    make_actor_critic,
+    upgrade_model_keys,
+)
 from rl2_controller.observation import (
     DEFAULT_OBSERVATION,
     ESTIMATOR_OUTPUTS,
@@ -75,7 +80,7 @@ def policy_metadata(
     with_scan = obs_dim > proprio_dim(observation)
     return {
         "format_version": FORMAT_VERSION,
-        "algo": cfg.algo,
+        "algo": cfg.architecture,  # the key shipped policies have
         "obs_dim": obs_dim,
         "action_dim": action_dim,
         "joint_names": list(C.JOINT_NAMES),
@@ -102,7 +107,7 @@ def policy_metadata(
 
 
 def model_config_from_metadata(metadata: dict[str, Any]) -> ModelConfig:
-    data = dict(metadata["model_config"])
+    data = upgrade_model_keys(metadata["model_config"])
     known = {f.name for f in dataclasses.fields(ModelConfig)}
     if set(data) - known:
         raise CheckpointError(f"unknown model_config keys {sorted(set(data) - known)}")
@@ -215,11 +220,15 @@ def load_checkpoint(path: str | Path) -> dict[str, Any]:
     for key in ("model", "metadata"):
         if key not in data:
             raise CheckpointError(f"{path} lacks {key!r}")
-    # Checkpoints from before `normalize_height_scan` existed normalized every observation dim.
+    # Checkpoints from before `normalize_height_scan` existed normalized every observation dim;
+    # older ones name the architecture `algo`.
     configs = [meta.get("model_config"), (data.get("train_config") or {}).get("model")]
     for model_cfg in configs:
         if isinstance(model_cfg, dict):
             model_cfg.setdefault("normalize_height_scan", True)
+            upgraded = upgrade_model_keys(model_cfg)
+            model_cfg.clear()
+            model_cfg.update(upgraded)
     return data
 
 
@@ -230,7 +239,7 @@ def model_from_checkpoint(data: dict[str, Any], num_envs: int = 1) -> ActorCriti
     weights = data["model"]
     critic_in = weights.get("critic.0.weight")  # asymmetric critic: [obs, privileged] -> ...
     estimator = weights.get("estimator.bias")
-    model = ActorCritic(
+    model = make_actor_critic(
         meta["obs_dim"], meta["action_dim"], cfg, num_envs,
         privileged_dim=0 if critic_in is None else int(critic_in.shape[1]) - meta["obs_dim"],
         estimator_dim=0 if estimator is None else int(estimator.shape[0]),

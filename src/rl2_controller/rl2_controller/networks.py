@@ -18,7 +18,10 @@ Two additions for adaptation (docs/DECISIONS.md, "v2"):
 Exports hold the actor (and the estimator) only.
 
 Feed-forward and recurrent models share one interface (`is_recurrent`, `reset(dones)`,
-`get_hidden_state()`, `step`, `evaluate`), so the algorithm never branches on the model type.
+`get_hidden_state()`, `step`, `evaluate`), so the algorithm never branches on the model type:
+`RecurrentActorCritic` subclasses the MLP `ActorCritic` and overrides only the latent (the GRU
+output), the trunk's input, the estimator's input and the hidden-state methods (rsl_rl's
+RNNModel(MLPModel)). `make_actor_critic` picks the class from the config.
 The observation normalizer is part of the module: it is saved and exported with the weights.
 """
 
@@ -42,9 +45,13 @@ SequenceGRU = Callable[[nn.GRU, torch.Tensor, torch.Tensor, "torch.Tensor | None
 
 @dataclass(frozen=True)
 class ModelConfig:
-    """Architecture; the GRU defaults per algorithm are thesis Table 3.5 (see `default_model`)."""
+    """The network; the GRU defaults per architecture are thesis Table 3.5 (`default_model`).
 
-    algo: str = "ppo-rnn-concat"
+    `architecture` was called `algo` before; configs and checkpoints that still say `algo` are
+    read through `upgrade_model_keys`.
+    """
+
+    architecture: str = "ppo-rnn-concat"
     mlp_dims: tuple[int, ...] = (256, 128)
     activation: str = "elu"
     gru_layers: int = 2
@@ -61,14 +68,14 @@ class ModelConfig:
     estimator: bool = False
 
     def __post_init__(self) -> None:
-        if self.algo not in ALGOS:
-            raise ValueError(f"algo must be one of {ALGOS}, got {self.algo!r}")
+        if self.architecture not in ALGOS:
+            raise ValueError(f"architecture must be one of {ALGOS}, got {self.architecture!r}")
         if self.activation not in _ACTIVATIONS:
             raise ValueError(f"activation must be one of {sorted(_ACTIVATIONS)}")
 
     @property
     def is_recurrent(self) -> bool:
-        return self.algo != "ppo"
+        return self.architecture != "ppo"
 
     def gru_dict(self) -> dict | None:
         if not self.is_recurrent:
@@ -84,10 +91,27 @@ _ACTIVATIONS = {"elu": nn.ELU, "relu": nn.ReLU, "tanh": nn.Tanh}
 _GRU_DEFAULTS = {"ppo": (1, 1, 1), "ppo-rnn-hidden": (1, 48, 64), "ppo-rnn-concat": (2, 8, 128)}
 
 
-def default_model(algo: str, **overrides: object) -> ModelConfig:
-    """ModelConfig with the thesis GRU layers, hidden size and sequence length of `algo`."""
-    layers, hidden, seq_len = _GRU_DEFAULTS[algo]
-    base = {"algo": algo, "gru_layers": layers, "gru_hidden_size": hidden, "seq_len": seq_len}
+_RENAMED_KEYS = {"algo": "architecture"}  # old ModelConfig key -> new
+
+
+def upgrade_model_keys(data: dict) -> dict:
+    """A ModelConfig dict (YAML, checkpoint, policy.json) with its old key names renamed."""
+    out = dict(data)
+    for old, new in _RENAMED_KEYS.items():
+        if old in out:
+            value = out.pop(old)
+            if out.setdefault(new, value) != value:
+                raise ValueError(f"model config sets both {old}={value!r} and {new}={out[new]!r}")
+    return out
+
+
+def default_model(architecture: str, **overrides: object) -> ModelConfig:
+    """ModelConfig with the thesis GRU layers, hidden size and sequence length of
+    `architecture`.
+    """
+    layers, hidden, seq_len = _GRU_DEFAULTS[architecture]
+    base = {"architecture": architecture, "gru_layers": layers, "gru_hidden_size": hidden,
+            "seq_len": seq_len}  # fmt: skip
     return ModelConfig(**{**base, **overrides})
 
 
@@ -103,7 +127,7 @@ def _mlp(in_dim: int, dims: tuple[int, ...], activation: str) -> nn.Sequential:
 
 
 class ActorCritic(nn.Module):
-    """Gaussian policy and value function on one trunk.
+    """Gaussian policy and value function on one MLP trunk (PPO); see RecurrentActorCritic.
 
     Args:
         obs_dim: observation size (48 or 45 for the blind task, +187 with the height scan).
@@ -115,6 +139,8 @@ class ActorCritic(nn.Module):
 
     """
 
+    is_recurrent = False
+
     def __init__(
         self,
         obs_dim: int,
@@ -125,21 +151,19 @@ class ActorCritic(nn.Module):
         estimator_dim: int = 0,
     ) -> None:
         super().__init__()
+        if cfg.is_recurrent != self.is_recurrent:
+            raise ValueError(
+                f"{type(self).__name__} cannot build {cfg.architecture!r}: use make_actor_critic"
+            )
         self.cfg, self.obs_dim, self.action_dim = cfg, obs_dim, action_dim
-        self.is_recurrent = cfg.is_recurrent
-        self.concat = cfg.algo == "ppo-rnn-concat"
         raw_from = None
         if obs_dim > PROPRIO_OBS_DIM and not cfg.normalize_height_scan:
             raw_from = obs_dim - HEIGHT_SCAN_POINTS  # the scan follows the proprioceptive dims
         normalizer = EmpiricalNormalizer(obs_dim, raw_from=raw_from)
         self.normalizer = normalizer if cfg.obs_normalization else Identity()
-        if self.is_recurrent:
-            self.memory: nn.GRU | None = nn.GRU(obs_dim, cfg.gru_hidden_size, cfg.gru_layers)
-            mlp_in = cfg.gru_hidden_size + (obs_dim if self.concat else 0)
-        else:
-            self.memory = None
-            mlp_in = obs_dim
-        self.trunk = _mlp(mlp_in, cfg.mlp_dims, cfg.activation)
+        # The memory (if any) is registered before the trunk: the parameter order is what the
+        # optimizer state of a checkpoint is indexed by.
+        self.trunk = _mlp(self._build_memory(), cfg.mlp_dims, cfg.activation)
         self.mean_head = nn.Linear(cfg.mlp_dims[-1], action_dim)
         nn.init.orthogonal_(self.mean_head.weight, 0.01)  # near-zero first actions: stand still
         nn.init.zeros_(self.mean_head.bias)
@@ -165,30 +189,40 @@ class ActorCritic(nn.Module):
         if cfg.estimator:
             if estimator_dim <= 0:
                 raise ValueError("an estimator needs estimator_dim > 0")
-            in_dim = cfg.gru_hidden_size if self.is_recurrent else cfg.mlp_dims[-1]
-            self.estimator = nn.Linear(in_dim, estimator_dim)
+            self.estimator = nn.Linear(self._estimator_in_dim(), estimator_dim)
         self.log_std = nn.Parameter(torch.full((action_dim,), math.log(cfg.init_noise_std)))
         self.hidden: torch.Tensor | None = None
         self.resize_hidden(num_envs)
 
+    # ------------------------------------------------------------------ what a subclass changes
+    def _build_memory(self) -> int:
+        """Create the memory (none here); returns the trunk's input size."""
+        return self.obs_dim
+
+    def _estimator_in_dim(self) -> int:
+        return self.cfg.mlp_dims[-1]
+
+    def _latent(self, obs: torch.Tensor, advance: bool) -> torch.Tensor | None:
+        """The memory's output for one step of normalized obs (N, D); None without memory."""
+        return None
+
+    def _trunk_input(self, obs: torch.Tensor, latent: torch.Tensor | None) -> torch.Tensor:
+        return obs
+
+    def _estimator_input(self, x: torch.Tensor, latent: torch.Tensor | None) -> torch.Tensor:
+        """The MLP's estimator reads the last trunk layer."""
+        return x
+
     # ------------------------------------------------------------------ hidden-state interface
     def hidden_shape(self, batch: int) -> tuple[int, int, int]:
-        if not self.is_recurrent:
-            return (1, batch, 1)
-        return (self.cfg.gru_layers, batch, self.cfg.gru_hidden_size)
+        return (1, batch, 1)
 
     def resize_hidden(self, num_envs: int) -> None:
         """Zero rollout state for `num_envs` envs (None for the MLP)."""
-        self.hidden = torch.zeros(self.hidden_shape(num_envs)) if self.is_recurrent else None
+        self.hidden = None
 
     def reset(self, dones: torch.Tensor | None = None) -> None:
         """Zero the state of envs with dones == True (all envs if None); MLP: no-op."""
-        if self.hidden is None:
-            return
-        if dones is None:
-            self.hidden.zero_()
-        else:
-            self.hidden[:, dones.bool(), :] = 0.0
 
     def get_hidden_state(self) -> torch.Tensor | None:
         """(layers, N, hidden) state that the next `step` will consume, or None."""
@@ -202,26 +236,28 @@ class ActorCritic(nn.Module):
     def std(self) -> torch.Tensor:
         return self.log_std.exp()
 
-    def _features(self, gru_out: torch.Tensor, obs: torch.Tensor) -> torch.Tensor:
-        """The trunk's input: Concat sees [GRU output, observation], Hidden the GRU output."""
-        return torch.cat([gru_out, obs], dim=-1) if self.concat else gru_out
+    def _actor(
+        self, obs: torch.Tensor, latent: torch.Tensor | None
+    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor | None]:
+        """(mean, last trunk layer, estimate | None) from normalized obs and the latent."""
+        x = self.trunk(self._trunk_input(obs, latent))
+        estimate = None
+        if self.estimator is not None:
+            estimate = self.estimator(self._estimator_input(x, latent))
+        return self.mean_head(x), x, estimate
 
     def _forward(
-        self, obs: torch.Tensor, gru_out: torch.Tensor | None, privileged: torch.Tensor | None
+        self, obs: torch.Tensor, latent: torch.Tensor | None, privileged: torch.Tensor | None
     ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor | None]:
-        """(mean, value, estimate | None) from normalized obs and the GRU output (if any)."""
-        features = obs if gru_out is None else self._features(gru_out, obs)
-        x = self.trunk(features)
+        """(mean, value, estimate | None) from normalized obs and the latent (if any)."""
+        mean, x, estimate = self._actor(obs, latent)
         if self.critic is None:
             value = self.value_head(x).squeeze(-1)
         else:
             if privileged is None:
                 raise ValueError("the asymmetric critic needs the privileged observation")
             value = self.critic(torch.cat([obs, privileged], dim=-1)).squeeze(-1)
-        estimate = None
-        if self.estimator is not None:
-            estimate = self.estimator(x if gru_out is None else gru_out)
-        return self.mean_head(x), value, estimate
+        return mean, value, estimate
 
     def step(
         self, obs: torch.Tensor, privileged: torch.Tensor | None = None
@@ -229,34 +265,20 @@ class ActorCritic(nn.Module):
         """Rollout step on normalized obs (N, D) (and normalized privileged (N, P) for the
         asymmetric critic): (mean (N, A), value (N,)); advances the state.
         """
-        if self.memory is None:
-            return self._forward(obs, None, privileged)[:2]
-        out, self.hidden = self.memory(obs.unsqueeze(0), self.hidden)
-        return self._forward(obs, out.squeeze(0), privileged)[:2]
+        return self._forward(obs, self._latent(obs, advance=True), privileged)[:2]
 
     def act_inference(self, obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor | None]:
         """Deterministic actor step on normalized obs (N, D): (mean (N, A), estimate (N, K) or
         None); advances the state. Needs no privileged input (evaluation, deployment).
         """
-        gru_out = None
-        if self.memory is not None:
-            out, self.hidden = self.memory(obs.unsqueeze(0), self.hidden)
-            gru_out = out.squeeze(0)
-        features = obs if gru_out is None else self._features(gru_out, obs)
-        x = self.trunk(features)
-        estimate = None
-        if self.estimator is not None:
-            estimate = self.estimator(x if gru_out is None else gru_out)
-        return self.mean_head(x), estimate
+        mean, _, estimate = self._actor(obs, self._latent(obs, advance=True))
+        return mean, estimate
 
     def peek_value(
         self, obs: torch.Tensor, privileged: torch.Tensor | None = None
     ) -> torch.Tensor:
         """Value (N,) of normalized obs from the current state without advancing it."""
-        if self.memory is None:
-            return self._forward(obs, None, privileged)[1]
-        out, _ = self.memory(obs.unsqueeze(0), self.hidden)
-        return self._forward(obs, out.squeeze(0), privileged)[1]
+        return self._forward(obs, self._latent(obs, advance=False), privileged)[1]
 
     def evaluate(
         self,
@@ -284,8 +306,62 @@ class ActorCritic(nn.Module):
             dims of `obs`.
 
         """
-        if self.memory is None:
-            return self._forward(obs, None, privileged)
+        return self._forward(obs, None, privileged)
+
+
+class RecurrentActorCritic(ActorCritic):
+    """ActorCritic behind a GRU (PPO-RNN-Hidden, PPO-RNN-Concat); the GRU state lives in the
+    module for the rollout and is passed in explicitly for the update.
+    """
+
+    is_recurrent = True
+
+    def _build_memory(self) -> int:
+        cfg = self.cfg
+        self.concat = cfg.architecture == "ppo-rnn-concat"
+        self.memory = nn.GRU(self.obs_dim, cfg.gru_hidden_size, cfg.gru_layers)
+        return cfg.gru_hidden_size + (self.obs_dim if self.concat else 0)
+
+    def _estimator_in_dim(self) -> int:
+        return self.cfg.gru_hidden_size
+
+    def _latent(self, obs: torch.Tensor, advance: bool) -> torch.Tensor:
+        out, hidden = self.memory(obs.unsqueeze(0), self.hidden)
+        if advance:
+            self.hidden = hidden
+        return out.squeeze(0)
+
+    def _trunk_input(self, obs: torch.Tensor, latent: torch.Tensor | None) -> torch.Tensor:
+        """Concat sees [GRU output, observation], Hidden the GRU output."""
+        return torch.cat([latent, obs], dim=-1) if self.concat else latent
+
+    def _estimator_input(self, x: torch.Tensor, latent: torch.Tensor | None) -> torch.Tensor:
+        """The recurrent estimator reads the GRU output: the memory must identify the ground."""
+        return latent
+
+    def hidden_shape(self, batch: int) -> tuple[int, int, int]:
+        return (self.cfg.gru_layers, batch, self.cfg.gru_hidden_size)
+
+    def resize_hidden(self, num_envs: int) -> None:
+        """Zero rollout state for `num_envs` envs."""
+        self.hidden = torch.zeros(self.hidden_shape(num_envs))
+
+    def reset(self, dones: torch.Tensor | None = None) -> None:
+        """Zero the state of envs with dones == True (all envs if None)."""
+        if dones is None:
+            self.hidden.zero_()
+        else:
+            self.hidden[:, dones.bool(), :] = 0.0
+
+    def evaluate(
+        self,
+        obs: torch.Tensor,
+        hidden: torch.Tensor | None = None,
+        episode_starts: torch.Tensor | None = None,
+        sequence_gru: SequenceGRU | None = None,
+        privileged: torch.Tensor | None = None,
+    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor | None]:
+        """Update-time forward pass over (L, B, D) sequences; see ActorCritic.evaluate."""
         if sequence_gru is not None:
             out = sequence_gru(self.memory, obs, hidden, episode_starts)
         elif episode_starts is None:
@@ -299,3 +375,16 @@ class ActorCritic(nn.Module):
                 outs.append(o)
             out = torch.cat(outs, 0)
         return self._forward(obs, out, privileged)
+
+
+def make_actor_critic(
+    obs_dim: int,
+    action_dim: int,
+    cfg: ModelConfig,
+    num_envs: int = 1,
+    privileged_dim: int = 0,
+    estimator_dim: int = 0,
+) -> ActorCritic:
+    """The ActorCritic of `cfg`: RecurrentActorCritic for the GRU architectures (same args)."""
+    cls = RecurrentActorCritic if cfg.is_recurrent else ActorCritic
+    return cls(obs_dim, action_dim, cfg, num_envs, privileged_dim, estimator_dim)

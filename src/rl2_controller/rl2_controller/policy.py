@@ -32,7 +32,7 @@ from rl2_controller.export import (
     POLICY_FILE,
     export_policy,
 )
-from rl2_controller.networks import ActorCritic, default_model
+from rl2_controller.networks import default_model, make_actor_critic
 from rl2_controller.numpy_actor import NumpyActor
 from rl2_controller.observation import (
     DEFAULT_OBSERVATION,
@@ -212,8 +212,8 @@ class DeployedPolicy:
             ) from exc
         if not path.is_file():
             raise PolicyLoadError(
-                f"backend onnx: {path} does not exist (re-export: training/ship_policy.py "
-                "--reexport)"
+                f"backend onnx: {path} does not exist (re-export: "
+                "training/experiments/ship_policy.py --reexport)"
             )
         try:
             options = ort.SessionOptions()
@@ -310,7 +310,7 @@ def export_untrained_policy(
     torch.manual_seed(seed)
     cfg = default_model(algo, estimator=estimator)
     dim = proprio_dim(observation)
-    model = ActorCritic(dim, C.NUM_JOINTS, cfg, estimator_dim=len(ESTIMATOR_OUTPUTS))
+    model = make_actor_critic(dim, C.NUM_JOINTS, cfg, estimator_dim=len(ESTIMATOR_OUTPUTS))
     meta = policy_metadata(
         cfg, dim, C.NUM_JOINTS, train_friction="none", actuator="none",
         observation=observation, trained=False, seed=seed,

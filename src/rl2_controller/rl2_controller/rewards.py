@@ -79,15 +79,14 @@ def undesired_contacts(thigh_contacts: np.ndarray) -> np.ndarray:
 
 
 class FeetAirTime:
-    """Per-foot air/contact timers at the policy rate (IsaacLab contact sensor semantics)."""
+    """Per-foot air timers at the policy rate (IsaacLab contact sensor semantics)."""
 
     def __init__(self, num_envs: int, num_feet: int = len(C.FOOT_NAMES)) -> None:
         self.air_time_s = np.zeros((num_envs, num_feet))
-        self.contact_time_s = np.zeros((num_envs, num_feet))
         self.last_air_time_s = np.zeros((num_envs, num_feet))
 
     def reset(self, env_ids: np.ndarray) -> None:
-        for a in (self.air_time_s, self.contact_time_s, self.last_air_time_s):
+        for a in (self.air_time_s, self.last_air_time_s):
             a[env_ids] = 0.0
 
     def update(self, in_contact: np.ndarray, dt_s: float) -> tuple[np.ndarray, np.ndarray]:
@@ -97,7 +96,6 @@ class FeetAirTime:
             first_contact, self.air_time_s + dt_s, self.last_air_time_s
         )
         self.air_time_s = np.where(in_contact, 0.0, self.air_time_s + dt_s)
-        self.contact_time_s = np.where(in_contact, self.contact_time_s + dt_s, 0.0)
         return first_contact, self.last_air_time_s
 
 

@@ -16,13 +16,13 @@ import torch
 from torch import nn
 
 from rl2_controller.networks import ActorCritic
-from training.fused_gru import fused_gru
-from training.storage import RolloutStorage
+from training.rl.fused_gru import fused_gru
+from training.rl.storage import RolloutStorage
 
 
 @dataclass(frozen=True)
 class PPOConfig:
-    """Defaults: the IsaacLab/rsl_rl ANYmal C config (reference facts §9.1)."""
+    """Defaults: rsl_rl's PPO config of IsaacLab's ANYmal C rough-terrain task."""
 
     num_learning_epochs: int = 5
     num_mini_batches: int = 4
@@ -36,7 +36,7 @@ class PPOConfig:
     desired_kl: float = 0.01
     max_grad_norm: float = 1.0
     use_clipped_value_loss: bool = True
-    # GRU windows of the update through training/fused_gru.py (nn.GRU's math, compiled time
+    # GRU windows of the update through training/rl/fused_gru.py (nn.GRU's math, compiled time
     # loop); False = nn.GRU. Same gradients to float32 rounding, 1.5-5x faster on CPU.
     fused_gru: bool = True
     # Weight of the ground estimator's supervised loss, mean squared error of (μ, base

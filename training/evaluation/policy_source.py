@@ -30,9 +30,9 @@ from rl2_controller.checkpoint import CheckpointError, load_checkpoint, model_fr
 from rl2_controller.export import METADATA_FILE, POLICY_FILE
 from rl2_controller.observation import DEFAULT_OBSERVATION, proprio_dim
 from rl2_controller.policy import DeployedPolicy, PolicyLoadError
+from training.task.conditions import FRICTIONS
 
 RUN_CHECKPOINT = Path("checkpoints") / "last.pt"
-_FRICTIONS = ("0.0", "0.1", "0.5", "1.0", "RR", "RI")
 
 
 @dataclass(frozen=True)
@@ -59,7 +59,7 @@ class PolicySource:
 
     @property
     def info(self) -> dict[str, Any]:
-        """{"metadata", "train_config"}: what evaluate.algo_name and train_label read."""
+        """{"metadata", "train_config"}: what tables.algo_name and train_label read."""
         return {"metadata": self.metadata, "train_config": self.train_config}
 
     @property
@@ -190,7 +190,7 @@ def export_env(metadata: dict[str, Any]) -> dict[str, Any]:
     friction = str(metadata.get("train_friction"))
     observation = metadata.get("observation", DEFAULT_OBSERVATION)
     return {
-        "friction": friction if friction in _FRICTIONS else "1.0",
+        "friction": friction if friction in FRICTIONS else "1.0",
         "observation": observation,
         "height_scan": int(metadata["obs_dim"]) > proprio_dim(observation),
     }

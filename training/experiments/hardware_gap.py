@@ -4,9 +4,10 @@ A policy trained with the learned actuator net is evaluated twice on the same co
 and evaluation seeds: once with the learned net (what it was trained with) and once with the
 ground-truth series-elastic drive model (actuator_net.sea, the stand-in for the real ANYdrive).
 The return lost in hardware mode is the sim-to-sim gap the actuator net is meant to close
-(issue 3 target: <= 10 %). Running it on an ideal-PD policy shows the gap without the net.
+(target: <= 10 %). Running it on an ideal-PD policy shows the gap without the net.
 
-    python training/hardware_gap.py runs/ppo_rnn_concat_rr_learned_s0 --out docs/hardware_gap.json
+    python training/experiments/hardware_gap.py runs/ppo_rnn_concat_rr_learned_s0 \
+        --out docs/hardware_gap.json
 """
 
 from __future__ import annotations
@@ -18,10 +19,10 @@ from typing import Any
 
 import torch
 
-from training.config import positive_int, run_cli
-from training.evaluate import EVAL_SEED, evaluate_run
-from training.policy_source import load_policy
-from training.train import FRICTIONS
+from training.evaluation.policy_source import load_policy
+from training.evaluation.rollout import EVAL_SEED, evaluate_run
+from training.rl.config import positive_int, run_cli
+from training.task.conditions import FRICTIONS
 
 HARDWARE = "sea"
 

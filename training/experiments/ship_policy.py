@@ -4,9 +4,10 @@ The shipped directory is what the controller node and the slip test load: policy
 (TorchScript, normalizer baked in), policy.json (metadata), card.json (how it was made and how
 well it does), training_curve.csv (a few columns of progress.csv) and training_curve.png.
 
-    python training/ship_policy.py runs/ppo_rnn_concat_rr_s0 policies/ppo_rnn_concat_rr \
-        --eval results/concat_rr --command "python training/train.py ..."
-    python training/ship_policy.py --reexport policies/*   # (re)write policy.onnx of each
+    python training/experiments/ship_policy.py runs/ppo_rnn_concat_rr_s0 \
+        policies/ppo_rnn_concat_rr --eval results/concat_rr \
+        --command "python training/train.py ..."
+    python training/experiments/ship_policy.py --reexport policies/*   # (re)write policy.onnx
 
 policy.onnx (needs the [onnx] extra) is exported from the shipped policy.pt itself, so the two
 files hold the same numbers; the re-export checks that with onnxruntime before it writes.
@@ -23,7 +24,7 @@ from pathlib import Path
 from rl2_controller.checkpoint import load_checkpoint
 from rl2_controller.export import METADATA_FILE, ONNX_FILE, POLICY_FILE, export_onnx
 from rl2_controller.policy import ONNX_TOLERANCE, DeployedPolicy, PolicyLoadError
-from training.config import run_cli
+from training.rl.config import run_cli
 
 CURVE_COLUMNS = (
     "iteration", "env_steps", "wall_s", "steps_per_s", "episode_return", "lin_vel_error_m_s",

@@ -12,11 +12,9 @@ time-outs would all fall in one iteration and stay bunched for several episodes.
 
 from __future__ import annotations
 
-import csv
 import os
 import signal
 import time
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -30,75 +28,44 @@ from rl2_controller.checkpoint import (
     save_checkpoint,
 )
 from rl2_controller.export import export_policy
-from rl2_controller.networks import ActorCritic, ModelConfig
-from training.config import to_dict
-from training.locomotion_env import EnvConfig, LocomotionEnv
-from training.ppo import PPO, PPOConfig
-from training.storage import RolloutStorage
-
-
-@dataclass(frozen=True)
-class RunnerConfig:
-    num_envs: int = 512
-    num_steps_per_env: int = 128  # >= and a multiple of the GRU sequence length
-    max_env_steps: int = 60_000_000  # total samples (num_envs x steps)
-    max_minutes: float = 80.0  # wall-clock budget; the run checkpoints and stops after it
-    save_interval_minutes: float = 5.0
-    seed: int = 0
-    torch_threads: int = 1  # rollout: small matmuls between MuJoCo steps
-    # The update runs while MuJoCo's threads sleep, so it may use more cores, but only while the
-    # machine is not oversubscribed (1-min load < cores): 2 threads thrash next to other jobs.
-    update_threads: int = 2
-    # Command-range curriculum: scale grows linearly from `start` to 1 over `ramp_env_steps`.
-    command_scale_start: float = 1.0
-    command_scale_ramp_env_steps: int = 0
-    # Training-reward shaping (the env and the logs stay on the thesis scale):
-    # r = sum(terms with weight > 0) + k * sum(terms with weight < 0), k ramping from
-    # `penalty_scale_start` to 1 over `penalty_scale_ramp_env_steps`; then max(r, 0) if
-    # `clip_reward_at_zero` (legged_gym's only_positive_rewards, applied after the scaling).
-    penalty_scale_start: float = 1.0
-    penalty_scale_ramp_env_steps: int = 0
-    clip_reward_at_zero: bool = False
-
-
-@dataclass(frozen=True)
-class TrainConfig:
-    env: EnvConfig = field(default_factory=EnvConfig)
-    model: ModelConfig = field(default_factory=ModelConfig)
-    ppo: PPOConfig = field(default_factory=PPOConfig)
-    runner: RunnerConfig = field(default_factory=RunnerConfig)
-
-
-LOG_FIELDS = (
-    "iteration", "env_steps", "wall_s", "steps_per_s", "collect_s", "update_s",
-    "episode_return", "episode_length_s", "fall_rate", "episodes", "lin_vel_error_m_s",
-    "ang_vel_error_rad_s", "train_reward_per_step", "value_loss", "surrogate_loss",
-    "entropy", "kl", "learning_rate", "action_std", "command_scale", "penalty_scale",
-    "estimator_loss", "estimator_mu_abs_err", "estimator_vel_abs_err",
-)  # fmt: skip
+from rl2_controller.networks import make_actor_critic
+from training.rl.config import to_dict
+from training.rl.logger import (
+    EpisodeAccumulator,
+    OtherProcessesLoad,
+    ProgressLog,
+    truncate_progress,
+)
+from training.rl.ppo import PPO
+from training.rl.storage import RolloutStorage
+from training.rl.train_config import TrainConfig
+from training.task.locomotion_env import LocomotionEnv
 
 
 class Runner:
-    """Train one policy into `out_dir` (config.yaml, progress.csv, tb/, checkpoints/, policy/).
+    """Train one policy on `env` into `out_dir` (config.yaml, progress.csv, tb/, checkpoints/,
+    policy/), as rsl_rl's `OnPolicyRunner(env, cfg)`.
 
     Args:
+        env: the task env, built with `cfg.env`, `cfg.runner.num_envs` and `cfg.runner.seed`.
         cfg: full training config.
         out_dir: run directory.
-        actuator: the actuator model instance for the env (None = ideal PD).
         actuator_name: recorded in checkpoint metadata ("ideal_pd" or "learned").
 
     """
 
     def __init__(
         self,
+        env: LocomotionEnv,
         cfg: TrainConfig,
         out_dir: str | Path,
-        actuator: Any = None,
         actuator_name: str = "ideal_pd",
     ) -> None:
         self.cfg, self.out = cfg, Path(out_dir)
         self.actuator_name = actuator_name
         r = cfg.runner
+        if env.num_envs != r.num_envs:
+            raise ValueError(f"env has {env.num_envs} envs, runner.num_envs is {r.num_envs}")
         if cfg.model.is_recurrent and r.num_steps_per_env % cfg.model.seq_len:
             raise ValueError(
                 f"num_steps_per_env {r.num_steps_per_env} must be a multiple of seq_len "
@@ -106,8 +73,8 @@ class Runner:
             )
         torch.set_num_threads(r.torch_threads)
         torch.manual_seed(r.seed)
-        self.env = LocomotionEnv(cfg.env, r.num_envs, actuator=actuator, seed=r.seed)
-        self.model = ActorCritic(
+        self.env = env
+        self.model = make_actor_critic(
             self.env.obs_dim, self.env.action_dim, cfg.model, r.num_envs,
             privileged_dim=self.env.privileged_dim, estimator_dim=self.env.estimator_dim,
         )  # fmt: skip
@@ -122,7 +89,8 @@ class Runner:
         self.iteration, self.env_steps, self.wall_s = 0, 0, 0.0
         self.last_losses: dict[str, float] = {}
         self._episode_stats: dict[str, float] = {}
-        self._writer = None
+        terms = sorted(cfg.env.reward_weights.as_dict())
+        self._progress = ProgressLog(self.out, terms)
         self._other_load = OtherProcessesLoad()
         self.penalty_scale = 1.0
         weights = cfg.env.reward_weights.as_dict()
@@ -160,9 +128,10 @@ class Runner:
     def load(self, path: str | Path) -> None:
         data = load_checkpoint(path)
         meta = data["metadata"]
-        if meta["algo"] != self.cfg.model.algo:
+        if meta["algo"] != self.cfg.model.architecture:
             raise CheckpointError(
-                f"{path}: checkpoint algo {meta['algo']} != configured {self.cfg.model.algo}"
+                f"{path}: checkpoint architecture {meta['algo']} != configured "
+                f"{self.cfg.model.architecture}"
             )
         self.model.load_state_dict(data["model"])
         self.alg.load_state_dict(data["algorithm"])
@@ -230,8 +199,7 @@ class Runner:
             bar.close()
             self.save()
             self.export()
-            if self._writer is not None:
-                self._writer.close()
+            self._progress.close()
 
     def update(self) -> dict[str, float]:
         """PPO update with `update_threads` torch threads if no other process wants the cores."""
@@ -251,7 +219,7 @@ class Runner:
     def _rollout(self, obs: torch.Tensor) -> torch.Tensor:
         r, env, model = self.cfg.runner, self.env, self.model
         self._update_curriculum()
-        acc = _EpisodeAccumulator()
+        acc = EpisodeAccumulator()
         with torch.inference_mode():
             for _ in range(r.num_steps_per_env):
                 model.normalizer.update(obs)
@@ -313,148 +281,8 @@ class Runner:
         }  # fmt: skip
         row.update(self._episode_stats)
         row.update(self.last_losses)
-        path = self.out / "progress.csv"
-        # Fixed schema (an iteration without finished episodes still writes every column).
-        terms = sorted(f"term/{k}" for k in self.cfg.env.reward_weights.as_dict())
-        fields = [*LOG_FIELDS, "episode_lin_vel_error_m_s", *terms]
-        new = not path.exists()
-        if not new:  # a resumed run keeps the columns its file was started with
-            with path.open(newline="") as f:
-                fields = next(csv.reader(f), fields)
-        with path.open("a", newline="") as f:
-            w = csv.DictWriter(f, fieldnames=fields, extrasaction="ignore")
-            if new:
-                w.writeheader()
-            w.writerow({k: row.get(k, "") for k in fields})
-        writer = self._tb()
-        if writer is not None:
-            for k, v in row.items():
-                if k != "iteration" and isinstance(v, (int, float)) and np.isfinite(v):
-                    writer.add_scalar(_tb_name(k), v, self.env_steps)
+        self._progress.write(row, self.env_steps)
         return row
-
-    def _tb(self):  # noqa: ANN202 - optional dependency
-        if self._writer is None:
-            try:
-                from torch.utils.tensorboard import SummaryWriter
-
-                self._writer = SummaryWriter(str(self.out / "tb"))
-            except ImportError:
-                self._writer = False
-        return self._writer or None
-
-
-class _EpisodeAccumulator:
-    """Per-iteration statistics of finished episodes and of every step."""
-
-    def __init__(self) -> None:
-        self.returns: list[np.ndarray] = []
-        self.lengths: list[np.ndarray] = []
-        self.fell: list[np.ndarray] = []
-        self.ep_err: list[np.ndarray] = []
-        self.terms: dict[str, list[np.ndarray]] = {}
-        self.step_reward = self.lin_err = self.ang_err = 0.0
-        self.n_steps = 0
-
-    def add_step(self, reward: np.ndarray, info: dict) -> None:
-        self.step_reward += float(reward.mean())
-        self.lin_err += float(info["lin_vel_error_m_s"].mean())
-        self.ang_err += float(info["ang_vel_error_rad_s"].mean())
-        self.n_steps += 1
-        ep = info.get("episode")
-        if ep is not None:
-            self.returns.append(ep["return"])
-            self.lengths.append(ep["length_steps"])
-            self.fell.append(ep["fell"])
-            self.ep_err.append(ep["lin_vel_error_m_s"])
-            for k, v in ep["terms"].items():
-                self.terms.setdefault(k, []).append(v)
-
-    def summary(self, previous: dict[str, float]) -> dict[str, float]:
-        from anymal_sim.constants import POLICY_DT_S
-
-        n = max(self.n_steps, 1)
-        out = {
-            "train_reward_per_step": self.step_reward / n,
-            "lin_vel_error_m_s": self.lin_err / n,
-            "ang_vel_error_rad_s": self.ang_err / n,
-        }
-        if not self.returns:  # no episode ended: repeat the last episode stats
-            keep = {k: v for k, v in previous.items() if k not in out}
-            return {**keep, **out, "episodes": 0}
-        lengths = np.concatenate(self.lengths)
-        out.update(
-            episode_return=float(np.concatenate(self.returns).mean()),
-            episode_length_s=float(lengths.mean() * POLICY_DT_S),
-            fall_rate=float(np.concatenate(self.fell).mean()),
-            episodes=int(lengths.size),
-            episode_lin_vel_error_m_s=float(np.concatenate(self.ep_err).mean()),
-        )
-        for k, v in self.terms.items():
-            out[f"term/{k}"] = float(np.concatenate(v).mean())
-        return out
-
-
-class OtherProcessesLoad:
-    """CPU cores that other processes used since the previous call (Linux /proc/stat).
-
-    Why not the load average: it counts this run's own MuJoCo threads, which keep it near the
-    core count during every rollout, so the update would never get its second thread.
-    """
-
-    def __init__(self) -> None:
-        self._last = self._sample()
-
-    @staticmethod
-    def _sample() -> tuple[float, float, float] | None:
-        """(wall s, busy CPU s of the whole machine, CPU s of this process) or None."""
-        try:
-            with open("/proc/stat") as f:
-                ticks = [int(x) for x in f.readline().split()[1:9]]
-        except (OSError, ValueError):
-            return None
-        # user nice system idle iowait irq softirq steal: busy = all but idle and iowait
-        busy_s = (sum(ticks) - ticks[3] - ticks[4]) / os.sysconf("SC_CLK_TCK")
-        own = os.times()
-        return time.monotonic(), busy_s, own.user + own.system
-
-    def cores(self) -> float | None:
-        now = self._sample()
-        last, self._last = self._last, now
-        if now is None or last is None or now[0] <= last[0]:
-            return None
-        return max(0.0, ((now[1] - last[1]) - (now[2] - last[2])) / (now[0] - last[0]))
-
-
-def truncate_progress(path: Path, last_iteration: int) -> int:
-    """Drop the rows of progress.csv logged after `last_iteration`; return how many.
-
-    Why: a run killed (kill -9, power loss) after logging iteration k but before checkpointing
-    it resumes from an earlier checkpoint and logs k again, so the curve would hold the same
-    iteration twice (rows 1, 2, 3, 4, 4, 5) with two different values. The checkpoint is the
-    truth: the rows after it describe training that was lost. Rewritten atomically.
-    """
-    if not path.is_file():
-        return 0
-    with path.open(newline="") as f:
-        rows = list(csv.reader(f))
-    if not rows:
-        return 0
-    col = rows[0].index("iteration") if "iteration" in rows[0] else 0
-    keep = [rows[0]]
-    for row in rows[1:]:
-        try:
-            if int(float(row[col])) <= last_iteration:
-                keep.append(row)
-        except (ValueError, IndexError):  # a torn last line of the killed process
-            pass
-    dropped = len(rows) - len(keep)
-    if dropped:
-        tmp = path.with_name(f".{path.name}.tmp")
-        with tmp.open("w", newline="") as f:
-            csv.writer(f).writerows(keep)
-        os.replace(tmp, path)
-    return dropped
 
 
 def _ramp(start: float, ramp_env_steps: int, env_steps: int) -> float:
@@ -462,15 +290,6 @@ def _ramp(start: float, ramp_env_steps: int, env_steps: int) -> float:
     if ramp_env_steps <= 0:
         return start
     return start + (1.0 - start) * min(1.0, env_steps / ramp_env_steps)
-
-
-def _tb_name(key: str) -> str:
-    if key.startswith("term/"):
-        return "reward/" + key[5:]
-    if key.startswith("estimator_"):
-        return "estimator/" + key[len("estimator_") :]
-    group = "loss" if key in ("value_loss", "surrogate_loss", "entropy", "kl") else "train"
-    return f"{group}/{key}"
 
 
 def _raise_interrupt(signum: int, frame: Any) -> None:

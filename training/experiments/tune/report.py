@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from training.tune import PARAMS, RETURN_WINDOW, TuneSetup, config_label
+from training.experiments.tune.setup import PARAMS, RETURN_WINDOW, TuneSetup, config_label
 
 # Thesis Tables 3.3 and 3.4 ("Most promising configurations", 5 seeds each, max training reward,
 # mean ± 95 % CI; IsaacLab, 4096 envs, ~40 min a seed on an RTX 4090). Selected (Table 3.5):

@@ -8,7 +8,7 @@ it writes DATA_DIR/<split>_walking.npz beside generate_data's splits and `actuat
 per family. It lives in training/ because it needs the env and a policy, which the actuator_net
 package does not depend on.
 
-    python -m actuator_net.generate_data && python training/walking_actuator_data.py
+    python -m actuator_net.generate_data && python training/experiments/walking_actuator_data.py
     python -m actuator_net.evaluate --test-file data/actuator/test_walking.npz   # walking only
 """
 
@@ -26,10 +26,10 @@ from actuator_net.generate_data import LOG_FIELDS
 from actuator_net.sea import SeaActuator
 from anymal_sim import constants as C
 from rl2_controller.policy import DeployedPolicy
-from training.locomotion_env import EnvConfig, LocomotionEnv
+from training import REPO
+from training.task.locomotion_env import EnvConfig, LocomotionEnv
 
 FAMILY = "walking_policy"
-REPO = Path(__file__).resolve().parent.parent
 DEFAULT_POLICY = REPO / "policies" / "ppo_rnn_concat_rr"
 
 

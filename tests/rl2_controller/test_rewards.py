@@ -1,0 +1,88 @@
+"""Each reward term of thesis Table 3.2 on a case computed by hand, and the weighted sum."""
+
+import numpy as np
+import pytest
+
+from rl2_controller import rewards as R
+
+
+def _cmd(vx=0.0, vy=0.0, wz=0.0):
+    return np.array([[vx, vy, wz]])
+
+
+def test_linear_velocity_tracking_is_exp_of_the_squared_xy_error_over_std_squared():
+    # error (1.0 - 0.5, 0.0 - 0.5) -> 0.25 + 0.25 = 0.5; exp(-0.5 / 0.25) = exp(-2)
+    got = R.track_lin_vel_xy_exp(_cmd(1.0, 0.0), np.array([[0.5, 0.5, 9.0]]))
+    np.testing.assert_allclose(got, [np.exp(-2.0)])
+    assert R.track_lin_vel_xy_exp(_cmd(1.0), np.array([[1.0, 0.0, 3.0]]))[0] == 1.0  # z ignored
+
+
+def test_yaw_rate_tracking_is_exp_of_the_squared_z_error_over_std_squared():
+    # error 1.0 - 0.5 = 0.5 -> 0.25; exp(-0.25 / 0.25) = exp(-1); roll/pitch rates ignored
+    got = R.track_ang_vel_z_exp(_cmd(wz=1.0), np.array([[7.0, -7.0, 0.5]]))
+    np.testing.assert_allclose(got, [np.exp(-1.0)])
+
+
+def test_vertical_velocity_and_roll_pitch_rate_penalties_are_squares():
+    assert R.lin_vel_z_l2(np.array([[5.0, 5.0, -2.0]]))[0] == 4.0
+    assert R.ang_vel_xy_l2(np.array([[1.0, -2.0, 9.0]]))[0] == 5.0
+
+
+def test_torque_acceleration_and_action_rate_penalties_are_sums_of_squares():
+    tau = np.zeros((1, 12))
+    tau[0, :3] = [1.0, 2.0, -3.0]
+    assert R.dof_torques_l2(tau)[0] == 14.0
+    assert R.dof_acc_l2(2.0 * tau)[0] == 56.0
+    assert R.action_rate_l2(tau, np.zeros((1, 12)))[0] == 14.0
+    assert R.action_rate_l2(tau, tau)[0] == 0.0
+
+
+def test_feet_air_time_pays_air_time_beyond_half_a_second_at_touchdown_only_when_commanded():
+    first = np.array([[True, False, True, False]])
+    air = np.array([[0.7, 0.9, 0.3, 0.0]])  # the untouched feet's air times do not count
+    # (0.7 - 0.5) + (0.3 - 0.5) = 0.0; with 0.8 instead of 0.3: 0.2 + 0.3 = 0.5
+    assert R.feet_air_time(first, air, _cmd(1.0))[0] == pytest.approx(0.0)
+    air[0, 2] = 0.8
+    assert R.feet_air_time(first, air, _cmd(0.0, 1.0))[0] == pytest.approx(0.5)
+    assert R.feet_air_time(first, air, _cmd(0.05, 0.05))[0] == 0.0  # |v*| <= 0.1 m/s
+
+
+def test_undesired_contacts_count_the_thighs_touching():
+    got = R.undesired_contacts(np.array([[True, False, True, True]]))
+    assert got.dtype == np.float64 and got[0] == 3.0
+
+
+def test_air_timer_reports_the_flight_time_at_the_first_contact_and_resets():
+    dt = 0.02
+    timer = R.FeetAirTime(num_envs=2)
+    up = np.zeros((2, 4), dtype=bool)
+    down = np.ones((2, 4), dtype=bool)
+    timer.update(down, dt)  # standing: no first contact, nothing in the air
+    for _ in range(3):
+        first, _ = timer.update(up, dt)
+        assert not first.any()
+    first, last_air = timer.update(down, dt)  # 3 steps up, landing on the 4th: 4 dt
+    assert first.all()
+    np.testing.assert_allclose(last_air, 4 * dt)
+    timer.reset(np.array([1]))
+    assert timer.air_time_s[1].sum() == 0.0 and timer.last_air_time_s[1].sum() == 0.0
+    np.testing.assert_allclose(timer.last_air_time_s[0], 4 * dt)
+
+
+def test_reward_terms_are_weight_times_value_times_dt():
+    w = R.RewardWeights()
+    n = 1
+    terms = R.reward_terms(
+        w, _cmd(1.0), np.array([[1.0, 0.0, 0.5]]), np.array([[0.0, 0.0, 0.0]]),
+        np.ones((n, 12)), np.zeros((n, 12)), np.zeros((n, 12)), np.zeros((n, 12)),
+        np.zeros((n, 4), dtype=bool), np.zeros((n, 4)), np.array([[True, False, False, False]]),
+        dt_s=0.02,
+    )  # fmt: skip
+    assert set(terms) == set(w.as_dict())
+    np.testing.assert_allclose(terms["track_lin_vel_xy_exp"], [1.0 * 1.0 * 0.02])
+    np.testing.assert_allclose(terms["track_ang_vel_z_exp"], [0.5 * 1.0 * 0.02])
+    np.testing.assert_allclose(terms["lin_vel_z_l2"], [-2.0 * 0.25 * 0.02])
+    np.testing.assert_allclose(terms["dof_torques_l2"], [-1.0e-5 * 12.0 * 0.02])
+    np.testing.assert_allclose(terms["undesired_contacts"], [-1.0 * 1.0 * 0.02])
+    for name in ("ang_vel_xy_l2", "dof_acc_l2", "action_rate_l2", "feet_air_time"):
+        assert terms[name][0] == 0.0

@@ -1,0 +1,47 @@
+"""The locked configuration of the locomotion env (its YAML section `env:`)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from anymal_sim import constants as C
+from anymal_sim.model import SolverConfig
+from anymal_sim.randomize import ResetRandomization
+from rl2_controller import observation as obs_lib
+from rl2_controller import rewards as rew
+from terrain_manager.friction import DEFAULT_RANDOM_RANGE, DEFAULT_RI_INTERVAL_S
+from terrain_manager.terrain import TerrainConfig
+from training.task.velocity_commands import CommandConfig
+
+
+@dataclass(frozen=True)
+class PushConfig:
+    enabled: bool = True
+    interval_s: tuple[float, float] = (10.0, 15.0)
+    velocity_half_range_m_s: float = 0.5  # adds U(-v, v) to world x and y base velocity
+
+
+@dataclass(frozen=True)
+class EnvConfig:
+    friction: str = "1.0"
+    friction_random_range: tuple[float, float] = DEFAULT_RANDOM_RANGE
+    friction_ri_interval_s: tuple[float, float] = DEFAULT_RI_INTERVAL_S
+    episode_length_s: float = C.EPISODE_LENGTH_S
+    reward_weights: rew.RewardWeights = field(default_factory=rew.RewardWeights)
+    # legged_gym clips the summed reward at 0 during training; the thesis/IsaacLab does not.
+    only_positive_rewards: bool = False
+    commands: CommandConfig = field(default_factory=CommandConfig)
+    observation_noise: bool = True
+    action_clip: float = 100.0
+    reset_randomization: ResetRandomization | None = field(default_factory=ResetRandomization)
+    push: PushConfig = field(default_factory=PushConfig)
+    solver: SolverConfig = field(default_factory=SolverConfig)
+    nthread: int | None = None
+    # Rough ground (None = flat plane) and the PPO-Sensor height scan (48 -> 235 dims).
+    terrain: TerrainConfig | None = None
+    height_scan: bool = False
+    # Observation variant of the actor (rl2_controller.observation.OBSERVATIONS).
+    observation: str = obs_lib.DEFAULT_OBSERVATION
+
+    def __post_init__(self) -> None:
+        obs_lib.check_observation(self.observation)
