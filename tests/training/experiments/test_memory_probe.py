@@ -9,7 +9,7 @@ import pytest
 from anymal_sim import constants as C
 from training.experiments import memory_probe as mp
 
-ROOT = Path(__file__).resolve().parents[2]
+ROOT = Path(__file__).resolve().parents[3]
 CONCAT = ROOT / "policies" / "ppo_rnn_concat_rr"
 PPO = ROOT / "policies" / "ppo_rr"
 

@@ -14,7 +14,7 @@ import yaml
 from training.experiments.tune import search as tune
 from training.experiments.tune.setup import load_setup, trial_name, trial_overrides
 
-REPO = Path(__file__).resolve().parents[2]
+REPO = Path(__file__).resolve().parents[3]
 TINY = {
     "name": "tiny", "algo": "ppo-rnn-concat", "train": "RR", "configurations": 2, "seeds": 1,
     "steps": 40 * 64, "max_minutes": 10.0, "sampler_seed": 0,

@@ -323,7 +323,7 @@ def test_sigterm_to_the_driver_stops_its_training_process_with_a_checkpoint(tmp_
     import time
     from pathlib import Path
 
-    repo = Path(__file__).resolve().parents[2]
+    repo = Path(__file__).resolve().parents[3]
     c = _campaign(tmp_path, algos=("ppo",), steps=10_000 * PER_ITERATION)
     run_dir = tmp_path / "runs" / "ppo_rr_s0"
     cmd = [sys.executable, str(repo / "training" / "campaign.py"), "--config",
