@@ -67,7 +67,7 @@ def test_train_refuses_a_nan_budget_flag(tmp_path):
     [
         "evaluate.py",
         "friction_sweep.py",
-        "experiments/rl2_carryover.py",
+        "rl2_carryover.py",
         "experiments/hardware_gap.py",
     ],
 )

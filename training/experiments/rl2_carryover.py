@@ -14,8 +14,8 @@ episodes over the first (per robot: mean of episodes 2..E minus episode 1; mean 
 seeds per algorithm). PPO has no memory, so its gain is the noise floor of the comparison.
 Results are cached per (run, ground) in `per_episode.json`; `--tables` rebuilds the outputs.
 
-    python training/experiments/rl2_carryover.py runs/ppo_rr_s? runs/ppo_rnn_*_rr_s?
-    python training/experiments/rl2_carryover.py --tables
+    python training/rl2_carryover.py runs/ppo_rr_s? runs/ppo_rnn_*_rr_s?
+    python training/rl2_carryover.py --tables
 """
 
 from __future__ import annotations
@@ -134,7 +134,7 @@ def write_outputs(items: list[dict[str, Any]], out: Path, seed: int) -> str:
     num_envs = len(items[0]["return"]) // episodes
     md = (
         f"# RL² carry-over: does the last episode's GRU state help the next?\n\n"
-        f"Regenerate with `python training/experiments/rl2_carryover.py --tables --out {out}`. "
+        f"Regenerate with `python training/rl2_carryover.py --tables --out {out}`. "
         f"K = {num_envs} robots × {episodes} consecutive episodes of 20 s per run and ground, "
         f"evaluation seed {seed}; return on the thesis scale, mean ± 95 % CI over seeds "
         f"(t-distribution).\n\n{tables(items)}\n\n**Per run**\n\n{per_run_table(items)}\n"
