@@ -61,7 +61,7 @@ def env_steps_per_s(env, steps: int) -> float:
 
 
 def env_ratio(num_envs: int, steps: int, rounds: int) -> dict:
-    from training.locomotion_env import EnvConfig, LocomotionEnv
+    from training.task.locomotion_env import EnvConfig, LocomotionEnv
 
     envs = {
         "pd": LocomotionEnv(EnvConfig(), num_envs, actuator=IdealPD()),

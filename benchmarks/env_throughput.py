@@ -20,7 +20,7 @@ import numpy as np
 
 from anymal_sim import constants as C
 from anymal_sim.model import build_model, set_actuator_mode
-from training.locomotion_env import EnvConfig, LocomotionEnv
+from training.task.locomotion_env import EnvConfig, LocomotionEnv
 
 
 def main() -> None:

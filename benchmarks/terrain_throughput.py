@@ -20,7 +20,7 @@ import torch
 from anymal_sim.batch_world import yaw_from_quat
 from terrain_manager.height_scan import height_scan
 from terrain_manager.terrain import TerrainConfig
-from training.locomotion_env import EnvConfig, LocomotionEnv
+from training.task.locomotion_env import EnvConfig, LocomotionEnv
 
 
 def main() -> None:

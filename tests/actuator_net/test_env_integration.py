@@ -6,7 +6,7 @@ import pytest
 from actuator_net.net import LearnedActuator
 from actuator_net.sea import SeaActuator
 
-locomotion_env = pytest.importorskip("training.locomotion_env")
+locomotion_env = pytest.importorskip("training.task.locomotion_env")
 
 
 @pytest.mark.parametrize("make", [LearnedActuator, SeaActuator], ids=["learned_net", "sea"])

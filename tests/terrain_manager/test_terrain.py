@@ -14,7 +14,7 @@ from terrain_manager.terrain import (
     build_terrain,
     generate_tile,
 )
-from training.locomotion_env import EnvConfig, LocomotionEnv, PushConfig
+from training.task.locomotion_env import EnvConfig, LocomotionEnv, PushConfig
 
 
 def _centre(tile: np.ndarray, half_m: float) -> np.ndarray:

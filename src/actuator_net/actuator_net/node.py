@@ -29,8 +29,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Header, String
 
-from actuator_net.base import Actuator
-from actuator_net.ideal_pd import IdealPD
+from actuator_net import factory
 from anymal_ros.cdr import JointStateView, name_key
 from anymal_ros.health import (
     DIAG_OK,
@@ -56,33 +55,6 @@ from anymal_ros.raw_messages import CountedPublisher, RawTemplate, published_cou
 from anymal_ros.spin import spin_node
 from anymal_ros.stamps import stamp_ns, steady_clock
 from anymal_sim import constants, lockstep
-
-MODELS = ("learned", "ideal_pd", "sea")
-
-
-def make_actuator(model: str, weights_path: str = "") -> Actuator:
-    """Build the selected model for one robot; raise StartupError with the reason if it fails."""
-    if model == "ideal_pd":
-        return IdealPD()
-    if model == "sea":
-        from actuator_net.sea import SeaActuator
-
-        return SeaActuator(1)
-    if model == "learned":
-        try:
-            from actuator_net.net import LearnedActuator
-        except ImportError as exc:
-            raise StartupError(f"learned actuator net unavailable: {exc}") from exc
-        try:
-            return LearnedActuator(1, weights=weights_path or None)
-        except FileNotFoundError as exc:
-            raise StartupError(f"actuator weights not found: {exc.filename or exc}") from exc
-        except (OSError, ValueError, KeyError, EOFError) as exc:
-            raise StartupError(
-                f"actuator weights {weights_path or '(default)'} are corrupt or incompatible: "
-                f"{type(exc).__name__}: {exc}"
-            ) from exc
-    raise StartupError(f"model must be one of {MODELS}, got {model!r}")
 
 
 class ActuatorNetNode(Node):
@@ -129,7 +101,9 @@ class ActuatorNetNode(Node):
         self.executor_kind = p.executor
         self.lockstep = p.mode == "lockstep"
         torch.set_num_threads(max(1, p.torch_threads))
-        self.model = make_actuator(p.model, p.weights_path)
+        self.model = factory.make_actuator(
+            p.model, 1, weights=p.weights_path or None, error=StartupError
+        )
         self._check_model()
         self._state_names = JointNameMap(constants.JOINT_NAMES)
         self._target_names = JointNameMap(constants.JOINT_NAMES)

@@ -24,10 +24,10 @@ def rollout_states(
     checkpoint: Path, condition: str, num_robots: int, seed: int
 ) -> tuple[dict[str, np.ndarray], object]:
     """(per-policy-step arrays (T, N, ...), the env's height field or None) for one episode."""
+    from actuator_net.factory import make_actuator
     from rl2_controller.checkpoint import load_checkpoint, model_from_checkpoint
-    from training.evaluate import condition_env_config
-    from training.locomotion_env import LocomotionEnv
-    from training.train import make_actuator
+    from training.evaluation.grounds import condition_env_config
+    from training.task.locomotion_env import LocomotionEnv
 
     data = load_checkpoint(checkpoint)
     meta = data["metadata"]
@@ -86,7 +86,7 @@ def render_eval_videos(
     runs: list[Path], conditions: list[str], num_robots: int, out_dir: Path, seed: int
 ) -> list[Path]:
     """`<out_dir>/videos/<run>_<condition>.mp4` for every run and condition; their paths."""
-    from training.evaluate import checkpoint_of
+    from training.evaluation.rollout import checkpoint_of
 
     videos = []
     (out_dir / "videos").mkdir(parents=True, exist_ok=True)
