@@ -27,7 +27,7 @@ import torch
 from actuator_net.ideal_pd import IdealPD
 from actuator_net.net import LearnedActuator
 from actuator_net.sea import SeaActuator
-from anymal_sim import constants as C
+from anymal_sim import constants
 
 
 def time_actuator(act, num_envs: int, calls: int = 200, blocks: int = 7) -> tuple[float, float]:
@@ -37,8 +37,8 @@ def time_actuator(act, num_envs: int, calls: int = 200, blocks: int = 7) -> tupl
     the cost on one core; wall time also counts time the OS gave that core to other processes.
     """
     rng = np.random.default_rng(0)
-    target = C.DEFAULT_JOINT_POS_RAD + rng.normal(0, 0.1, (num_envs, 12))
-    q = C.DEFAULT_JOINT_POS_RAD + rng.normal(0, 0.1, (num_envs, 12))
+    target = constants.DEFAULT_JOINT_POS_RAD + rng.normal(0, 0.1, (num_envs, 12))
+    q = constants.DEFAULT_JOINT_POS_RAD + rng.normal(0, 0.1, (num_envs, 12))
     qd = rng.normal(0, 1.0, (num_envs, 12))
     for _ in range(50):
         act.torques(target, q, qd)
@@ -96,7 +96,7 @@ def main() -> None:
     net_cpu, net_wall = time_actuator(LearnedActuator(n), n)
     sea_cpu, _ = time_actuator(SeaActuator(n), n, calls=20)
     result = {
-        "joints": n * C.NUM_JOINTS,
+        "joints": n * constants.NUM_JOINTS,
         "num_envs": n,
         "torch_threads": torch.get_num_threads(),
         "us_per_physics_step": round(net_cpu, 1),

@@ -18,7 +18,7 @@ import mujoco
 import mujoco.batch
 import numpy as np
 
-from anymal_sim import constants as C
+from anymal_sim import constants
 from anymal_sim.model import build_model, set_actuator_mode
 from training.task.locomotion_env import EnvConfig, LocomotionEnv
 
@@ -38,14 +38,14 @@ def main() -> None:
     env.reset()
 
     model = build_model()
-    set_actuator_mode(model, C.PD_KP_NM_PER_RAD, C.PD_KD_NM_S_PER_RAD)
+    set_actuator_mode(model, constants.PD_KP_NM_PER_RAD, constants.PD_KD_NM_S_PER_RAD)
     batch = mujoco.batch.Batch(model, n, nthread=args.threads, persistent=True)
     qpos, qvel, ctrl = batch.bind("qpos"), batch.bind("qvel"), batch.bind("ctrl")
     friction = batch.expand("geom_friction")
-    ground = model.geom(C.GROUND_GEOM).id
+    ground = model.geom(constants.GROUND_GEOM).id
 
-    actions = rng.uniform(-1, 1, (args.steps, n, C.NUM_JOINTS))
-    targets = C.joint_targets_from_action(actions)
+    actions = rng.uniform(-1, 1, (args.steps, n, constants.NUM_JOINTS))
+    targets = constants.joint_targets_from_action(actions)
 
     def raw_block() -> float:
         # Start from the env's current states and frictions so both simulate the same contacts.
@@ -56,7 +56,7 @@ def main() -> None:
         t = time.perf_counter()
         for k in range(args.steps):
             ctrl[:] = targets[k]
-            batch.step(nstep=C.DECIMATION)
+            batch.step(nstep=constants.DECIMATION)
         return args.steps * n / (time.perf_counter() - t)
 
     def env_block() -> float:

@@ -21,9 +21,10 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 import numpy as np  # noqa: E402
 import torch  # noqa: E402
 
-from training.fused_gru import fused_gru  # noqa: E402
-from training.runner import Runner  # noqa: E402
-from training.train import build_config  # noqa: E402
+from training.rl.fused_gru import fused_gru  # noqa: E402
+from training.rl.runner import Runner  # noqa: E402
+from training.rl.train_config import build_config  # noqa: E402
+from training.task.locomotion_env import LocomotionEnv  # noqa: E402
 
 
 def _update_cpu_s(runner: Runner, storage: object, fused: bool) -> float:
@@ -50,7 +51,8 @@ def main() -> None:
     for algo in a.algos:
         cfg = build_config(algo, overrides={"runner": {"num_envs": a.num_envs}})
         with tempfile.TemporaryDirectory() as tmp:
-            runner = Runner(cfg, tmp)
+            env = LocomotionEnv(cfg.env, cfg.runner.num_envs, seed=cfg.runner.seed)
+            runner = Runner(env, cfg, tmp)
             obs = torch.from_numpy(runner.env.reset())
             runner._rollout(obs)
             storage = copy.deepcopy(runner.alg.storage)

@@ -20,8 +20,9 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 import numpy as np  # noqa: E402
 import torch  # noqa: E402
 
-from training.runner import Runner  # noqa: E402
-from training.train import build_config  # noqa: E402
+from training.rl.runner import Runner  # noqa: E402
+from training.rl.train_config import build_config  # noqa: E402
+from training.task.locomotion_env import LocomotionEnv  # noqa: E402
 
 
 def main() -> None:
@@ -38,7 +39,8 @@ def main() -> None:
         "runner": {"num_envs": a.num_envs, "num_steps_per_env": a.steps_per_env},
     })  # fmt: skip
     with tempfile.TemporaryDirectory() as tmp:
-        runner = Runner(cfg, tmp)
+        env = LocomotionEnv(cfg.env, cfg.runner.num_envs, seed=cfg.runner.seed)
+        runner = Runner(env, cfg, tmp)
         env = runner.env
         rng = np.random.default_rng(0)
         obs = torch.from_numpy(env.reset())

@@ -5,7 +5,7 @@ import pickle
 import pytest
 import torch
 
-from anymal_sim import constants as C
+from anymal_sim import constants
 from rl2_controller.checkpoint import (
     CheckpointError,
     load_checkpoint,
@@ -28,8 +28,8 @@ def test_roundtrip_rebuilds_the_same_network(tmp_path):
     data = load_checkpoint(path)
     meta = data["metadata"]
     assert meta["gru"] == {"layers": 1, "hidden_size": 48, "seq_len": 64}
-    assert meta["default_joint_pos_rad"] == list(C.DEFAULT_JOINT_POS_RAD)
-    assert meta["action_scale"] == C.ACTION_SCALE and meta["train_friction"] == "RR"
+    assert meta["default_joint_pos_rad"] == list(constants.DEFAULT_JOINT_POS_RAD)
+    assert meta["action_scale"] == constants.ACTION_SCALE and meta["train_friction"] == "RR"
     assert meta["obs_layout"][0] == ["base_lin_vel", 0, 3]
     m2 = model_from_checkpoint(data)
     for a, b in zip(m.state_dict().values(), m2.state_dict().values()):

@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from anymal_sim import constants as C
+from anymal_sim import constants
 from rl2_controller import observation as obs_lib
 
 
@@ -31,7 +31,7 @@ def test_no_lin_vel_variant_is_the_full_vector_without_base_linear_velocity():
 
 def test_joint_positions_are_relative_to_the_default_pose():
     t = _terms()
-    t["joint_pos_rad"] = np.tile(C.DEFAULT_JOINT_POS_RAD, (2, 1))
+    t["joint_pos_rad"] = np.tile(constants.DEFAULT_JOINT_POS_RAD, (2, 1))
     obs = obs_lib.build_observation(**t)
     start, stop = next((a, b) for n, a, b in obs_lib.obs_layout() if n == "joint_pos")
     np.testing.assert_allclose(obs[:, start:stop], 0.0, atol=1e-7)
@@ -125,7 +125,7 @@ def test_build_observation_puts_each_term_at_its_layout_range(observation, scan)
             assert observation == "no_lin_vel" and term == "base_lin_vel"
             continue
         a, b = ranges[term]
-        want = value - C.DEFAULT_JOINT_POS_RAD if term == "joint_pos" else value
+        want = value - constants.DEFAULT_JOINT_POS_RAD if term == "joint_pos" else value
         np.testing.assert_array_equal(obs[:, a:b], want.astype(np.float32))
 
 

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 import torch
 
-from anymal_sim import constants as C
+from anymal_sim import constants
 from rl2_controller.checkpoint import policy_metadata
 from rl2_controller.export import export_policy
 from rl2_controller.networks import default_model, make_actor_critic
@@ -19,7 +19,7 @@ def test_untrained_export_loads_and_acts(tmp_path, algo):
     p = DeployedPolicy.load(d)
     a = p.act(np.zeros(48, np.float32))
     assert a.shape == (12,) and a.dtype == np.float64
-    assert p.metadata["joint_names"] == list(C.JOINT_NAMES)
+    assert p.metadata["joint_names"] == list(constants.JOINT_NAMES)
     assert p.metadata["algo"] == algo
     if algo == "ppo":
         assert p.hidden_state is None and p.metadata["gru"] is None
@@ -71,7 +71,7 @@ def test_corrupt_policy_file_gives_clear_error(tmp_path):
 @pytest.mark.parametrize(
     "key, value, match",
     [
-        ("joint_names", list(reversed(C.JOINT_NAMES)), "joint order"),
+        ("joint_names", list(reversed(constants.JOINT_NAMES)), "joint order"),
         ("obs_dim", 235, "obs_dim"),
         ("format_version", 99, "format_version"),
     ],

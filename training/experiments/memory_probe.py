@@ -35,7 +35,7 @@ import torch
 
 from actuator_net.factory import make_actuator
 from anymal_bringup.adaptation import MU_HOLD_S, MU_TOLERANCE, time_until_held_below
-from anymal_sim import constants as C
+from anymal_sim import constants
 from terrain_manager.friction import DEFAULT_RI_INTERVAL_S
 from training.evaluation.policy_source import load_policy
 from training.rl.config import ConfigError, positive_float, positive_int, run_cli
@@ -92,7 +92,7 @@ def rollout(
     mu_index = meta["estimator"]["outputs"].index("mu") if estimator else 0
     window = (HISTORY_FRAMES - 1) * HISTORY_STRIDE + 1
     past = [obs.copy()] * window  # the newest last; the trial's first frame stands in before t = 0
-    steps = int(round(duration_s / C.POLICY_DT_S))
+    steps = int(round(duration_s / constants.POLICY_DT_S))
     for k in range(steps):
         action = actor.act(obs)
         if k % stride == 0:
@@ -111,14 +111,14 @@ def rollout(
         if not meta["rl2_carry_hidden"]:
             actor.reset(ended)
         changed = ended | (env.friction.coefficient != mu_before)
-        since_change_s = np.where(changed, 0.0, since_change_s + C.POLICY_DT_S)
+        since_change_s = np.where(changed, 0.0, since_change_s + constants.POLICY_DT_S)
     return {
         "policy": str(policy_dir),
         "algo": meta["algo"],
         "seed": meta.get("seed"),
         "train_friction": meta["train_friction"],
         "recurrent": gru is not None,
-        "sample_dt_s": stride * C.POLICY_DT_S,
+        "sample_dt_s": stride * constants.POLICY_DT_S,
         **{k: np.stack(v, axis=1) for k, v in rec.items()},  # (envs, samples, ...)
     }
 

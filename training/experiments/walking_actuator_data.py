@@ -24,7 +24,7 @@ import torch
 from actuator_net.config import SPLITS, load_config
 from actuator_net.generate_data import LOG_FIELDS
 from actuator_net.sea import SeaActuator
-from anymal_sim import constants as C
+from anymal_sim import constants
 from rl2_controller.policy import DeployedPolicy
 from training import REPO
 from training.task.locomotion_env import EnvConfig, LocomotionEnv
@@ -39,7 +39,7 @@ class LoggingActuator:
     def __init__(self, inner: SeaActuator, num_steps: int) -> None:
         self.inner, self.mujoco_pd_gains = inner, None
         n = inner.num_envs
-        shape = (num_steps, n, C.NUM_JOINTS)
+        shape = (num_steps, n, constants.NUM_JOINTS)
         self.log = {k: np.zeros(shape, dtype=np.float32) for k in LOG_FIELDS}
         self.segment_start = np.zeros((num_steps, n), dtype=bool)
         self.segment_start[0] = True
@@ -61,7 +61,7 @@ class LoggingActuator:
 
 def walking_episodes(policy_dir: Path, num_envs: int, seconds: float, seed: int) -> dict:
     """Arrays of the generate_data format for `num_envs` robots walking for `seconds`."""
-    num_steps = round(seconds / C.PHYSICS_DT_S)
+    num_steps = round(seconds / constants.PHYSICS_DT_S)
     drive = LoggingActuator(SeaActuator(num_envs), num_steps)
     env = LocomotionEnv(EnvConfig(friction="RR", nthread=1), num_envs, drive, seed=seed)
     policy = DeployedPolicy.load(policy_dir, backend="torchscript")  # batched TorchScript call

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from anymal_sim import constants as C
+from anymal_sim import constants
 from anymal_sim.model import SolverConfig
 from anymal_sim.randomize import ResetRandomization
 from rl2_controller import observation as obs_lib
@@ -26,7 +26,7 @@ class EnvConfig:
     friction: str = "1.0"
     friction_random_range: tuple[float, float] = DEFAULT_RANDOM_RANGE
     friction_ri_interval_s: tuple[float, float] = DEFAULT_RI_INTERVAL_S
-    episode_length_s: float = C.EPISODE_LENGTH_S
+    episode_length_s: float = constants.EPISODE_LENGTH_S
     reward_weights: rew.RewardWeights = field(default_factory=rew.RewardWeights)
     # legged_gym clips the summed reward at 0 during training; the thesis/IsaacLab does not.
     only_positive_rewards: bool = False

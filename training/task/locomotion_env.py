@@ -19,7 +19,7 @@ from __future__ import annotations
 import numpy as np
 
 from actuator_net.base import Actuator, IdealPD
-from anymal_sim import constants as C
+from anymal_sim import constants
 from anymal_sim.batch_world import BatchWorld, yaw_from_quat
 from anymal_sim.model import HeightField
 from anymal_sim.randomize import sample_reset_state
@@ -77,13 +77,13 @@ class LocomotionEnv:
         self.obs_dim = obs_lib.obs_dim(cfg.observation, cfg.height_scan)
         self.privileged_dim = obs_lib.privileged_dim(self.terrain is not None)
         self.estimator_dim = len(obs_lib.ESTIMATOR_OUTPUTS)
-        self.action_dim = C.NUM_JOINTS
-        self.max_episode_steps = round(cfg.episode_length_s / C.POLICY_DT_S)
+        self.action_dim = constants.NUM_JOINTS
+        self.max_episode_steps = round(cfg.episode_length_s / constants.POLICY_DT_S)
         noise = obs_lib.noise_scale_vector(cfg.height_scan, cfg.observation)
         self._noise = noise.astype(np.float32)
         self.episode_step = np.zeros(n, dtype=np.int64)
-        self.last_action = np.zeros((n, C.NUM_JOINTS))
-        self.last_joint_vel = np.zeros((n, C.NUM_JOINTS))
+        self.last_action = np.zeros((n, constants.NUM_JOINTS))
+        self.last_joint_vel = np.zeros((n, constants.NUM_JOINTS))
         self.push_time_left_s = np.zeros(n)
         self.last_push_w = np.zeros((n, 2))  # privileged: the last kick and its age
         self.time_since_push_s = np.full(n, obs_lib.LAST_PUSH_AGE_CAP_S)
@@ -210,15 +210,15 @@ class LocomotionEnv:
 
         """
         action = np.asarray(action, dtype=np.float64)
-        if action.shape != (self.num_envs, C.NUM_JOINTS):
+        if action.shape != (self.num_envs, constants.NUM_JOINTS):
             raise ValueError(f"action must have shape ({self.num_envs}, 12), got {action.shape}")
         if not np.all(np.isfinite(action)):
             raise ValueError("action contains NaN or Inf")
         action = np.clip(action, -self.cfg.action_clip, self.cfg.action_clip)
-        targets = C.joint_targets_from_action(action)
+        targets = constants.joint_targets_from_action(action)
         self._advance_physics(targets)
 
-        dt = C.POLICY_DT_S
+        dt = constants.POLICY_DT_S
         self.episode_step += 1
         self._apply_friction_changes(self.friction.step(dt))
         self._apply_pushes(dt)
@@ -228,7 +228,7 @@ class LocomotionEnv:
         base_ang_vel_b = w.base_ang_vel_b
         joint_vel = w.joint_vel_rad_s
         joint_acc = (joint_vel - self.last_joint_vel) / dt
-        in_contact = w.foot_contact_force_n > C.CONTACT_FORCE_THRESHOLD_N
+        in_contact = w.foot_contact_force_n > constants.CONTACT_FORCE_THRESHOLD_N
         first_contact, last_air = self.feet.update(in_contact, dt)
         command = self.commands.command
         terms = rew.reward_terms(
@@ -296,9 +296,9 @@ class LocomotionEnv:
 
     def _advance_physics(self, targets: np.ndarray) -> None:
         if self.actuator.mujoco_pd_gains is not None:
-            self.world.step(targets, nstep=C.DECIMATION)
+            self.world.step(targets, nstep=constants.DECIMATION)
             return
-        for _ in range(C.DECIMATION):
+        for _ in range(constants.DECIMATION):
             tau = self.actuator.torques(
                 targets, self.world.joint_pos_rad, self.world.joint_vel_rad_s
             )
@@ -363,7 +363,7 @@ class LocomotionEnv:
             self.friction.dynamic[:, None],
             force,
             w.foot_slip_vel_m_s,
-            (force > C.CONTACT_FORCE_THRESHOLD_N).astype(np.float64),
+            (force > constants.CONTACT_FORCE_THRESHOLD_N).astype(np.float64),
             base_z[:, None],
             w.base_lin_vel_b,
             w.base_ang_vel_b,

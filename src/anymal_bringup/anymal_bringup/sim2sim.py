@@ -22,33 +22,10 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from actuator_net.base import Actuator, IdealPD
 from anymal_bringup.scenario import Scenario
-from anymal_sim import constants as C
-from anymal_sim import lockstep as L
+from anymal_sim import constants, lockstep
 from rl2_controller.observation import build_observation
 from terrain_manager.timeline import to_schedule
-
-
-def make_env_actuator(name: str) -> Actuator:
-    """The model the ROS actuator node runs, as the env's actuator (explicit torques).
-
-    "ideal_pd_mujoco" is the ideal PD the way training runs it: inside MuJoCo's step, where
-    implicitfast integrates the damping term implicitly.
-    """
-    if name == "ideal_pd_mujoco":
-        return IdealPD()
-    if name == "ideal_pd":
-        pd = IdealPD()
-        pd.mujoco_pd_gains = None  # explicit per-step torques, exactly like the node
-        return pd
-    if name == "sea":
-        from actuator_net.sea import SeaActuator
-
-        return SeaActuator(1)
-    from actuator_net.net import LearnedActuator
-
-    return LearnedActuator(1)
 
 
 def run_training_env(scenario: Scenario, policy_path: str, actuator: str) -> dict[str, object]:
@@ -60,7 +37,7 @@ def run_training_env(scenario: Scenario, policy_path: str, actuator: str) -> dic
 
     torch.set_num_threads(1)
     policy = load_policy(policy_path)
-    schedule = to_schedule(scenario.friction_changes(), shift_s=-0.5 * C.POLICY_DT_S)
+    schedule = to_schedule(scenario.friction_changes(), shift_s=-0.5 * constants.POLICY_DT_S)
     cfg = EnvConfig(
         friction=schedule,
         episode_length_s=scenario.duration_s + 10.0,
@@ -76,7 +53,7 @@ def run_training_env(scenario: Scenario, policy_path: str, actuator: str) -> dic
     w = env.world
     total, errors, falls = 0.0, [], 0
     for i in range(scenario.policy_steps):
-        env.commands.command[0] = scenario.command_at_ns(i * L.POLICY_DT_NS)
+        env.commands.command[0] = scenario.command_at_ns(i * lockstep.POLICY_DT_NS)
         obs = build_observation(
             w.base_lin_vel_b, w.base_ang_vel_b, w.projected_gravity_b, env.commands.command,
             w.joint_pos_rad, w.joint_vel_rad_s, env.last_action,
@@ -88,7 +65,7 @@ def run_training_env(scenario: Scenario, policy_path: str, actuator: str) -> dic
         errors.append(float(info["lin_vel_error_m_s"][0]))
         if terminated[0]:
             falls += 1
-            t_run = (i + 1) * C.POLICY_DT_S
+            t_run = (i + 1) * constants.POLICY_DT_S
             sampler = env.friction
             sampler.elapsed_s[0] = t_run
             sampler.static[:], sampler.dynamic[:] = schedule.at(np.array([t_run]))

@@ -24,7 +24,7 @@ from typing import Any
 
 import torch
 
-from anymal_sim import constants as C
+from anymal_sim import constants
 from rl2_controller.networks import (
     ActorCritic,
     ModelConfig,
@@ -83,10 +83,10 @@ def policy_metadata(
         "algo": cfg.architecture,  # the key shipped policies have
         "obs_dim": obs_dim,
         "action_dim": action_dim,
-        "joint_names": list(C.JOINT_NAMES),
-        "default_joint_pos_rad": [float(x) for x in C.DEFAULT_JOINT_POS_RAD],
-        "action_scale": C.ACTION_SCALE,
-        "policy_dt_s": C.POLICY_DT_S,
+        "joint_names": list(constants.JOINT_NAMES),
+        "default_joint_pos_rad": [float(x) for x in constants.DEFAULT_JOINT_POS_RAD],
+        "action_scale": constants.ACTION_SCALE,
+        "policy_dt_s": constants.POLICY_DT_S,
         "gru": cfg.gru_dict(),
         "rl2_carry_hidden": cfg.rl2_carry_hidden,
         "train_friction": train_friction,
@@ -215,8 +215,10 @@ def load_checkpoint(path: str | Path) -> dict[str, Any]:
             f"{path} has format_version {data.get('format_version')}, expected {FORMAT_VERSION}"
         )
     meta = data.get("metadata", {})
-    if list(meta.get("joint_names", [])) != list(C.JOINT_NAMES):
-        raise CheckpointError(f"{path}: joint order {meta.get('joint_names')} != {C.JOINT_NAMES}")
+    if list(meta.get("joint_names", [])) != list(constants.JOINT_NAMES):
+        raise CheckpointError(
+            f"{path}: joint order {meta.get('joint_names')} != {constants.JOINT_NAMES}"
+        )
     for key in ("model", "metadata"):
         if key not in data:
             raise CheckpointError(f"{path} lacks {key!r}")

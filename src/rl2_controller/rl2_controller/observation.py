@@ -18,16 +18,16 @@ from __future__ import annotations
 
 import numpy as np
 
-from anymal_sim import constants as C
+from anymal_sim import constants
 
 OBS_TERMS: tuple[tuple[str, int], ...] = (
     ("base_lin_vel", 3),
     ("base_ang_vel", 3),
     ("projected_gravity", 3),
     ("velocity_command", 3),
-    ("joint_pos", C.NUM_JOINTS),
-    ("joint_vel", C.NUM_JOINTS),
-    ("last_action", C.NUM_JOINTS),
+    ("joint_pos", constants.NUM_JOINTS),
+    ("joint_vel", constants.NUM_JOINTS),
+    ("last_action", constants.NUM_JOINTS),
 )
 HEIGHT_SCAN_POINTS = 187  # IsaacLab's 1.6 m x 1.0 m grid at 0.1 m (terrain_manager.height_scan)
 HEIGHT_SCAN_TERM: tuple[str, int] = ("height_scan", HEIGHT_SCAN_POINTS)
@@ -152,7 +152,7 @@ def build_observation(
         base_ang_vel_b,
         projected_gravity_b,
         velocity_command,
-        joint_pos_rad - C.DEFAULT_JOINT_POS_RAD,
+        joint_pos_rad - constants.DEFAULT_JOINT_POS_RAD,
         joint_vel_rad_s,
         last_action,
     ]

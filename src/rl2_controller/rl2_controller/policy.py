@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from anymal_sim import constants as C
+from anymal_sim import constants
 from rl2_controller.checkpoint import FORMAT_VERSION, policy_metadata
 from rl2_controller.export import (
     METADATA_FILE,
@@ -73,9 +73,10 @@ def _check_metadata(meta: Any, where: Path) -> dict[str, Any]:
         raise PolicyLoadError(
             f"{where}: format_version {meta['format_version']}, this code reads {FORMAT_VERSION}"
         )
-    if list(meta["joint_names"]) != list(C.JOINT_NAMES):
+    if list(meta["joint_names"]) != list(constants.JOINT_NAMES):
         raise PolicyLoadError(
-            f"{where}: joint order {meta['joint_names']} differs from {list(C.JOINT_NAMES)}"
+            f"{where}: joint order {meta['joint_names']} differs from "
+            f"{list(constants.JOINT_NAMES)}"
         )
     observation = meta.setdefault("observation", DEFAULT_OBSERVATION)  # older exports: 48-D
     try:
@@ -91,8 +92,10 @@ def _check_metadata(meta: Any, where: Path) -> dict[str, Any]:
         isinstance(estimator, dict) and isinstance(estimator.get("outputs"), list)
     ):
         raise PolicyLoadError(f"{where}: estimator must be null or {{'outputs': [names]}}")
-    if meta["action_dim"] != C.NUM_JOINTS:
-        raise PolicyLoadError(f"{where}: action_dim {meta['action_dim']} != {C.NUM_JOINTS}")
+    if meta["action_dim"] != constants.NUM_JOINTS:
+        raise PolicyLoadError(
+            f"{where}: action_dim {meta['action_dim']} != {constants.NUM_JOINTS}"
+        )
     return meta
 
 
@@ -310,9 +313,9 @@ def export_untrained_policy(
     torch.manual_seed(seed)
     cfg = default_model(algo, estimator=estimator)
     dim = proprio_dim(observation)
-    model = make_actor_critic(dim, C.NUM_JOINTS, cfg, estimator_dim=len(ESTIMATOR_OUTPUTS))
+    model = make_actor_critic(dim, constants.NUM_JOINTS, cfg, estimator_dim=len(ESTIMATOR_OUTPUTS))
     meta = policy_metadata(
-        cfg, dim, C.NUM_JOINTS, train_friction="none", actuator="none",
+        cfg, dim, constants.NUM_JOINTS, train_friction="none", actuator="none",
         observation=observation, trained=False, seed=seed,
     )  # fmt: skip
     return export_policy(model, meta, out_dir)

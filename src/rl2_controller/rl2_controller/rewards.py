@@ -11,7 +11,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from anymal_sim import constants as C
+from anymal_sim import constants
 
 TRACKING_STD: float = 0.5  # sqrt(0.25), IsaacLab std for both tracking kernels
 FEET_AIR_TIME_THRESHOLD_S: float = 0.5
@@ -81,7 +81,7 @@ def undesired_contacts(thigh_contacts: np.ndarray) -> np.ndarray:
 class FeetAirTime:
     """Per-foot air timers at the policy rate (IsaacLab contact sensor semantics)."""
 
-    def __init__(self, num_envs: int, num_feet: int = len(C.FOOT_NAMES)) -> None:
+    def __init__(self, num_envs: int, num_feet: int = len(constants.FOOT_NAMES)) -> None:
         self.air_time_s = np.zeros((num_envs, num_feet))
         self.last_air_time_s = np.zeros((num_envs, num_feet))
 
@@ -111,7 +111,7 @@ def reward_terms(
     first_contact: np.ndarray,
     last_air_time_s: np.ndarray,
     thigh_contacts: np.ndarray,
-    dt_s: float = C.POLICY_DT_S,
+    dt_s: float = constants.POLICY_DT_S,
 ) -> dict[str, np.ndarray]:
     """Every term already multiplied by its weight and dt; their sum is the step reward."""
     raw = {

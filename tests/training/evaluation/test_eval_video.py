@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from anymal_sim import constants as C
+from anymal_sim import constants
 
 
 def test_two_robots_of_one_condition_render_to_one_tiled_mp4(tiny_run, tmp_path):
@@ -21,4 +21,4 @@ def test_two_robots_of_one_condition_render_to_one_tiled_mp4(tiny_run, tmp_path)
     meta = next(ffmpeg.read_frames(str(video)))
     assert meta["codec"].startswith("h264") and meta["size"] == (2 * TILE_PX[0], TILE_PX[1])
     frames, secs = ffmpeg.count_frames_and_secs(str(video))
-    assert frames == round(1.0 / C.POLICY_DT_S) // 2  # 1 s episode, every 2nd policy step
+    assert frames == round(1.0 / constants.POLICY_DT_S) // 2  # 1 s episode, every 2nd policy step

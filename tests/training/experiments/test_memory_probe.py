@@ -6,7 +6,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from anymal_sim import constants as C
+from anymal_sim import constants
 from training.experiments import memory_probe as mp
 
 ROOT = Path(__file__).resolve().parents[3]
@@ -37,7 +37,7 @@ def test_mlp_probe_reads_out_a_nonlinear_code_that_ridge_misses():
 
 def test_rollout_records_the_time_on_the_current_ground_and_resets_it_at_each_change():
     data = mp.rollout(CONCAT, num_envs=4, duration_s=1.2, stride=1, ri_interval_s=(0.2, 0.3))
-    n = round(1.2 / C.POLICY_DT_S)
+    n = round(1.2 / constants.POLICY_DT_S)
     assert data["obs"].shape == (4, n, 48)
     assert data["gru"].shape == (4, n, 2 * 8)  # 2 layers x 8 units, layer-major
     mu, since = data["mu"], data["since_change_s"]
@@ -46,7 +46,7 @@ def test_rollout_records_the_time_on_the_current_ground_and_resets_it_at_each_ch
     assert changed.sum() >= 4 * 3  # a new μ every 0.2–0.3 s
     assert np.all(since[:, 1:][changed] == 0.0)
     kept = ~changed & (since[:, 1:] > 0)
-    np.testing.assert_allclose(since[:, 1:][kept], since[:, :-1][kept] + C.POLICY_DT_S)
+    np.testing.assert_allclose(since[:, 1:][kept], since[:, :-1][kept] + constants.POLICY_DT_S)
     assert np.all((mu >= 0.0) & (mu <= 1.0))
 
 

@@ -3,7 +3,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from anymal_sim import constants as C
+from anymal_sim import constants
 from training.task.locomotion_env import EnvConfig, LocomotionEnv, PushConfig
 from training.task.velocity_commands import CommandConfig
 
@@ -33,7 +33,7 @@ def _stand(friction: str, seconds: float, num_envs: int = 2):
     env.reset()
     heights, done_any = [], False
     obs = None
-    for _ in range(round(seconds / C.POLICY_DT_S)):
+    for _ in range(round(seconds / constants.POLICY_DT_S)):
         obs, reward, term, trunc, info = env.step(np.zeros((num_envs, 12)))
         assert np.all(np.isfinite(obs)) and np.all(np.isfinite(reward))
         done_any |= bool(term.any())
@@ -63,8 +63,12 @@ def test_reward_terms_are_table_3_2_scaled_by_dt():
     assert set(terms) == set(TABLE_3_2)
     assert env.cfg.reward_weights.as_dict() == TABLE_3_2
     # Zero command while standing still: both tracking kernels ~ exp(0) = 1, times weight x dt.
-    np.testing.assert_allclose(terms["track_lin_vel_xy_exp"], 1.0 * C.POLICY_DT_S, rtol=0.02)
-    np.testing.assert_allclose(terms["track_ang_vel_z_exp"], 0.5 * C.POLICY_DT_S, rtol=0.02)
+    np.testing.assert_allclose(
+        terms["track_lin_vel_xy_exp"], 1.0 * constants.POLICY_DT_S, rtol=0.02
+    )
+    np.testing.assert_allclose(
+        terms["track_ang_vel_z_exp"], 0.5 * constants.POLICY_DT_S, rtol=0.02
+    )
     np.testing.assert_allclose(reward, sum(terms.values()))
     assert np.all(terms["dof_torques_l2"] < 0)
 
