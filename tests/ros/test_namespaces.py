@@ -71,7 +71,7 @@ def robots(graph, untrained_policy, tmp_path_factory):
                 stats_file=stats["actuator_net"],
             ),
             start_in_namespace(
-                graph, "anymal_sim", f"{tag}_sim", ns, duration_s=DURATION_S,
+                graph, "anymal_sim", f"{tag}_sim", ns, duration_s=DURATION_S, autostart=False,
                 clock_topic="clock", min_state_subscribers=2, min_odom_subscribers=1,
                 stats_file=stats["anymal_sim"],
             ),
@@ -84,10 +84,9 @@ def test_two_namespaced_robots_step_without_cross_talk_and_only_the_sims_resets_
 ):
     clock_ns = robots["clock_ns"]
     client = graph.node.create_client(Trigger, "/robot1/anymal_sim/reset")
-    assert client.wait_for_service(timeout_sec=180.0)
-    # The resets go first: 3 s of sim end within seconds, a reset asked later may miss the run.
-    started = graph.spin_until(lambda: all(t > 0 for t in clock_ns.values()), 180.0)
-    assert started, f"{clock_ns}\n{graph.logs()}"
+    starts = [graph.node.create_client(Trigger, f"{ns}/anymal_sim/start") for ns in ROBOTS]
+    for c in (client, *starts):
+        assert c.wait_for_service(timeout_sec=180.0)
 
     # A forged reset (no session token) and the sim's own reset, both for robot1 only.
     forged_pub = graph.node.create_publisher(
@@ -99,6 +98,13 @@ def test_two_namespaced_robots_step_without_cross_talk_and_only_the_sims_resets_
         forged_pub.publish(forged)
     future = client.call_async(Trigger.Request())
     assert graph.spin_until(future.done, 30.0) and future.result().success
+    # The reset is asked before the sims start (autostart off), so it cannot miss a 3 s run
+    # that takes well under a second of wall time: it applies at the first policy boundary.
+    for c in starts:
+        future = c.call_async(Trigger.Request())
+        assert graph.spin_until(future.done, 30.0) and future.result().success
+    started = graph.spin_until(lambda: all(t > 0 for t in clock_ns.values()), 180.0)
+    assert started, f"{clock_ns}\n{graph.logs()}"
 
     def writers(topic: str) -> int:
         return graph.node.count_publishers(topic)
