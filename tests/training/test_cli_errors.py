@@ -119,7 +119,7 @@ def test_slip_test_scenario_errors_are_one_line(tmp_path, args, scenario, needle
         (tmp_path / "s.yaml").write_text(scenario)
         args = [*args, "--scenario", str(tmp_path / "s.yaml")]
     proc = run_cli(
-        ["-m", "anymal_bringup.slip_test", *args, "--out", str(tmp_path / "out")], tmp_path
+        ["-m", "anymal_bringup.slip_run", *args, "--out", str(tmp_path / "out")], tmp_path
     )
     assert_one_line_error(proc, "anymal_slip_test: error:", *needles)
 

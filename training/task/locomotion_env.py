@@ -18,7 +18,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from actuator_net.base import Actuator, IdealPD
+from actuator_net.base import Actuator
+from actuator_net.ideal_pd import IdealPD
 from anymal_sim import constants
 from anymal_sim.batch_world import BatchWorld, yaw_from_quat
 from anymal_sim.model import HeightField

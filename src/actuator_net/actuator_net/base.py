@@ -9,7 +9,6 @@ mathematically identical and lets one C++ call advance all 4 substeps.
 
 from __future__ import annotations
 
-import importlib
 from typing import Protocol
 
 import numpy as np
@@ -42,10 +41,3 @@ def check_actuator_inputs(*arrays: np.ndarray, num_envs: int | None = None) -> N
             raise ValueError("actuator input contains NaN or Inf")
     if num_envs is not None and shape[0] != num_envs:
         raise ValueError(f"actuator expects {num_envs} envs, got {shape[0]}")
-
-
-def __getattr__(name: str) -> object:
-    """`actuator_net.base.IdealPD` for importers not yet moved to `actuator_net.ideal_pd`."""
-    if name == "IdealPD":
-        return importlib.import_module("actuator_net.ideal_pd").IdealPD
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

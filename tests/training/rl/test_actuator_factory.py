@@ -4,8 +4,8 @@ actuator node build from an actuator name, and how each failure is reported.
 
 import pytest
 
-from actuator_net.base import IdealPD
 from actuator_net.factory import ActuatorLoadError, make_actuator
+from actuator_net.ideal_pd import IdealPD
 from actuator_net.net import LearnedActuator
 from actuator_net.sea import SeaActuator
 
