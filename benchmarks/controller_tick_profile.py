@@ -60,7 +60,8 @@ def main() -> None:
     parser.add_argument("--profile", action="store_true")
     a = parser.parse_args()
     rclpy.init(args=[])
-    from rl2_controller.node import Rl2ControllerNode, projected_gravity
+    from rl2_controller.deployment import projected_gravity
+    from rl2_controller.node import Rl2ControllerNode
     from rl2_controller.observation import build_observation
 
     node = Rl2ControllerNode()

@@ -75,7 +75,7 @@ def main() -> None:
     args = ap.parse_args()
     policy, policy_kind = args.policy, "given"
     if not policy:
-        from rl2_controller.node import default_policy_path
+        from rl2_controller.deployment import default_policy_path
 
         if default_policy_path().exists():
             policy_kind = "shipped"

@@ -32,7 +32,7 @@ COLCON = shutil.which("colcon") or str(Path(sys.executable).parent / "colcon")
 PROBE = """
 import json
 from anymal_bringup.launcher import NODES, config_path, node_command
-from rl2_controller.node import default_policy_path
+from rl2_controller.deployment import default_policy_path
 print(json.dumps({"policy": str(default_policy_path()),
                   "configs": [str(config_path(p)) for p in NODES],
                   "argv0": [node_command(p)[0] for p in NODES]}))

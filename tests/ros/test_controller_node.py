@@ -329,7 +329,7 @@ def test_an_observation_parameter_that_disagrees_with_the_export_stops_at_start_
 
 def test_controller_projected_gravity_is_bit_identical_to_the_simulator():
     from anymal_sim.batch_world import _quat_to_rotmat
-    from rl2_controller.node import projected_gravity
+    from rl2_controller.deployment import projected_gravity
 
     rng = np.random.default_rng(0)
     for _ in range(2000):

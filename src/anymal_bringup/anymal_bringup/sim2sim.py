@@ -31,7 +31,7 @@ from terrain_manager.timeline import to_schedule
 def run_training_env(scenario: Scenario, policy_path: str, actuator: str) -> dict[str, object]:
     """Play `scenario` in LocomotionEnv (N = 1) with the exported policy; totals and traces."""
     from actuator_net.factory import make_actuator
-    from rl2_controller.node import load_policy
+    from rl2_controller.deployment import load_policy
     from training.task.locomotion_env import EnvConfig, LocomotionEnv, PushConfig
     from training.task.velocity_commands import CommandConfig
 

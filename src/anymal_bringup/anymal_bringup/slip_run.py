@@ -40,7 +40,7 @@ ACTUATOR_MODELS = ("learned", "ideal_pd", "sea")
 
 def policy_actuator(policy_path: str) -> str:
     """The actuator model a policy was trained with (ideal_pd if it does not say)."""
-    from rl2_controller.node import default_policy_path
+    from rl2_controller.deployment import default_policy_path
 
     path = Path(policy_path) if policy_path else default_policy_path()
     meta_path = path / "policy.json" if path.is_dir() else path.with_name("policy.json")

@@ -26,7 +26,6 @@ from __future__ import annotations
 
 import math
 import time
-from pathlib import Path
 
 import numpy as np
 import torch
@@ -54,24 +53,25 @@ from anymal_ros.input_validation import (
     reset_reason,
 )
 from anymal_ros.match_gate import MatchGate
-from anymal_ros.params import StartupError, declare_params, non_negative, positive
+from anymal_ros.params import StartupError, declare_params
 from anymal_ros.qos import latched_qos, reliable_qos
 from anymal_ros.raw_messages import CountedPublisher, RawTemplate, published_counts
 from anymal_ros.spin import spin_node
 from anymal_ros.stamps import cdr_stamp_ns, stamp_ns, steady_clock
 from anymal_sim import constants, lockstep
 from rl2_controller.command_input import CommandInput
-from rl2_controller.observation import OBSERVATIONS, build_observation, proprio_dim
+from rl2_controller.deployment import (
+    DeploymentError,
+    default_policy_path,
+    load_policy,
+    projected_gravity,
+)
+from rl2_controller.node_params import CONTROLLER_PARAMS, LIVE_PARAMS
+from rl2_controller.observation import build_observation, proprio_dim
 
-DEFAULT_POLICY = "ppo_rnn_concat_rr"
 # The odometry deadline is checked this many times per input_timeout_s (a timeout fires after
 # 1 to 1 + 1/WATCHDOG_CHECKS timeouts).
 WATCHDOG_CHECKS = 4
-
-
-def cmd_limits_ok(value: list[float]) -> str | None:
-    """Validator of cmd_limits: three limits >= 0 (|vx|, |vy|, |wz|)."""
-    return None if len(value) == 3 and min(value) >= 0 else "must be 3 values >= 0"
 
 
 def raw_stamp_ns(data: bytes) -> int:
@@ -81,131 +81,20 @@ def raw_stamp_ns(data: bytes) -> int:
     return cdr_stamp_ns(data)
 
 
-def projected_gravity(quat_wxyz: np.ndarray) -> np.ndarray:
-    """(1, 3) gravity direction in the base frame: minus the last row of R(q).
-
-    The same float operations, in the same order, as `BatchWorld.projected_gravity_b`
-    (`-_quat_to_rotmat(q)[:, 2, :]`), so the observation is bit-identical to training; only the
-    row that is used is computed (8x cheaper than the full matrix; tested for equality).
-    """
-    w, x, y, z = (float(v) for v in quat_wxyz)
-    return np.array([[-(2 * (x * z - w * y)), -(2 * (y * z + w * x)), -(1 - 2 * (x * x + y * y))]])
-
-
-def default_policy_path() -> Path:
-    """The shipped policy: <repo>/policies/<DEFAULT_POLICY>, else share/rl2_controller/policies."""
-    candidates = [Path(__file__).resolve().parents[3] / "policies" / DEFAULT_POLICY]
-    try:
-        from ament_index_python.packages import get_package_share_directory
-
-        share = Path(get_package_share_directory("rl2_controller"))
-        candidates.append(share / "policies" / DEFAULT_POLICY)
-    except Exception:  # not installed with colcon: the source tree is the only place
-        pass
-    for path in candidates:
-        if path.exists():
-            return path
-    return candidates[0]
-
-
-def load_policy(path: str, backend: str = "auto", observation: str = "") -> object:
-    """Load and check a policy export; raise StartupError with the reason if it is unusable.
-
-    `observation` "" takes the export's variant; a name must equal it (a clear start-up error
-    rather than a policy fed the wrong vector).
-    """
-    try:
-        from rl2_controller.policy import DeployedPolicy, PolicyLoadError
-    except ImportError as exc:
-        raise StartupError(f"rl2_controller.policy unavailable: {exc}") from exc
-    target = Path(path) if path else default_policy_path()
-    try:
-        policy = DeployedPolicy.load(target, backend)
-    except PolicyLoadError as exc:
-        raise StartupError(f"policy {target}: {exc}") from exc
-    except (OSError, ValueError, RuntimeError) as exc:
-        raise StartupError(f"policy {target}: {type(exc).__name__}: {exc}") from exc
-    meta = policy.metadata
-    trained_on = meta["observation"]  # DeployedPolicy fills it in for older exports
-    if observation and observation != trained_on:
-        raise StartupError(
-            f"policy {target} was trained on observation {trained_on!r}, but the node's "
-            f"parameter observation is {observation!r}; set it to {trained_on!r} or leave it empty"
-        )
-    # DeployedPolicy.load has checked the format, joint order, obs_dim of the observation and
-    # action_dim; what it does not know is this deployment's action scale, rate and pose.
-    checks = {
-        "action_scale": (meta.get("action_scale"), constants.ACTION_SCALE),
-        "policy_dt_s": (meta.get("policy_dt_s"), constants.POLICY_DT_S),
-    }
-    for key, (got, want) in checks.items():
-        if got != want:
-            raise StartupError(f"policy {target} is incompatible: {key} = {got}, need {want}")
-    default = np.asarray(meta.get("default_joint_pos_rad", []), dtype=np.float64)
-    if default.shape != (constants.NUM_JOINTS,) or not np.allclose(
-        default, constants.DEFAULT_JOINT_POS_RAD
-    ):
-        raise StartupError(f"policy {target} was trained with another default pose: {default}")
-    return policy
-
-
 class Rl2ControllerNode(Node):
     """Observation -> policy -> joint targets at every policy tick of sim time."""
 
     def __init__(self) -> None:
         super().__init__("rl2_controller")
-        p = declare_params(
-            self,
-            {
-                "policy_path": ("", "policy dir or policy.pt (empty: the shipped RR policy)"),
-                "joint_states_topic": ("joint_states", "sensor_msgs/JointState in"),
-                "odom_topic": ("odom", "nav_msgs/Odometry in (base twist in base frame)"),
-                "cmd_vel_topic": ("cmd_vel", "velocity command in (volatile or latched)"),
-                "cmd_vel_stamped": (True, "TwistStamped, valid from its stamp (else Twist)"),
-                "cmd_vel_max_lead_s": (60.0, "a stamp further ahead of sim time: apply now"),
-                "cmd_vel_depth": (1000, "reader depth: a schedule sent ahead must fit"),
-                "cmd_vel_timeout_s": (0.0, "zero the command if older (sim s); 0 = never"),
-                "cmd_limits": ([1.0, 1.0, 1.0], "clip |vx|, |vy|, |wz| to the training range"),
-                "absurd_cmd": (10.0, "commands beyond this are invalid (-> zero command)"),
-                "joint_targets_topic": ("joint_targets", "sensor_msgs/JointState out"),
-                "min_target_subscribers": (1, "state subscribed once this many target readers"),
-                "observation": ("", f"empty: the export's; else one of {list(OBSERVATIONS)}"),
-                "ground_estimate_topic": ("~/ground_estimate", "JointState out (estimator only)"),
-                "publish_hidden": (False, "publish the GRU state (analysis)"),
-                "hidden_topic": ("~/hidden_state", "std_msgs/Float32MultiArray out"),
-                "reset_event_topic": ("anymal_sim/reset_event", "std_msgs/Header in"),
-                "session_topic": ("anymal_sim/session", "std_msgs/String in: sim's reset token"),
-                "input_timeout_s": (0.5, "wall time to wait for the tick's odometry"),
-                "max_input_age_s": (0.01, "after the timeout, older odometry is stale (sim s)"),
-                "max_joint_pos_rad": (10.0, "|q| beyond this: invalid"),
-                "max_joint_vel_rad_s": (100.0, "|qd| beyond this: invalid"),
-                "max_base_vel": (20.0, "|v| (m/s) or |w| (rad/s) beyond this: invalid"),
-                "action_clip": (100.0, "clip raw actions like the training env"),
-                "torch_threads": (1, "torch intra-op threads (1: lowest latency here)"),
-                "policy_backend": ("auto", "auto | numpy | torchscript (see policy.py)"),
-                "qos_depth": (1000, "history depth of the 200 Hz topics"),
-                "log_throttle_s": (10.0, "repeated warnings: at most one line per this (wall s)"),
-                "stats_file": ("", "write counters as JSON here at exit"),
-                "executor": ("events", "events | single"),
-            },
-            live={
-                "cmd_vel_timeout_s": non_negative,
-                "cmd_vel_max_lead_s": positive,
-                "cmd_limits": cmd_limits_ok,
-                "absurd_cmd": positive,
-                "input_timeout_s": positive,
-                "max_input_age_s": non_negative,
-                "max_joint_pos_rad": positive,
-                "max_joint_vel_rad_s": positive,
-                "max_base_vel": positive,
-                "action_clip": positive,
-            },
-        )
+        p = declare_params(self, CONTROLLER_PARAMS, live=LIVE_PARAMS)
         self.p = p
         self.stats_file = p.stats_file
         self.executor_kind = p.executor
         torch.set_num_threads(max(1, p.torch_threads))
-        self.policy = load_policy(p.policy_path, p.policy_backend, p.observation)
+        try:
+            self.policy = load_policy(p.policy_path, p.policy_backend, p.observation)
+        except DeploymentError as exc:
+            raise StartupError(str(exc)) from exc
         self.observation = self.policy.metadata["observation"]
         self.carry_hidden = bool(self.policy.metadata.get("rl2_carry_hidden", True))
         self._warm_up()
