@@ -28,6 +28,7 @@ def _stub_launch(monkeypatch) -> None:
     names = {
         "launch": ["LaunchDescription"],
         "launch.actions": ["DeclareLaunchArgument"],
+        "launch.conditions": ["IfCondition"],
         "launch.substitutions": ["LaunchConfiguration"],
         "launch_ros": [],
         "launch_ros.actions": ["Node"],
@@ -51,7 +52,7 @@ def test_launch_file_imports_launch_lazily_and_takes_nodes_from_the_launcher():
     tree = ast.parse(LAUNCH_FILE.read_text())
     top = [n for n in tree.body if isinstance(n, (ast.Import, ast.ImportFrom))]
     assert [(n.module, [a.name for a in n.names]) for n in top] == [
-        ("anymal_bringup.launcher", ["node_descriptions"])
+        ("anymal_bringup.launcher", ["node_descriptions", "state_publisher_description"])
     ]
     strings = {n.value for n in ast.walk(tree) if isinstance(n, ast.Constant)}
     executables = {exe for _name, exe, _cfg in NODES.values()}
@@ -65,16 +66,22 @@ def test_launch_file_builds_the_launchers_nodes_with_its_yaml_files(monkeypatch)
     (actions,) = description.args
     nodes = [a.kwargs for a in actions if type(a).__name__ == "Node"]
     declared = [a.args[0] for a in actions if type(a).__name__ == "DeclareLaunchArgument"]
-    assert declared == list(module.ARGUMENTS)
-    assert [n["package"] for n in nodes] == list(NODES)
-    for n in nodes:
+    assert declared == [*module.ARGUMENTS, "state_publisher"]
+    *graph, viewer = nodes
+    assert [n["package"] for n in graph] == list(NODES)
+    # the state publisher (RViz/Foxglove), optional, with anymal_sim's YAML for it
+    assert (viewer["package"], viewer["executable"]) == ("anymal_sim", "anymal_state_publisher")
+    assert Path(viewer["parameters"][0]).name == "anymal_state_publisher.yaml"
+    assert Path(viewer["parameters"][0]).is_file()
+    assert type(viewer["condition"]).__name__ == "IfCondition"
+    for n in graph:
         name, exe, _cfg = NODES[n["package"]]
         assert (n["name"], n["executable"], n["output"]) == (name, exe, "screen")
         assert n["parameters"][0] == str(config_path(n["package"]))
         argv = node_command(n["package"])  # what the PyPI launcher runs
         assert Path(argv[0]).name == exe or argv[1:3] == ["-m", f"{n['package']}.node"]
         assert argv[argv.index("--params-file") + 1] == n["parameters"][0]
-    by_pkg = {n["package"]: n["parameters"] for n in nodes}
+    by_pkg = {n["package"]: n["parameters"] for n in graph}
     for arg, (package, param, _default, _text) in module.ARGUMENTS.items():
         assert param in by_pkg[package][1], (arg, by_pkg[package])
         value = by_pkg[package][1][param]

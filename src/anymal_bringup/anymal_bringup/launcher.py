@@ -37,6 +37,10 @@ NODES: dict[str, tuple[str, str, str]] = {
     "rl2_controller": ("rl2_controller", "rl2_controller_node", "rl2_controller.yaml"),
     "anymal_sim": ("anymal_sim", "anymal_sim_node", "anymal_sim.yaml"),
 }
+# robot_description + /tf for RViz and Foxglove (anymal_sim.state_publisher): started by the ROS
+# launch file (`state_publisher:=true`, the default there), not by the PyPI launcher, where no
+# tf2_msgs exists and the bag gets its /tf afterwards (`anymal_slip_test --tf`).
+STATE_PUBLISHER = ("anymal_sim", "anymal_state_publisher", "anymal_state_publisher.yaml")
 
 
 PR_SET_PDEATHSIG = 1  # <linux/prctl.h>
@@ -57,9 +61,9 @@ def die_with_parent(parent_pid: int) -> Callable[[], None] | None:
     return preexec
 
 
-def config_path(package: str) -> Path:
+def config_path(package: str, filename: str | None = None) -> Path:
     """The package's node YAML: source tree first, then the colcon share directory."""
-    filename = NODES[package][2]
+    filename = filename or NODES[package][2]
     module = __import__(package)
     source = Path(module.__file__).resolve().parent.parent / "config" / filename
     if source.is_file():
@@ -154,6 +158,13 @@ def node_descriptions(
             parameters.append(dict(overrides[package]))
         out.append({"package": package, "executable": exe, "name": name, "parameters": parameters})
     return out
+
+
+def state_publisher_description() -> dict[str, object]:
+    """The state publisher for `ros2 launch` (its YAML from anymal_sim's config)."""
+    package, exe, config = STATE_PUBLISHER
+    return {"package": package, "executable": exe, "name": exe,
+            "parameters": [str(config_path(package, config))]}  # fmt: skip
 
 
 def ros_env(domain_id: int, discovery_range: str = "LOCALHOST") -> dict[str, str]:

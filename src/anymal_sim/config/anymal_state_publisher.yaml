@@ -1,6 +1,6 @@
 # anymal_state_publisher parameters (--ros-args --params-file this.yaml). Defaults in
 # state_publisher.py (PARAMS); docs/VISUALIZATION.md describes the topics.
-anymal_state_publisher:
+/**/anymal_state_publisher:  # any namespace (-r __ns:=/robot1)
   ros__parameters:
     use_sim_time: true                   # stamps follow the sim's /clock
     joint_states_topic: joint_states
