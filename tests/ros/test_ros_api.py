@@ -209,12 +209,18 @@ def test_diagnostics_report_counters_that_move(api):
 def test_a_flood_of_bad_input_logs_a_bounded_number_of_lines(api, graph):
     robot = api["robots"]["/api_twist"]
     start = len(robot.targets)
-    for _ in range(150):  # flapping input: each bad tick was a new "episode of trouble"
-        robot.tick(nan=True, wait=False)
-        robot.tick(wait=False)
-    assert graph.spin_until(lambda: len(robot.targets) >= start + 300, 60.0), graph.logs()
+    # Flapping input: each bad tick was a new "episode of trouble". Each tick waits for its
+    # targets, as the lockstep sim does: published back to back without waiting, some ticks
+    # were left unanswered under load (fewer than 300 targets in 60 s), so the count depended on
+    # the machine rather than on the logging under test.
+    for _ in range(150):
+        robot.tick(nan=True)
+        robot.tick()
+    assert len(robot.targets) == start + 300
     stamped = api["robots"]["/api"]
-    last_tick_ns = stamped.tick()
+    for _ in range(3):  # a tick later than 200 us: every late stamp below is a valid sim time
+        last_tick_ns = stamped.tick()
+    before = int(api["diag"].next("/api/rl2_controller")["late_cmd_vel"])
     pub = graph.node.create_publisher(TwistStamped, "/api/cmd_vel", reliable_qos(1000))
     assert graph.spin_until(lambda: pub.get_subscription_count() >= 1, 20.0)
     for i in range(200):  # commands valid from a tick that already ran: each one is late
@@ -224,7 +230,7 @@ def test_a_flood_of_bad_input_logs_a_bounded_number_of_lines(api, graph):
     graph.spin_for(1.0)
     stamped.tick()
     values = api["diag"].next("/api/rl2_controller")
-    assert int(values["late_cmd_vel"]) >= 200
+    assert int(values["late_cmd_vel"]) - before >= 199, values  # i = 0 is due at the tick itself
     twist_values = api["diag"].next("/api_twist/rl2_controller")
     assert int(twist_values["inputs.episodes"]) >= 150  # every one of them was counted ...
     flapping = (graph.log_dir / "ctrl_twist.log").read_text().splitlines()
