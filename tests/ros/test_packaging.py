@@ -48,6 +48,8 @@ UNDECLARED = {
     ("anymal_bringup", "imageio_ffmpeg"),
     ("rl2_controller", "onnx"),
     ("rl2_controller", "onnxruntime"),
+    ("anymal_sim", "mujoco_warp"),  # [gpu]: the Warp backend (warp_world.py), imported lazily
+    ("anymal_sim", "warp"),
 }
 
 

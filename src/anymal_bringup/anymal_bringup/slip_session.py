@@ -152,10 +152,15 @@ class SlipRun:
         try:
             spin = (lambda t: spin_for(executor, t)) if node else None
             codes = launcher.stop(timeout_s=10.0 if self.stop_requested < 2 else 0.5, spin=spin)
-            if node is not None:
-                end = time.monotonic() + 0.5
+            if node is not None:  # drain: what the nodes say they sent, up to 2 s
+                sent = self._published_by_nodes()
+                end, least = time.monotonic() + 2.0, time.monotonic() + 0.5
                 while time.monotonic() < end:
                     spin_for(executor, 0.05)
+                    counts = node.recorder.counts
+                    done = all(counts.get(topic, 0) >= n for topic, n in sent.items())
+                    if done and time.monotonic() >= least:
+                        break
         finally:
             try:
                 if node is not None:
@@ -168,6 +173,16 @@ class SlipRun:
                 if not codes:
                     codes = {n.package: n.returncode() for n in launcher.nodes}
         return codes, cmd_published
+
+    def _published_by_nodes(self) -> dict[str, int]:
+        """Per-topic publish counts from the stats files the stopped nodes wrote at exit."""
+        sent: dict[str, int] = {}
+        for path in sorted(self.stats_dir.glob("*.json")):
+            try:
+                sent.update(json.loads(path.read_text()).get("published", {}))
+            except (OSError, ValueError):
+                pass
+        return sent
 
     def _wait_ready(self, node: LauncherNode, executor: object, launcher: Launcher) -> str:
         deadline = time.monotonic() + self.a.startup_timeout
