@@ -44,9 +44,15 @@ class Graph:
         self.procs: list[subprocess.Popen] = []
 
     def start(self, package: str, name: str, **params: object) -> subprocess.Popen:
+        return self.start_in_namespace(package, name, "", **params)
+
+    def start_in_namespace(
+        self, package: str, name: str, namespace: str, **params: object
+    ) -> subprocess.Popen:
+        """Start `package`'s node (log: <log_dir>/<name>.log), in `namespace` if not empty."""
         log = open(self.log_dir / f"{name}.log", "wb")
         proc = subprocess.Popen(
-            node_command(package, params),
+            node_command(package, params, namespace=namespace),
             env=self.env,
             stdout=log,
             stderr=subprocess.STDOUT,

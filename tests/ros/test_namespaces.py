@@ -9,7 +9,6 @@ both simulators' states, and every count below is off.
 from __future__ import annotations
 
 import json
-import subprocess
 
 import pytest
 from diagnostic_msgs.msg import DiagnosticArray
@@ -17,7 +16,6 @@ from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Header
 from std_srvs.srv import Trigger
 
-from anymal_bringup.launcher import node_command
 from anymal_ros.qos import latched_qos, reliable_qos
 from anymal_ros.stamps import set_stamp, stamp_ns
 from anymal_sim import lockstep
@@ -26,18 +24,6 @@ pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
 ROBOTS = ("/robot1", "/robot2")
 DURATION_S = 3.0
-
-
-def start_in_namespace(graph, package: str, name: str, namespace: str, **params: object):
-    """Graph.start with `-r __ns:=namespace` (the launcher's node_command does the remap)."""
-    log = open(graph.log_dir / f"{name}.log", "wb")
-    proc = subprocess.Popen(
-        node_command(package, params, namespace=namespace), env=graph.env, stdout=log,
-        stderr=subprocess.STDOUT, start_new_session=True,
-    )  # fmt: skip
-    proc.log_path = graph.log_dir / f"{name}.log"
-    graph.procs.append(proc)
-    return proc
 
 
 @pytest.fixture(scope="module")
@@ -62,16 +48,16 @@ def robots(graph, untrained_policy, tmp_path_factory):
             lambda m, ns=ns: clock_ns.__setitem__(ns, stamp_ns(m.clock)), reliable_qos(100),
         )  # fmt: skip
         procs[ns] = [
-            start_in_namespace(
-                graph, "rl2_controller", f"{tag}_controller", ns,
+            graph.start_in_namespace(
+                "rl2_controller", f"{tag}_controller", ns,
                 policy_path=str(untrained_policy), stats_file=stats["rl2_controller"],
             ),
-            start_in_namespace(
-                graph, "actuator_net", f"{tag}_actuator", ns, model="ideal_pd",
+            graph.start_in_namespace(
+                "actuator_net", f"{tag}_actuator", ns, model="ideal_pd",
                 stats_file=stats["actuator_net"],
             ),
-            start_in_namespace(
-                graph, "anymal_sim", f"{tag}_sim", ns, duration_s=DURATION_S, autostart=False,
+            graph.start_in_namespace(
+                "anymal_sim", f"{tag}_sim", ns, duration_s=DURATION_S, autostart=False,
                 clock_topic="clock", min_state_subscribers=2, min_odom_subscribers=1,
                 stats_file=stats["anymal_sim"],
             ),

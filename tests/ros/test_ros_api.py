@@ -9,7 +9,6 @@ move; a flood of bad input yields a bounded number of log lines.
 
 from __future__ import annotations
 
-import subprocess
 import time
 
 import numpy as np
@@ -21,7 +20,6 @@ from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
 from rcl_interfaces.srv import SetParameters
 from sensor_msgs.msg import JointState
 
-from anymal_bringup.launcher import node_command
 from anymal_ros.qos import latched_qos, reliable_qos
 from anymal_ros.stamps import set_stamp
 from anymal_sim import constants, lockstep
@@ -29,18 +27,6 @@ from anymal_sim import constants, lockstep
 pytestmark = pytest.mark.ros
 
 NAMES = list(constants.JOINT_NAMES)
-
-
-def start_in_namespace(graph, package: str, name: str, namespace: str, **params: object):
-    """Graph.start with `-r __ns:=namespace` (the launcher's node_command does the remap)."""
-    log = open(graph.log_dir / f"{name}.log", "wb")
-    proc = subprocess.Popen(
-        node_command(package, params, namespace=namespace), env=graph.env, stdout=log,
-        stderr=subprocess.STDOUT, start_new_session=True,
-    )  # fmt: skip
-    proc.log_path = graph.log_dir / f"{name}.log"
-    graph.procs.append(proc)
-    return proc
 
 
 class Robot:
@@ -104,9 +90,9 @@ class Diagnostics:
 @pytest.fixture(scope="module")
 def api(graph, untrained_policy):
     common = {"policy_path": str(untrained_policy), "input_timeout_s": 0.2}
-    stamped = start_in_namespace(graph, "rl2_controller", "ctrl_api", "/api", **common)
-    twist = start_in_namespace(
-        graph, "rl2_controller", "ctrl_twist", "/api_twist", cmd_vel_stamped=False, **common
+    stamped = graph.start_in_namespace("rl2_controller", "ctrl_api", "/api", **common)
+    twist = graph.start_in_namespace(
+        "rl2_controller", "ctrl_twist", "/api_twist", cmd_vel_stamped=False, **common
     )
     robots = {ns: Robot(graph, ns) for ns in ("/api", "/api_twist")}
     for ns in robots:  # the state is subscribed once our targets reader is matched
