@@ -32,7 +32,7 @@ import torch
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float32MultiArray, Header, MultiArrayDimension, String
+from std_msgs.msg import Header, String
 
 from anymal_ros.cdr import JointStateView, name_key, odometry_fields
 from anymal_ros.health import (
@@ -68,6 +68,7 @@ from rl2_controller.deployment import (
 )
 from rl2_controller.node_params import CONTROLLER_PARAMS, LIVE_PARAMS
 from rl2_controller.observation import build_observation, proprio_dim
+from rl2_controller.policy_outputs import PolicyOutputs
 
 # The odometry deadline is checked this many times per input_timeout_s (a timeout fires after
 # 1 to 1 + 1/WATCHDOG_CHECKS timeouts).
@@ -122,11 +123,10 @@ class Rl2ControllerNode(Node):
 
         hot = reliable_qos(p.qos_depth)
         self.pub_targets = CountedPublisher(self, JointState, p.joint_targets_topic, hot)
-        self.pub_hidden = (
-            CountedPublisher(self, Float32MultiArray, p.hidden_topic, hot)
-            if p.publish_hidden
-            else None
-        )
+        self.outputs = PolicyOutputs(
+            self, self.policy, hot, p.hidden_topic if p.publish_hidden else None,
+            p.ground_estimate_topic,
+        )  # fmt: skip
         zeros = np.zeros(constants.NUM_JOINTS)  # target velocity 0 and no feed-forward torque
         self.raw_targets = RawTemplate(
             JointState(
@@ -134,14 +134,6 @@ class Rl2ControllerNode(Node):
             ),
             {"position": "position"},
         )
-        self.msg_hidden = Float32MultiArray()
-        self.pub_estimate, self.raw_estimate = None, None
-        outputs = list(self.policy.estimator_outputs)
-        if outputs:
-            self.pub_estimate = CountedPublisher(self, JointState, p.ground_estimate_topic, hot)
-            self.raw_estimate = RawTemplate(
-                JointState(name=outputs, position=np.zeros(len(outputs))), {"position": "position"}
-            )
         self.cmd = CommandInput(self, p, self.counters, self.log, self.cmd_trouble)
         self.create_subscription(Header, p.reset_event_topic, self._on_reset, latched_qos(10))
         self.create_subscription(String, p.session_topic, self._on_session, latched_qos(1))
@@ -323,7 +315,7 @@ class Rl2ControllerNode(Node):
             self._last_action[None], observation=self.observation,
         )[0]  # fmt: skip
         action = np.asarray(self.policy.act(obs), dtype=np.float64)
-        self._publish_estimate(t_ns)
+        self.outputs.publish_estimate(t_ns)
         if not np.all(np.isfinite(action)):
             self.trouble.report("policy output is not finite", "policy_output")
             self._publish_safe(t_ns)
@@ -332,15 +324,6 @@ class Rl2ControllerNode(Node):
         self._publish(t_ns, constants.joint_targets_from_action(action), timed=True)
         self._last_action = action
         self.trouble.clear()
-
-    def _publish_estimate(self, t_ns: int) -> None:
-        """~/ground_estimate of this tick (nothing for a policy without an estimator)."""
-        estimate = self.policy.ground_estimate
-        if self.pub_estimate is None or estimate is None:
-            return
-        self.raw_estimate.set_stamp(t_ns)
-        self.raw_estimate.views["position"][:] = list(estimate.values())
-        self.pub_estimate.publish(self.raw_estimate.data())
 
     def _publish_safe(self, t_ns: int) -> None:
         self._last_action = np.zeros(constants.NUM_JOINTS)
@@ -361,24 +344,12 @@ class Rl2ControllerNode(Node):
                 (time.thread_time() - cpu0 + self._state_parse[1]) * 1e3,
             )
             self.counters["ticks"] += 1
-        if self.pub_hidden is not None:
-            h = self.policy.hidden_state
-            if h is not None:
-                if not self.msg_hidden.layout.dim:
-                    gru = self.policy.metadata.get("gru") or {}
-                    layers = int(gru.get("layers", 1))
-                    units = h.size // max(layers, 1)
-                    self.msg_hidden.layout.dim = [
-                        MultiArrayDimension(label="layer", size=layers, stride=h.size),
-                        MultiArrayDimension(label="unit", size=units, stride=units),
-                    ]
-                self.msg_hidden.data = h.astype(np.float32)
-                self.pub_hidden.publish(self.msg_hidden)
+        self.outputs.publish_hidden()
 
     def stats(self) -> dict[str, object]:
         ms, cpu = self._tick_ms.values(0), self._tick_ms.values(1)
         n = ms.size
-        pubs = [self.pub_targets] + [x for x in (self.pub_hidden, self.pub_estimate) if x]
+        pubs = [self.pub_targets, *self.outputs.publishers]
         return {
             "node": self.get_name(),
             "policy": str(self.p.policy_path or default_policy_path()),
