@@ -19,6 +19,7 @@ training settings are unknown there and the ground is flat unless the test condi
 from __future__ import annotations
 
 import zipfile
+from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -75,21 +76,21 @@ class PolicySource:
         return _ExportActor(self.module, self.metadata, num_envs)
 
 
-class BatchActor:
+class BatchActor(ABC):
     """Deterministic (mean) actions for N robots from raw observations; the GRU state carried."""
 
+    @abstractmethod
     def act(self, obs: np.ndarray) -> np.ndarray:
         """Actions (N, A) for raw observations (N, D); advances the GRU state."""
-        raise NotImplementedError
 
+    @abstractmethod
     def reset(self, ended: np.ndarray) -> None:
         """Zero the GRU state of the robots where `ended` (N,) is True (MLP: no-op)."""
-        raise NotImplementedError
 
     @property
+    @abstractmethod
     def hidden(self) -> torch.Tensor | None:
         """(layers, N, H) state after the last `act`, or None for the MLP."""
-        raise NotImplementedError
 
     # (N, K) ground estimate of the last `act` (policies with an estimator head), else None
     last_estimate: np.ndarray | None = None
