@@ -160,11 +160,11 @@ def set_parameter(graph, node: str, name: str, value: object):
     return future.result().results[0]
 
 
-def test_bad_live_parameters_are_refused_with_a_reason(api, graph):
+def test_bad_live_parameters_are_refused_with_a_reason(api, graph, tmp_path):
     result = set_parameter(graph, "/api/rl2_controller", "input_timeout_s", -5.0)
     assert not result.successful and "input_timeout_s" in result.reason
     assert "must be > 0" in result.reason
-    result = set_parameter(graph, "/api/rl2_controller", "policy_path", "/tmp/other")
+    result = set_parameter(graph, "/api/rl2_controller", "policy_path", str(tmp_path / "other"))
     assert not result.successful and "read-only" in result.reason
     result = set_parameter(graph, "/api/rl2_controller", "cmd_limits", [0.1, 0.1])
     assert not result.successful and "3 values" in result.reason
