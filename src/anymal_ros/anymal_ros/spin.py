@@ -14,11 +14,13 @@ import os
 import resource
 import signal
 import sys
+import time
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 import rclpy
+from rclpy.duration import Duration
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
@@ -125,9 +127,35 @@ def spin_node(factory: Callable[[], Node], args: list[str] | None = None) -> int
                 write_stats(
                     path, {**stats_fn(), "cpu_s": cpu, "cpu_after_startup_s": cpu - cpu_ready}
                 )
+            flush_publishers(node)
             node.destroy_node()
         rclpy.try_shutdown()
     return code
+
+
+def flush_publishers(node: Node, timeout_s: float = 1.0) -> bool:
+    """Wait until every reliable subscriber has acknowledged what this node published.
+
+    A reliable sample still in flight when its writer is deleted is lost: a recorder that was
+    busy (a CI run under load, a fuzzer flooding the graph) then misses the node's last
+    message, and the bag's integrity line reports it missing. Best-effort publishers return
+    at once. Returns False (and logs a warning) when `timeout_s` passed first.
+    """
+    deadline = time.monotonic() + timeout_s
+    unacked = []
+    for pub in list(node.publishers):
+        left = max(0.0, deadline - time.monotonic())
+        try:
+            if not pub.wait_for_all_acked(Duration(nanoseconds=int(left * 1e9))):
+                unacked.append(pub.topic_name)
+        except Exception:  # noqa: BLE001 - a publisher destroyed early, an rmw without support
+            continue
+    if unacked:
+        node.get_logger().warning(
+            f"exit: {len(unacked)} publisher(s) not acknowledged within {timeout_s:g} s: "
+            + ", ".join(sorted(unacked))
+        )
+    return not unacked
 
 
 def freeze_startup_objects() -> None:
