@@ -17,7 +17,7 @@ import time
 import numpy as np
 import torch
 
-from anymal_sim.batch_world import yaw_from_quat
+from anymal_sim.world_readings import yaw_from_quat
 from terrain_manager.height_scan import height_scan
 from terrain_manager.terrain import TerrainConfig
 from training.task.locomotion_env import EnvConfig, LocomotionEnv

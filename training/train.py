@@ -6,6 +6,7 @@ A resumed run takes its config from the checkpoint; only budgets and --out may c
 Examples:
     python training/train.py --algo ppo-rnn-concat --friction RR --out runs/concat_rr_s0
     python training/train.py --resume runs/concat_rr_s0 --max-minutes 90
+    python training/train.py --backend warp --device cuda --num-envs 4096   # the gpu extra
 
 """
 
@@ -19,6 +20,7 @@ from typing import Any
 import yaml
 
 from actuator_net.factory import make_actuator
+from anymal_sim.warp_world import WarpUnavailableError
 from rl2_controller.checkpoint import load_checkpoint
 from rl2_controller.networks import ALGOS
 from rl2_controller.observation import OBSERVATIONS
@@ -40,6 +42,7 @@ from training.rl.train_config import (
     validate,
 )
 from training.task.conditions import FRICTIONS, TERRAINS
+from training.task.env_config import BACKENDS
 from training.task.locomotion_env import LocomotionEnv
 
 
@@ -79,6 +82,18 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         help="actor observation: with_lin_vel (48-D, thesis) or no_lin_vel (45-D, no base "
         "linear velocity)",
     )
+    p.add_argument(
+        "--backend",
+        choices=BACKENDS,
+        default=None,
+        help="physics: mujoco (C MuJoCo on the CPU, default) or warp (MuJoCo Warp; the gpu "
+        "extra). May change on --resume: where a run steps, not what it learns",
+    )
+    p.add_argument(
+        "--device",
+        default=None,
+        help="Warp device of --backend warp: cpu (tests) or cuda / cuda:N (default cpu)",
+    )
     p.add_argument("--no-progress", action="store_true")
     return p.parse_args(argv)
 
@@ -95,12 +110,25 @@ def _cli_overrides(a: argparse.Namespace) -> dict[str, Any]:
         env["friction"] = a.friction
     if a.observation is not None:
         env["observation"] = a.observation
+    env.update(_placement(a))
     if a.terrain is not None and a.terrain != "flat":
         env["terrain"] = {"kind": a.terrain}
     if a.algo == "ppo-sensor":
         env["height_scan"] = True
     if env:
         out["env"] = env
+    return out
+
+
+def _placement(a: argparse.Namespace) -> dict[str, str]:
+    """The env keys of --backend/--device (a --device alone implies the warp backend)."""
+    out = {}
+    if a.backend is not None:
+        out["backend"] = a.backend
+    if a.device is not None:
+        out["device"] = a.device
+        if a.backend is None and a.device != "cpu":
+            out["backend"] = "warp"
     return out
 
 
@@ -117,7 +145,8 @@ def main(argv: list[str] | None = None) -> Runner:
         saved = data["train_config"]
         budget = {k: v for k, v in _cli_overrides(a).get("runner", {}).items()
                   if k in ("max_env_steps", "max_minutes")}  # fmt: skip
-        cfg = validate(from_dict(TrainConfig, deep_merge(saved, {"runner": budget})))
+        moved = {"runner": budget, "env": _placement(a)}
+        cfg = validate(from_dict(TrainConfig, deep_merge(saved, moved)))
         actuator_name = data["metadata"]["actuator"]
         out = Path(a.out) if a.out else resume_path.parent.parent
     else:
@@ -137,4 +166,4 @@ def main(argv: list[str] | None = None) -> Runner:
 
 
 if __name__ == "__main__":
-    run_cli(main, "train.py")
+    run_cli(main, "train.py", errors=(WarpUnavailableError,))

@@ -16,7 +16,8 @@ from anymal_bringup.gait import (
     segment_metrics,
 )
 from anymal_sim import constants
-from anymal_sim.batch_world import BatchWorld, contact_point_slip_xy
+from anymal_sim.batch_world import BatchWorld
+from anymal_sim.world_readings import contact_point_slip_xy
 
 DT = constants.PHYSICS_DT_S
 

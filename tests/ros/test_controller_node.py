@@ -15,7 +15,7 @@ from anymal_ros.input_validation import reset_frame_id
 from anymal_ros.qos import latched_qos, reliable_qos
 from anymal_ros.stamps import set_stamp, stamp_ns
 from anymal_sim import constants, lockstep
-from anymal_sim.batch_world import _quat_to_rotmat
+from anymal_sim.world_readings import _quat_to_rotmat
 from rl2_controller.observation import build_observation
 from rl2_controller.policy import DeployedPolicy
 
@@ -328,7 +328,7 @@ def test_an_observation_parameter_that_disagrees_with_the_export_stops_at_start_
 
 
 def test_controller_projected_gravity_is_bit_identical_to_the_simulator():
-    from anymal_sim.batch_world import _quat_to_rotmat
+    from anymal_sim.world_readings import _quat_to_rotmat
     from rl2_controller.deployment import projected_gravity
 
     rng = np.random.default_rng(0)

@@ -37,6 +37,10 @@ class EnvConfig:
     push: PushConfig = field(default_factory=PushConfig)
     solver: SolverConfig = field(default_factory=SolverConfig)
     nthread: int | None = None
+    # Physics backend: "mujoco" (C MuJoCo, mujoco.batch threads; the default) or "warp" (MuJoCo
+    # Warp on `device`: "cpu" for tests, "cuda"/"cuda:N" on a GPU; needs the gpu extra).
+    backend: str = "mujoco"
+    device: str = "cpu"
     # Rough ground (None = flat plane) and the PPO-Sensor height scan (48 -> 235 dims).
     terrain: TerrainConfig | None = None
     height_scan: bool = False
@@ -45,3 +49,20 @@ class EnvConfig:
 
     def __post_init__(self) -> None:
         obs_lib.check_observation(self.observation)
+        check_backend(self.backend, self.device)
+
+
+BACKENDS = ("mujoco", "warp")
+
+
+def check_backend(backend: str, device: str) -> None:
+    """A clear error for a backend/device pair that cannot run (CUDA itself is checked later)."""
+    if backend not in BACKENDS:
+        raise ValueError(f"env.backend must be one of {BACKENDS}, got {backend!r}")
+    if device != "cpu" and not device.startswith("cuda"):
+        raise ValueError(f"env.device must be cpu, cuda or cuda:N, got {device!r}")
+    if backend == "mujoco" and device != "cpu":
+        raise ValueError(
+            f"the mujoco backend (C MuJoCo) runs on the CPU; device {device!r} needs "
+            "backend 'warp' (--backend warp)"
+        )

@@ -1,7 +1,8 @@
 """Vectorized ANYmal C velocity-tracking env (thesis §3.3): one class, explicit reset/step.
 
 Composition, each piece defined once elsewhere:
-  physics      anymal_sim.BatchWorld (mujoco.batch, C++ threads, no per-env Python loop)
+  physics      anymal_sim.BatchWorld (mujoco.batch, C++ threads, no per-env Python loop), or
+               anymal_sim.WarpWorld (MuJoCo Warp) with `backend: warp`
   actuator     actuator_net (IdealPD runs inside MuJoCo; learned/SEA models every 5 ms substep)
   friction     terrain_manager.FrictionSampler (FI 0.0/0.1/0.5/1.0, RR, RI or a schedule)
   observation  rl2_controller.observation.build_observation (48-D, or 45-D "no_lin_vel")
@@ -16,14 +17,17 @@ inside `step`; the returned observation is then the first one of the new episode
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from actuator_net.base import Actuator
 from actuator_net.ideal_pd import IdealPD
 from anymal_sim import constants
-from anymal_sim.batch_world import BatchWorld, yaw_from_quat
+from anymal_sim.batch_world import BatchWorld
 from anymal_sim.model import HeightField
 from anymal_sim.randomize import sample_reset_state
+from anymal_sim.world_readings import yaw_from_quat
 from rl2_controller import observation as obs_lib
 from rl2_controller import rewards as rew
 from terrain_manager.friction import FrictionSampler
@@ -32,9 +36,27 @@ from terrain_manager.terrain import Terrain, build_terrain
 from training.task.env_config import EnvConfig, PushConfig
 from training.task.velocity_commands import VelocityCommand
 
+if TYPE_CHECKING:
+    from anymal_sim.warp_world import WarpWorld
+
 __all__ = ["EnvConfig", "LocomotionEnv", "PushConfig"]
 
 OUT_OF_BOUNDS_MARGIN_M = 3.0  # IsaacLab's distance_buffer of terrain_out_of_bounds
+
+
+def make_world(
+    cfg: EnvConfig, num_envs: int, terrain: HeightField | None
+) -> BatchWorld | WarpWorld:
+    """The physics of `cfg.backend`: C MuJoCo (default) or MuJoCo Warp on `cfg.device`.
+
+    Both have the same interface and readings (anymal_sim.world_readings), so the env below
+    does not know which one it steps.
+    """
+    if cfg.backend == "warp":
+        from anymal_sim.warp_world import WarpWorld  # the gpu extra: imported only when asked
+
+        return WarpWorld(num_envs, cfg.device, solver=cfg.solver, terrain=terrain)
+    return BatchWorld(num_envs, nthread=cfg.nthread, solver=cfg.solver, terrain=terrain)
 
 
 class LocomotionEnv:
@@ -63,7 +85,7 @@ class LocomotionEnv:
         if cfg.terrain is not None and cfg.terrain.kind != "flat":
             self.terrain = build_terrain(cfg.terrain)
             hfield = HeightField(self.terrain.heights_m, self.terrain.horizontal_scale_m)
-        self.world = BatchWorld(n, nthread=cfg.nthread, solver=cfg.solver, terrain=hfield)
+        self.world = make_world(cfg, n, hfield)
         self._init_terrain_levels()
         self.actuator = actuator or IdealPD()
         if self.actuator.mujoco_pd_gains is not None:

@@ -25,9 +25,9 @@ import numpy as np
 
 from anymal_bringup.bag_data import BagData
 from anymal_sim import constants
-from anymal_sim.batch_world import contact_point_slip_xy
 from anymal_sim.message_layouts import CONTACT_FORCE
 from anymal_sim.model import build_model
+from anymal_sim.world_readings import contact_point_slip_xy
 
 FRONT_LEGS, HIND_LEGS = ("LF", "RF"), ("LH", "RH")
 # Contact chatter: a foot's normal force crosses the 1 N threshold on and off for a few steps at

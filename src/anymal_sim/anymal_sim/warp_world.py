@@ -6,10 +6,13 @@ CPU device compiles the kernels once, ~1 min on 2 cores, cached in ~/.cache/warp
 ~3-4 k physics steps/s for a few worlds: a test device, not a training one). The ground
 friction is a batched model field, one value per world, as `BatchWorld.set_ground_friction`.
 
-The interface is the part of `BatchWorld` that the parity test and the throughput benchmark
-need (torque control, state readings, resets, per-world friction); readings copy device arrays
-to the host, so they are for tests and tools. Keeping the env's per-step work on the device is
-the next step (docs/GPU.md says what exists and what does not).
+The interface is `BatchWorld`'s, so `LocomotionEnv` runs on either (`EnvConfig.backend`): torque
+or PD control, resets with velocities, pushes, per-world friction, divergence, and every reading
+of `anymal_sim.world_readings`. After each step the state (qpos, qvel, sensordata, cvel) is
+copied to the host once and the readings are computed there with numpy: one device-to-host
+round trip per physics step. That keeps every formula defined once and makes the backend usable
+for training now; keeping the env's per-step work on the device is the step that makes it fast
+on a GPU (docs/GPU.md says what exists and what does not).
 
 Needs the optional extra `.[gpu]` (mujoco-warp 4.0.0 with mujoco 4.0.1: a bare mujoco-warp pulls
 a newer mujoco whose model it cannot read).
@@ -21,6 +24,7 @@ import numpy as np
 
 from anymal_sim import constants
 from anymal_sim.model import HeightField, SolverConfig, build_model, set_actuator_mode
+from anymal_sim.world_readings import WorldReadings
 
 # Per world: a fallen robot touches the ground with base, thighs, shanks and feet (~14 contacts);
 # the elliptic cone gives 3 constraint rows a contact, plus joint limits.
@@ -58,7 +62,7 @@ def check_device(device: str) -> str:
     return device
 
 
-class WarpWorld:
+class WarpWorld(WorldReadings):
     """Physics of `num_envs` ANYmal C robots on a Warp device; readings are host numpy arrays."""
 
     def __init__(
@@ -81,12 +85,9 @@ class WarpWorld:
         self._wp, self._mjw = wp, mjw
         self.num_envs = num_envs
         self.model = build_model(solver, terrain)
-        self.pd_gains = pd_gains
-        set_actuator_mode(self.model, *(pd_gains or (None, None)))
+        self.terrain = terrain
+        self._index_model(self.model)
         m = self.model
-        self._ground_geom = m.geom(constants.GROUND_GEOM).id
-        self._joint_qpos = np.array([m.jnt_qposadr[m.joint(n).id] for n in constants.JOINT_NAMES])
-        self._joint_qvel = np.array([m.jnt_dofadr[m.joint(n).id] for n in constants.JOINT_NAMES])
         data = mujoco.MjData(m)
         with wp.ScopedDevice(self.device):
             self._m = mjw.put_model(m, batch_sizes={"geom_friction": num_envs})
@@ -98,7 +99,33 @@ class WarpWorld:
         # converge; MJWarp would print a warning every step.
         self._m.opt.warn_overflow &= ~mjw.OverflowType.ITERATIONS
         self._friction = np.tile(m.geom_friction.astype(np.float32), (num_envs, 1, 1))
+        self.pd_gains: tuple[float, float] | None = None
+        if pd_gains is None:
+            self.set_torque_mode()
+        else:
+            self.set_pd_mode(*pd_gains)
         self.reset(np.arange(num_envs))
+
+    # ----------------------------------------------------------------------------- actuation
+    def set_torque_mode(self) -> None:
+        """Ctrl = joint torque (N m); used by learned or ground-truth actuator models."""
+        self._set_gains(None, None)
+
+    def set_pd_mode(self, kp: float, kd: float) -> None:
+        """Ctrl = joint target (rad); MuJoCo applies kp*(target-q) - kd*qdot, clipped to +-80."""
+        self._set_gains(kp, kd)
+
+    def _set_gains(self, kp: float | None, kd: float | None) -> None:
+        set_actuator_mode(self.model, kp, kd)
+        with self._wp.ScopedDevice(self.device):
+            for name in ("actuator_gainprm", "actuator_biasprm"):
+                field = getattr(self._m, name)
+                host = getattr(self.model, name).astype(np.float32)
+                shape = tuple(field.shape)  # (1, nu) of vec10 on MJWarp 4.0: add the 10
+                if shape[-1] == host.shape[0]:
+                    shape += host.shape[1:]
+                field.assign(np.broadcast_to(host, shape).copy())
+        self.pd_gains = None if kp is None else (kp, kd)
 
     # ----------------------------------------------------------------------------- stepping
     def step(self, ctrl: np.ndarray, nstep: int = 1) -> None:
@@ -113,6 +140,16 @@ class WarpWorld:
             for _ in range(nstep):
                 self._mjw.step(self._m, self._d)
             self._wp.synchronize_device(self.device)
+        self._pull()
+        self._check_divergence()
+
+    def _pull(self) -> None:
+        """Copy the state the readings use to the host (the one round trip per step)."""
+        self._qpos = self._d.qpos.numpy().astype(np.float64)
+        self._qvel = self._d.qvel.numpy().astype(np.float64)
+        self._sensordata = self._d.sensordata.numpy().astype(np.float64)
+        self._cvel = self._d.cvel.numpy().astype(np.float64)
+        self._rotation = None
 
     # ----------------------------------------------------------------------------- state I/O
     def reset(
@@ -120,20 +157,26 @@ class WarpWorld:
         env_ids: np.ndarray,
         base_pos: np.ndarray | None = None,
         base_quat_wxyz: np.ndarray | None = None,
+        base_lin_vel_w: np.ndarray | None = None,
+        base_ang_vel_b: np.ndarray | None = None,
         joint_pos_rad: np.ndarray | None = None,
     ) -> None:
-        """Place robots `env_ids` at rest; unspecified parts default to the standing pose."""
+        """Place robots `env_ids`; unspecified parts default to the standing pose at rest."""
         ids = np.asarray(env_ids, dtype=np.int64)
         if ids.size == 0:
             return
-        qpos, qvel = self._d.qpos.numpy(), self._d.qvel.numpy()
+        qpos, qvel = self._d.qpos.numpy().copy(), self._d.qvel.numpy().copy()
         qpos[ids] = 0.0
         qvel[ids] = 0.0
         qpos[ids, 0:3] = (0.0, 0.0, constants.SPAWN_HEIGHT_M) if base_pos is None else base_pos
         qpos[ids, 3:7] = (1.0, 0.0, 0.0, 0.0) if base_quat_wxyz is None else base_quat_wxyz
         jp = constants.DEFAULT_JOINT_POS_RAD if joint_pos_rad is None else joint_pos_rad
         qpos[np.ix_(ids, self._joint_qpos)] = jp
-        ctrl = self._d.ctrl.numpy()
+        if base_lin_vel_w is not None:
+            qvel[ids, 0:3] = base_lin_vel_w
+        if base_ang_vel_b is not None:
+            qvel[ids, 3:6] = base_ang_vel_b
+        ctrl = self._d.ctrl.numpy().copy()
         ctrl[ids] = 0.0
         with self._wp.ScopedDevice(self.device):
             self._d.qpos.assign(qpos)
@@ -141,6 +184,17 @@ class WarpWorld:
             self._d.ctrl.assign(ctrl)
             self._mjw.forward(self._m, self._d)
             self._wp.synchronize_device(self.device)
+        self._diverged[ids] = False
+        self._pull()
+
+    def add_base_velocity_w(self, env_ids: np.ndarray, delta_m_s: np.ndarray) -> None:
+        """Add a world-frame linear velocity kick (a push) to the bases of `env_ids`."""
+        ids = np.asarray(env_ids, dtype=np.int64)
+        if ids.size == 0:
+            return
+        self._qvel[ids, 0:3] += delta_m_s
+        with self._wp.ScopedDevice(self.device):
+            self._d.qvel.assign(self._qvel.astype(np.float32))
 
     def set_ground_friction(self, env_ids: np.ndarray, mu: np.ndarray | float) -> None:
         """Set the ground's Coulomb coefficient in worlds `env_ids` (a batched model field)."""
@@ -155,27 +209,14 @@ class WarpWorld:
         """(N,) current ground friction coefficient per world."""
         return self._m.geom_friction.numpy()[:, self._ground_geom, 0].astype(np.float64)
 
-    # ----------------------------------------------------------------------------- readings
+    @property
+    def time_s(self) -> np.ndarray:
+        return self._d.time.numpy().astype(np.float64)
+
     @property
     def qpos(self) -> np.ndarray:
-        return self._d.qpos.numpy().astype(np.float64)
+        return self._qpos.copy()
 
     @property
     def qvel(self) -> np.ndarray:
-        return self._d.qvel.numpy().astype(np.float64)
-
-    @property
-    def joint_pos_rad(self) -> np.ndarray:
-        return self.qpos[:, self._joint_qpos]
-
-    @property
-    def joint_vel_rad_s(self) -> np.ndarray:
-        return self.qvel[:, self._joint_qvel]
-
-    @property
-    def base_pos_w(self) -> np.ndarray:
-        return self.qpos[:, 0:3]
-
-    @property
-    def base_quat_wxyz(self) -> np.ndarray:
-        return self.qpos[:, 3:7]
+        return self._qvel.copy()

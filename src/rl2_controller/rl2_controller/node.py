@@ -315,15 +315,15 @@ class Rl2ControllerNode(Node):
             self._last_action[None], observation=self.observation,
         )[0]  # fmt: skip
         action = np.asarray(self.policy.act(obs), dtype=np.float64)
-        self.outputs.publish_estimate(t_ns)
         if not np.all(np.isfinite(action)):
             self.trouble.report("policy output is not finite", "policy_output")
             self._publish_safe(t_ns)
-            return
-        action = np.clip(action, -self.p.action_clip, self.p.action_clip)
-        self._publish(t_ns, constants.joint_targets_from_action(action), timed=True)
-        self._last_action = action
-        self.trouble.clear()
+        else:
+            action = np.clip(action, -self.p.action_clip, self.p.action_clip)
+            self._publish(t_ns, constants.joint_targets_from_action(action), timed=True)
+            self._last_action = action
+            self.trouble.clear()
+        self.outputs.publish_estimate(t_ns)  # after the targets: off the lockstep path
 
     def _publish_safe(self, t_ns: int) -> None:
         self._last_action = np.zeros(constants.NUM_JOINTS)
