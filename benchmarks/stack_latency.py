@@ -31,6 +31,10 @@ def one_run(args: argparse.Namespace, policy: str, out: Path, domain: int) -> di
         cmd += ["--friction", args.friction]
     if args.sim2sim:
         cmd += ["--sim2sim"]
+    if args.isolate_controller:
+        cmd += ["--isolate-controller"]
+    if args.policy_backend:
+        cmd += ["--policy-backend", args.policy_backend]
     proc = subprocess.run(cmd, capture_output=True, text=True, timeout=args.timeout)
     if proc.returncode != 0:
         raise SystemExit(
@@ -71,6 +75,8 @@ def main() -> None:
     ap.add_argument("--friction", default="")
     ap.add_argument("--runs", type=int, default=1)
     ap.add_argument("--sim2sim", action="store_true")
+    ap.add_argument("--isolate-controller", action="store_true")
+    ap.add_argument("--policy-backend", default="", help="auto|numpy|torchscript|onnx")
     ap.add_argument("--timeout", type=float, default=1800.0)
     args = ap.parse_args()
     policy, policy_kind = args.policy, "given"

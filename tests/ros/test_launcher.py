@@ -1,4 +1,5 @@
-"""The launcher under faults: SIGKILL leaves no node behind and a repairable bag; FI quoting."""
+"""The launcher under faults: SIGKILL leaves no node behind and a repairable bag; FI quoting;
+--isolate-controller pins every thread of the controller apart from the other nodes."""
 
 from __future__ import annotations
 
@@ -15,7 +16,7 @@ from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
 
 from anymal_bringup.analyze import main as analyze_main
-from anymal_bringup.launcher import Launcher, format_param
+from anymal_bringup.launcher import Launcher, format_param, isolation_plan
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
@@ -55,7 +56,7 @@ def test_sigkill_of_the_launcher_leaves_no_node_running_and_a_repairable_bag(
     cmd = [
         sys.executable, "-m", "anymal_bringup.slip_run", "--duration", "60", "--no-plot",
         "--policy", str(untrained_policy), "--actuator", "ideal_pd", "--out", str(out),
-        "--domain-id", str(_domain("test_launcher_kill")),
+        "--domain-id", str(_domain("test_launcher_kill")), "--isolate-controller",
     ]  # fmt: skip
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     lines = []
@@ -66,6 +67,13 @@ def test_sigkill_of_the_launcher_leaves_no_node_running_and_a_repairable_bag(
     assert proc.poll() is None, "".join(lines)
     nodes = _children(proc.pid)
     assert len(nodes) == 4, (nodes, "".join(lines))
+    plan = isolation_plan()
+    if plan is not None:  # --isolate-controller: its own core for the controller, every thread
+        for pid in nodes:
+            is_controller = b"rl2_controller" in Path(f"/proc/{pid}/cmdline").read_bytes()
+            want = plan["controller"] if is_controller else plan["rest"]
+            for tid in os.listdir(f"/proc/{pid}/task"):
+                assert os.sched_getaffinity(int(tid)) == want, (pid, tid, is_controller)
     time.sleep(3.0)  # a few flush intervals of recording
     proc.send_signal(signal.SIGKILL)
     proc.wait(10)

@@ -47,8 +47,10 @@ PR_SET_PDEATHSIG = 1  # <linux/prctl.h>
 PARENT_DEATH_SIGNAL = signal.SIGTERM  # rclpy's handler turns it into a clean shutdown
 
 
-def die_with_parent(parent_pid: int) -> Callable[[], None] | None:
-    """A Popen preexec_fn: the child gets PARENT_DEATH_SIGNAL when `parent_pid` dies (Linux)."""
+def die_with_parent(parent_pid: int, cpus: set[int] | None = None) -> Callable[[], None] | None:
+    """A Popen preexec_fn: the child gets PARENT_DEATH_SIGNAL when `parent_pid` dies (Linux),
+    and runs on `cpus` if given (set before exec, so every thread of the child inherits it).
+    """
     if not sys.platform.startswith("linux"):
         return None
     libc = ctypes.CDLL(None, use_errno=True)
@@ -57,8 +59,29 @@ def die_with_parent(parent_pid: int) -> Callable[[], None] | None:
         libc.prctl(PR_SET_PDEATHSIG, int(PARENT_DEATH_SIGNAL), 0, 0, 0)
         if os.getppid() != parent_pid:  # the parent died before prctl took effect
             os._exit(1)
+        if cpus:
+            os.sched_setaffinity(0, cpus)
 
     return preexec
+
+
+CONTROLLER_PACKAGE = "rl2_controller"
+
+
+def isolation_plan(available: set[int] | None = None) -> dict[str, set[int]] | None:
+    """CPU sets that keep one core for the controller: {"controller": {c}, "rest": others}.
+
+    The 50 Hz policy tick is the one deadline in the graph; on a 2-core machine the other four
+    processes preempt it (wall p99 well above its CPU p99, docs/ROS.md "Tick latency"). Pinning
+    the controller to the last core and everything else to the others removes that preemption,
+    at the price of fewer cores for the rest (a lower real-time factor). None with < 2 cores.
+    """
+    if available is None:
+        available = os.sched_getaffinity(0) if hasattr(os, "sched_getaffinity") else set()
+    if len(available) < 2:
+        return None
+    controller = max(available)
+    return {"controller": {controller}, "rest": set(available) - {controller}}
 
 
 def config_path(package: str, filename: str | None = None) -> Path:
@@ -215,8 +238,13 @@ class Launcher:
     """
 
     def __init__(
-        self, log_dir: str | Path, domain_id: int, discovery_range: str = "LOCALHOST"
+        self,
+        log_dir: str | Path,
+        domain_id: int,
+        discovery_range: str = "LOCALHOST",
+        cpu_plan: dict[str, set[int]] | None = None,
     ) -> None:
+        self.cpu_plan = cpu_plan  # isolation_plan(): the controller's core, the others'
         self.log_dir = Path(log_dir)
         self.log_dir.mkdir(parents=True, exist_ok=True)
         self.env = ros_env(domain_id, discovery_range)
@@ -235,10 +263,15 @@ class Launcher:
             stderr=subprocess.STDOUT,
             stdin=subprocess.DEVNULL,
             start_new_session=True,
-            preexec_fn=die_with_parent(os.getpid()),
+            preexec_fn=die_with_parent(os.getpid(), self._cpus(package)),
         )
         self.nodes.append(node)
         return node
+
+    def _cpus(self, package: str) -> set[int] | None:
+        if self.cpu_plan is None:
+            return None
+        return self.cpu_plan["controller" if package == CONTROLLER_PACKAGE else "rest"]
 
     def failed(self) -> list[NodeProcess]:
         """Children that have already exited (during a run, any exit is a failure)."""

@@ -64,11 +64,20 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     )
     ap.add_argument("--policy", default="", help="policy dir or .pt (default: shipped RR policy)")
     ap.add_argument("--actuator", default="auto", choices=("auto", *ACTUATOR_MODELS))
+    ap.add_argument(
+        "--policy-backend", default="auto",
+        help="controller's policy evaluation: auto (numpy) | numpy | torchscript | onnx",
+    )  # fmt: skip
     ap.add_argument("--mode", default="lockstep", choices=("lockstep", "realtime"))
     ap.add_argument("--rtf", type=float, default=1.0, help="realtime mode: real-time factor")
     ap.add_argument("--out", type=Path, help="output dir (default: ./bags/<timestamp>)")
     ap.add_argument("--domain-id", type=int, default=None)
     ap.add_argument("--no-hidden", action="store_true", help="do not record the GRU state")
+    ap.add_argument(
+        "--isolate-controller", action="store_true",
+        help="pin the controller to the last CPU and the other processes to the rest "
+        "(lower tick latency, lower real-time factor on 2 cores)",
+    )  # fmt: skip
     ap.add_argument("--no-plot", action="store_true")
     ap.add_argument("--video", action="store_true", help="render slip_test.mp4 after the run")
     ap.add_argument("--tf", action="store_true", help="write tf_bag/ (URDF, /tf) after the run")

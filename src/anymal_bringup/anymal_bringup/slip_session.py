@@ -22,7 +22,7 @@ from std_srvs.srv import Trigger
 
 from anymal_bringup import integrity
 from anymal_bringup.bag_data import read_bag
-from anymal_bringup.launcher import Launcher
+from anymal_bringup.launcher import Launcher, isolation_plan
 from anymal_bringup.launcher_node import LauncherNode
 from anymal_bringup.scenario import Scenario
 from anymal_bringup.scoring import summarize
@@ -87,6 +87,7 @@ class SlipRun:
             },
             "rl2_controller": {
                 "policy_path": a.policy, "publish_hidden": not a.no_hidden,
+                "policy_backend": a.policy_backend,
                 "stats_file": stats["rl2_controller"],
                 "min_target_subscribers": 2,  # the actuator and the recorder
             },
@@ -114,7 +115,15 @@ class SlipRun:
 
     def run(self) -> dict[str, object]:
         self.out.mkdir(parents=True, exist_ok=True)
-        launcher = Launcher(self.out / "logs", self.a.domain_id)
+        plan = isolation_plan() if self.a.isolate_controller else None
+        if self.a.isolate_controller and plan is None:
+            self._log("--isolate-controller: fewer than 2 CPUs available, nothing pinned")
+        launcher = Launcher(self.out / "logs", self.a.domain_id, cpu_plan=plan)
+        own_cpus = os.sched_getaffinity(0) if plan else None
+        if plan:  # before rclpy.init: the recorder's DDS threads inherit it
+            os.sched_setaffinity(0, plan["rest"])
+            self._log(f"controller pinned to CPU {sorted(plan['controller'])}, the rest to "
+                      f"{sorted(plan['rest'])}")  # fmt: skip
         previous = {sig: signal.signal(sig, self._on_sigint) for sig in STOP_SIGNALS}
         for key in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE"):
             os.environ[key] = launcher.env[key]  # this process joins the children's graph
@@ -139,6 +148,8 @@ class SlipRun:
             self.recorder_report = node.recorder.report() if node is not None else {}
             for sig, handler in previous.items():
                 signal.signal(sig, handler)
+            if own_cpus:
+                os.sched_setaffinity(0, own_cpus)
         wall_s = time.perf_counter() - wall0
         usage = resource.getrusage(resource.RUSAGE_SELF)
         self.launcher_cpu_s = usage.ru_utime + usage.ru_stime

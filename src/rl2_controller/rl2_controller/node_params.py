@@ -43,7 +43,7 @@ CONTROLLER_PARAMS: dict[str, tuple[Any, str]] = {
     "max_base_vel": (20.0, "|v| (m/s) or |w| (rad/s) beyond this: invalid"),
     "action_clip": (100.0, "clip raw actions like the training env"),
     "torch_threads": (1, "torch intra-op threads (1: lowest latency here)"),
-    "policy_backend": ("auto", "auto | numpy | torchscript (see policy.py)"),
+    "policy_backend": ("auto", "auto | numpy | torchscript | onnx (see policy.py)"),
     "qos_depth": (1000, "history depth of the 200 Hz topics"),
     "log_throttle_s": (10.0, "repeated warnings: at most one line per this (wall s)"),
     "stats_file": ("", "write counters as JSON here at exit"),

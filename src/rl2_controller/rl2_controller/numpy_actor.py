@@ -19,7 +19,7 @@ import numpy as np
 
 
 def _elu(x: np.ndarray) -> np.ndarray:
-    return np.where(x > 0.0, x, np.expm1(np.minimum(x, 0.0)))
+    return np.maximum(x, 0.0) + np.expm1(np.minimum(x, 0.0))  # x > 0: x + 0; else 0 + e^x - 1
 
 
 def _sigmoid(x: np.ndarray) -> np.ndarray:
@@ -68,8 +68,16 @@ class NumpyActor:
         self.last_estimate: np.ndarray | None = None  # of the latest call, if an estimator
         if sd:
             raise ValueError(f"unexpected weights {sorted(sd)}")
+        self._gru_fused = []
+        for w_ih, w_hh, b_ih, b_hh in self.gru:
+            n_h = w_hh.shape[1]
+            b_x = b_ih.copy()
+            b_x[: 2 * n_h] += b_hh[: 2 * n_h]
+            self._gru_fused.append((w_ih, w_hh, b_x, b_hh[2 * n_h :].copy()))
 
     def __call__(self, obs: np.ndarray, h: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        # Each numpy call costs ~1-3 µs for vectors this small, more than its arithmetic: the
+        # GRU below does 15 calls a layer (biases of r and z pre-summed, sigmoid in place).
         x = obs
         if self._mean is not None:
             x = np.clip((obs - self._mean) * self._scale, -self._clip, self._clip)
@@ -79,13 +87,16 @@ class NumpyActor:
         if self.gru:
             h_new = np.empty_like(h)
             n_h = h.shape[1]
-            for i, (w_ih, w_hh, b_ih, b_hh) in enumerate(self.gru):
-                gi = w_ih @ feat + b_ih
-                gh = w_hh @ h[i] + b_hh
-                r = _sigmoid(gi[:n_h] + gh[:n_h])
-                z = _sigmoid(gi[n_h : 2 * n_h] + gh[n_h : 2 * n_h])
-                n = np.tanh(gi[2 * n_h :] + r * gh[2 * n_h :])
-                h_new[i] = (1.0 - z) * n + z * h[i]
+            for i, (w_ih, w_hh, b_x, b_hn) in enumerate(self._gru_fused):
+                gi = w_ih @ feat + b_x  # r, z: b_ih + b_hh; n: b_in
+                gh = w_hh @ h[i]
+                rz = gi[: 2 * n_h] + gh[: 2 * n_h]
+                np.negative(rz, out=rz)  # sigmoid, in place: 1 / (1 + exp(-x))
+                np.exp(rz, out=rz)
+                rz += 1.0
+                np.reciprocal(rz, out=rz)
+                n = np.tanh(gi[2 * n_h :] + rz[:n_h] * (gh[2 * n_h :] + b_hn))
+                h_new[i] = n + rz[n_h:] * (h[i] - n)  # (1 - z) n + z h
                 feat = h_new[i]
             gru_out = feat
             if self.concat:
