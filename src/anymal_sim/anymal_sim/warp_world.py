@@ -38,8 +38,12 @@ class WarpUnavailableError(RuntimeError):
 
 def _import_warp():  # noqa: ANN202 - returns the two modules
     try:
-        import mujoco_warp as mjw
         import warp as wp
+
+        wp.config.quiet = True  # no banner, no per-kernel "module load" lines (log_level
+        if hasattr(wp, "LOG_WARNING"):  # from warp-lang 1.20 on)
+            wp.config.log_level = wp.LOG_WARNING
+        import mujoco_warp as mjw
     except ImportError as exc:
         raise WarpUnavailableError(
             f"the Warp backend needs the gpu extra (pip install -e '.[gpu]'): {exc}"
@@ -50,7 +54,6 @@ def _import_warp():  # noqa: ANN202 - returns the two modules
 def check_device(device: str) -> str:
     """`device` if Warp can run on it, else WarpUnavailableError ("cuda" without a GPU)."""
     wp, _ = _import_warp()
-    wp.config.quiet = True  # no banner, no per-kernel "module load" lines
     wp.init()
     if device.startswith("cuda") and wp.get_cuda_device_count() == 0:
         raise WarpUnavailableError(
