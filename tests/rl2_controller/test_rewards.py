@@ -86,3 +86,33 @@ def test_reward_terms_are_weight_times_value_times_dt():
     np.testing.assert_allclose(terms["undesired_contacts"], [-1.0 * 1.0 * 0.02])
     for name in ("ang_vel_xy_l2", "dof_acc_l2", "action_rate_l2", "feet_air_time"):
         assert terms[name][0] == 0.0
+
+
+def _terms(weights, **gait):
+    n = 2
+    z = np.zeros((n, 12))
+    return R.reward_terms(
+        weights, np.zeros((n, 3)), np.zeros((n, 3)), np.zeros((n, 3)), z, z, z, z,
+        np.zeros((n, 4), dtype=bool), np.zeros((n, 4)), np.zeros((n, 4), dtype=bool),
+        dt_s=0.02, **gait,
+    )  # fmt: skip
+
+
+def test_gait_terms_are_off_and_absent_with_the_thesis_weights():
+    terms = _terms(R.RewardWeights())
+    assert not set(R.GAIT_TERMS) & set(terms)
+    assert not set(R.GAIT_TERMS) & set(R.RewardWeights().as_dict())
+
+
+def test_weighted_gait_terms_penalize_stance_slip_and_a_low_base():
+    w = R.RewardWeights(feet_slide=-0.25, base_height_l2=-50.0)
+    slip = np.array([[0.0, 0.0, 0.0, 0.0], [0.1, 0.2, 0.0, 0.3]])
+    height = np.array([0.52, 0.40])
+    terms = _terms(w, foot_contact_slip_m_s=slip, base_height_m=height)
+    np.testing.assert_allclose(terms["feet_slide"], [0.0, -0.25 * 0.6 * 0.02])
+    np.testing.assert_allclose(terms["base_height_l2"], [0.0, -50.0 * 0.12**2 * 0.02])
+
+
+def test_a_weighted_gait_term_without_its_input_is_an_error():
+    with pytest.raises(ValueError, match="feet_slide"):
+        _terms(R.RewardWeights(feet_slide=-0.25), base_height_m=np.zeros(2))

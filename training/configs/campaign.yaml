@@ -100,3 +100,17 @@ experiments:
       model: {asymmetric_critic: true, estimator: true}
       env: {observation: no_lin_vel}
     algos: [ppo-rnn-concat, ppo]
+  # Not the thesis's reward (docs/DECISIONS.md V9): v2 plus a stance-foot slip penalty and a
+  # base-height term, in their own experiment so that "what helped" stays answerable.
+  - name: v2_rr_gait
+    thesis_table: "4.6"
+    train: RR
+    actuator: learned
+    run_tag: v2_gait
+    keep_final: true
+    max_minutes: 240.0
+    seeds: [0, 1, 2]
+    config:
+      model: {asymmetric_critic: true, estimator: true}
+      env: {reward_weights: {feet_slide: -0.25, base_height_l2: -50.0}}
+    algos: [ppo-rnn-concat, ppo]

@@ -28,6 +28,7 @@ class EnvConfig:
     friction_ri_interval_s: tuple[float, float] = DEFAULT_RI_INTERVAL_S
     episode_length_s: float = constants.EPISODE_LENGTH_S
     reward_weights: rew.RewardWeights = field(default_factory=rew.RewardWeights)
+    base_height_target_m: float = rew.BASE_HEIGHT_TARGET_M  # of base_height_l2 (if weighted)
     # legged_gym clips the summed reward at 0 during training; the thesis/IsaacLab does not.
     only_positive_rewards: bool = False
     commands: CommandConfig = field(default_factory=CommandConfig)

@@ -267,6 +267,7 @@ class LocomotionEnv:
             last_air,
             w.thigh_contacts,
             dt,
+            **self._gait_inputs(),
         )
         thesis_reward = sum(terms.values())
         reward = (
@@ -316,6 +317,23 @@ class LocomotionEnv:
             self._reset_envs(done)
         self._obs = self._observe()
         return self._obs, reward, terminated, truncated, info
+
+    def _gait_inputs(self) -> dict[str, object]:
+        """Inputs of the non-thesis gait terms, read only when their weight is not 0 (V9)."""
+        active = self.cfg.reward_weights.as_dict()
+        out: dict[str, object] = {"base_height_target_m": self.cfg.base_height_target_m}
+        if "feet_slide" in active:
+            out["foot_contact_slip_m_s"] = self.world.foot_contact_slip_vel_m_s
+        if "base_height_l2" in active:
+            out["base_height_m"] = self.base_height_above_ground_m()
+        return out
+
+    def base_height_above_ground_m(self) -> np.ndarray:
+        """(N,) base height above the ground under it (the height field's, on rough ground)."""
+        pos = self.world.base_pos_w
+        if self.terrain is None:
+            return pos[:, 2]
+        return pos[:, 2] - self.terrain.height_at(pos[:, 0], pos[:, 1])
 
     def _advance_physics(self, targets: np.ndarray) -> None:
         if self.actuator.mujoco_pd_gains is not None:
@@ -378,9 +396,7 @@ class LocomotionEnv:
         """
         w = self.world
         force = w.foot_contact_force_n
-        base_z = w.base_pos_w[:, 2]
-        if self.terrain is not None:
-            base_z = base_z - self.terrain.height_at(w.base_pos_w[:, 0], w.base_pos_w[:, 1])
+        base_z = self.base_height_above_ground_m()
         parts = [
             self.friction.static[:, None],
             self.friction.dynamic[:, None],

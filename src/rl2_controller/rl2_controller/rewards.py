@@ -3,6 +3,10 @@
 Each function returns the unscaled per-env value; `RewardWeights` holds the weights, and the
 total is sum(weight * value * POLICY_DT_S) (thesis Eq. 3-9). The same functions score training
 episodes and recorded slip-test bags, so "episode return" means the same thing everywhere.
+
+Two gait terms are not the thesis's (docs/DECISIONS.md V9): `feet_slide` and `base_height_l2`.
+Their weights default to 0, and a term with weight 0 is not computed or logged at all, so the
+thesis reward, its logs and its tables are unchanged unless a config asks for them.
 """
 
 from __future__ import annotations
@@ -31,9 +35,17 @@ class RewardWeights:
     action_rate_l2: float = -0.01
     feet_air_time: float = 0.125
     undesired_contacts: float = -1.0
+    # Not in the thesis (V9); active only with a non-zero weight.
+    feet_slide: float = 0.0
+    base_height_l2: float = 0.0
 
     def as_dict(self) -> dict[str, float]:
-        return asdict(self)
+        """The active terms: every thesis term, and a gait term only if its weight is not 0."""
+        return {k: v for k, v in asdict(self).items() if k not in GAIT_TERMS or v != 0.0}
+
+
+GAIT_TERMS = ("feet_slide", "base_height_l2")
+BASE_HEIGHT_TARGET_M: float = 0.52  # walking height to hold (nominal stance 0.55 m)
 
 
 def track_lin_vel_xy_exp(command: np.ndarray, base_lin_vel_b: np.ndarray) -> np.ndarray:
@@ -78,6 +90,18 @@ def undesired_contacts(thigh_contacts: np.ndarray) -> np.ndarray:
     return np.sum(thigh_contacts, axis=1).astype(np.float64)
 
 
+def feet_slide(foot_contact_slip_m_s: np.ndarray) -> np.ndarray:
+    """Sum over feet of the contact point's xy speed while the foot touches the ground (m/s)."""
+    return np.sum(foot_contact_slip_m_s, axis=1)
+
+
+def base_height_l2(
+    base_height_m: np.ndarray, target_m: float = BASE_HEIGHT_TARGET_M
+) -> np.ndarray:
+    """Squared distance of the base height above the ground from `target_m` (m^2)."""
+    return (base_height_m - target_m) ** 2
+
+
 class FeetAirTime:
     """Per-foot air timers at the policy rate (IsaacLab contact sensor semantics)."""
 
@@ -112,8 +136,19 @@ def reward_terms(
     last_air_time_s: np.ndarray,
     thigh_contacts: np.ndarray,
     dt_s: float = constants.POLICY_DT_S,
+    foot_contact_slip_m_s: np.ndarray | None = None,
+    base_height_m: np.ndarray | None = None,
+    base_height_target_m: float = BASE_HEIGHT_TARGET_M,
 ) -> dict[str, np.ndarray]:
-    """Every term already multiplied by its weight and dt; their sum is the step reward."""
+    """Every active term already multiplied by its weight and dt; their sum is the step reward.
+
+    The gait terms need their inputs only when their weight is not 0 (else a ValueError).
+    """
+    active = weights.as_dict()
+    gait_inputs = {"feet_slide": foot_contact_slip_m_s, "base_height_l2": base_height_m}
+    missing = [k for k in GAIT_TERMS if k in active and gait_inputs[k] is None]
+    if missing:
+        raise ValueError(f"reward terms {missing} have a weight but no input")
     raw = {
         "track_lin_vel_xy_exp": track_lin_vel_xy_exp(command, base_lin_vel_b),
         "track_ang_vel_z_exp": track_ang_vel_z_exp(command, base_ang_vel_b),
@@ -125,4 +160,8 @@ def reward_terms(
         "feet_air_time": feet_air_time(first_contact, last_air_time_s, command),
         "undesired_contacts": undesired_contacts(thigh_contacts),
     }
-    return {name: getattr(weights, name) * value * dt_s for name, value in raw.items()}
+    if "feet_slide" in active:
+        raw["feet_slide"] = feet_slide(foot_contact_slip_m_s)
+    if "base_height_l2" in active:
+        raw["base_height_l2"] = base_height_l2(base_height_m, base_height_target_m)
+    return {name: active[name] * value * dt_s for name, value in raw.items()}

@@ -283,6 +283,20 @@ def test_shipped_campaign_names_match_the_shipped_runs_and_share_the_rl2_runs():
     assert {s.base.name for s in mixed_long.runs} == {s.name for s in mixed.runs}
 
 
+def test_every_shipped_experiment_config_builds_a_valid_train_config(tmp_path):
+    """A typo in campaign.yaml (e.g. a reward weight's name) fails here, not hours into a run."""
+    from training.rl.train_config import build_config, model_architecture
+
+    for experiment in load_campaign(DEFAULT_CONFIG):
+        for spec in experiment.runs:
+            path = tmp_path / f"{spec.name}.yaml"
+            path.write_text(yaml.safe_dump(spec.overrides()))
+            algo = spec.algo.removesuffix("-reset")
+            cfg = build_config(model_architecture(algo), str(path), {})
+            if spec.name.startswith("ppo_rnn_concat_rr_v2_gait"):
+                assert cfg.env.reward_weights.as_dict()["feet_slide"] == -0.25
+
+
 @pytest.mark.parametrize(
     ("change", "message"),
     [

@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from anymal_sim import constants
+from rl2_controller import rewards as rew
 from training.task.locomotion_env import EnvConfig, LocomotionEnv, PushConfig
 from training.task.velocity_commands import CommandConfig
 
@@ -147,3 +148,20 @@ def test_a_runaway_env_scores_zero_and_is_reset_instead_of_logging_a_huge_penalt
     assert info["lin_vel_error_m_s"][1] == 0.0
     assert env.diverged_count == 1
     assert not env.world.diverged().any()  # reset for its next episode
+
+
+def test_weighted_gait_terms_reach_the_step_reward_and_the_episode_log():
+    cfg = dataclasses.replace(
+        STILL, reward_weights=rew.RewardWeights(feet_slide=-0.25, base_height_l2=-50.0)
+    )
+    env = LocomotionEnv(cfg, num_envs=2)
+    env.reset()
+    for _ in range(10):
+        _, reward, _, _, info = env.step(np.zeros((2, 12)))
+    terms = info["reward_terms"]
+    assert {"feet_slide", "base_height_l2"} <= set(terms) and set(env.episode_terms) == set(terms)
+    height = env.base_height_above_ground_m()
+    expected = -50.0 * (height - rew.BASE_HEIGHT_TARGET_M) ** 2 * constants.POLICY_DT_S
+    np.testing.assert_allclose(terms["base_height_l2"], expected, rtol=1e-9)
+    assert np.all(terms["base_height_l2"] < 0) and np.all(terms["feet_slide"] <= 0)
+    np.testing.assert_allclose(reward, sum(terms.values()))
