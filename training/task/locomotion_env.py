@@ -1,8 +1,8 @@
 """Vectorized ANYmal C velocity-tracking env (thesis §3.3): one class, explicit reset/step.
 
 Composition, each piece defined once elsewhere:
-  physics      anymal_sim.BatchWorld (mujoco.batch, C++ threads, no per-env Python loop), or
-               anymal_sim.WarpWorld (MuJoCo Warp) with `backend: warp`
+  physics      anymal_sim.backends.make_world: BatchWorld (mujoco.batch, C++ threads, no
+               per-env Python loop), or WarpWorld (MuJoCo Warp) with `backend: warp`
   actuator     actuator_net (IdealPD runs inside MuJoCo; learned/SEA models every 5 ms substep)
   friction     terrain_manager.FrictionSampler (FI 0.0/0.1/0.5/1.0, RR, RI or a schedule)
   observation  rl2_controller.observation.build_observation (48-D, or 45-D "no_lin_vel")
@@ -11,20 +11,18 @@ Composition, each piece defined once elsewhere:
   rewards      rl2_controller.rewards (Table 3.2 terms x dt)
   commands     training.task.velocity_commands.VelocityCommand
 Envs that terminate (base contact, divergence) or time out (20 s, or the base within 3 m of the
-height field's edge: truncations) are reset
-inside `step`; the returned observation is then the first one of the new episode.
+height field's edge: truncations) are reset inside `step`; the returned observation is then the
+first one of the new episode.
 """
 
 from __future__ import annotations
-
-from typing import TYPE_CHECKING
 
 import numpy as np
 
 from actuator_net.base import Actuator
 from actuator_net.ideal_pd import IdealPD
 from anymal_sim import constants
-from anymal_sim.batch_world import BatchWorld
+from anymal_sim.backends import make_world
 from anymal_sim.model import HeightField
 from anymal_sim.randomize import sample_reset_state
 from anymal_sim.world_readings import yaw_from_quat
@@ -34,29 +32,12 @@ from terrain_manager.friction import FrictionSampler
 from terrain_manager.height_scan import height_scan
 from terrain_manager.terrain import Terrain, build_terrain
 from training.task.env_config import EnvConfig, PushConfig
+from training.task.terrain_curriculum import next_terrain_levels
 from training.task.velocity_commands import VelocityCommand
-
-if TYPE_CHECKING:
-    from anymal_sim.warp_world import WarpWorld
 
 __all__ = ["EnvConfig", "LocomotionEnv", "PushConfig"]
 
 OUT_OF_BOUNDS_MARGIN_M = 3.0  # IsaacLab's distance_buffer of terrain_out_of_bounds
-
-
-def make_world(
-    cfg: EnvConfig, num_envs: int, terrain: HeightField | None
-) -> BatchWorld | WarpWorld:
-    """The physics of `cfg.backend`: C MuJoCo (default) or MuJoCo Warp on `cfg.device`.
-
-    Both have the same interface and readings (anymal_sim.world_readings), so the env below
-    does not know which one it steps.
-    """
-    if cfg.backend == "warp":
-        from anymal_sim.warp_world import WarpWorld  # the gpu extra: imported only when asked
-
-        return WarpWorld(num_envs, cfg.device, solver=cfg.solver, terrain=terrain)
-    return BatchWorld(num_envs, nthread=cfg.nthread, solver=cfg.solver, terrain=terrain)
 
 
 class LocomotionEnv:
@@ -85,7 +66,7 @@ class LocomotionEnv:
         if cfg.terrain is not None and cfg.terrain.kind != "flat":
             self.terrain = build_terrain(cfg.terrain)
             hfield = HeightField(self.terrain.heights_m, self.terrain.horizontal_scale_m)
-        self.world = make_world(cfg, n, hfield)
+        self.world = make_world(cfg.backend, n, cfg.device, cfg.nthread, cfg.solver, hfield)
         self._init_terrain_levels()
         self.actuator = actuator or IdealPD()
         if self.actuator.mujoco_pd_gains is not None:
@@ -176,22 +157,18 @@ class LocomotionEnv:
         return (np.abs(pos[:, 0]) > half_x - margin) | (np.abs(pos[:, 1]) > half_y - margin)
 
     def _update_terrain_curriculum(self, ids: np.ndarray) -> None:
-        """Move up a level after walking out of the tile, down after walking < half the command."""
+        """The curriculum's level rule (terrain_curriculum) for the envs `ids` that just ended."""
         if self.terrain is None or not self.cfg.terrain.curriculum or ids.size == 0:
             return
-        walked = np.linalg.norm(
-            self.world.base_pos_w[ids, 0:2] - self.env_origin_w[ids, 0:2], axis=1
-        )
+        offset = self.world.base_pos_w[ids, :2] - self.env_origin_w[ids, :2]
+        walked = np.linalg.norm(offset, axis=1)
         commanded = (
             np.linalg.norm(self.commands.command[ids, 0:2], axis=1) * self.cfg.episode_length_s
         )
-        up = walked > self.cfg.terrain.tile_size_m / 2
-        down = (walked < 0.5 * commanded) & ~up
-        levels = self.terrain.origins_w.shape[0]
-        new = self.terrain_level[ids] + up - down
-        solved = new >= levels
-        new[solved] = self.rng.integers(0, levels, int(solved.sum()))
-        self.terrain_level[ids] = np.maximum(new, 0)
+        self.terrain_level[ids] = next_terrain_levels(
+            self.terrain_level[ids], walked, commanded, self.cfg.terrain.tile_size_m,
+            self.terrain.origins_w.shape[0], self.rng,
+        )  # fmt: skip
         self.env_origin_w[ids] = self.terrain.origins_w[
             self.terrain_level[ids], self.terrain_type[ids]
         ]
