@@ -10,10 +10,11 @@ decimation) per world count; on CUDA the step is captured in a CUDA graph, as GP
 do. The reference figure is the C MuJoCo path (`BatchWorld`) on this machine's CPU threads with
 the same model, in the same run.
 
-Only the physics is measured: the env's per-step work on the device (observation, rewards,
-resets) and a training iteration on it do not exist yet (docs/GPU.md), so those figures are
-printed as "not implemented". Without a CUDA device every GPU figure is "not measured".
-Needs the gpu extra (`bash setup.sh --gpu`).
+Then the whole training env on the Warp world (`LocomotionEnv`, `env.backend: warp`: physics
+on the device, the env's per-step work on the host, docs/DECISIONS.md G2) and one full PPO
+iteration of `train.py --backend warp` (rollout + update; the update on the CPU) at the first
+world count. Without a CUDA device every GPU figure is "not measured". Needs the gpu extra
+(`bash setup.sh --gpu`).
 """
 
 from __future__ import annotations
@@ -74,6 +75,49 @@ def cpu_reference(worlds: int, seconds: float) -> dict[str, float]:
             "env_steps_per_s": worlds * n / dt / constants.DECIMATION}  # fmt: skip
 
 
+def env_rate(worlds: int, device: str, seconds: float) -> dict[str, float]:
+    """Policy env steps/s of the training env on the Warp world (host readings each step)."""
+    from training.task.env_config import EnvConfig
+    from training.task.locomotion_env import LocomotionEnv
+
+    env = LocomotionEnv(EnvConfig(backend="warp", device=device), worlds)
+    env.reset()
+    action = np.zeros((worlds, constants.NUM_JOINTS))
+    env.step(action)
+    n, t0 = 0, time.perf_counter()
+    while time.perf_counter() - t0 < seconds:
+        env.step(action)
+        n += 1
+    return {"worlds": worlds, "env_steps_per_s": worlds * n / (time.perf_counter() - t0)}
+
+
+def training_iteration(worlds: int, device: str, steps_per_env: int) -> dict[str, float]:
+    """The second of two `train.py --backend warp` iterations (the first compiles and warms)."""
+    import csv
+    import tempfile
+
+    import yaml
+
+    from training import train
+
+    with tempfile.TemporaryDirectory() as tmp:
+        cfg = os.path.join(tmp, "cfg.yaml")
+        with open(cfg, "w") as f:
+            yaml.safe_dump({"runner": {"num_steps_per_env": steps_per_env}}, f)
+        train.main([
+            "--algo", "ppo", "--backend", "warp", "--device", device, "--num-envs", str(worlds),
+            "--iterations", "2", "--config", cfg, "--out", os.path.join(tmp, "run"),
+            "--no-progress",
+        ])  # fmt: skip
+        with open(os.path.join(tmp, "run", "progress.csv")) as f:
+            last = list(csv.DictReader(f))[-1]
+    return {
+        "worlds": worlds, "samples": worlds * steps_per_env,
+        "samples_per_s": float(last["steps_per_s"]),
+        "collect_s": float(last["collect_s"]), "update_s": float(last["update_s"]),
+    }  # fmt: skip
+
+
 def main() -> None:
     import warp as wp
 
@@ -81,6 +125,8 @@ def main() -> None:
     ap.add_argument("--device", default=None, help="cpu | cuda | cuda:N (default: cuda if any)")
     ap.add_argument("--worlds", type=int, nargs="+", default=None)
     ap.add_argument("--seconds", type=float, default=5.0, help="timed stepping per world count")
+    ap.add_argument("--steps-per-env", type=int, default=24, help="rollout of the iteration")
+    ap.add_argument("--no-training", action="store_true", help="physics and env only")
     a = ap.parse_args()
     wp.config.quiet = True
     wp.init()
@@ -91,6 +137,14 @@ def main() -> None:
     for n in worlds:
         rows.append(warp_rate(n, device, a.seconds))
         print(f"{device} {n:6d} worlds: {rows[-1]['env_steps_per_s']:12.0f} env steps/s")
+    env = env_rate(worlds[0], device, a.seconds)
+    print(f"{device} {worlds[0]:6d} worlds, whole env: {env['env_steps_per_s']:12.0f} env steps/s")
+    iteration = "skipped (--no-training)"
+    if not a.no_training:
+        iteration = training_iteration(worlds[0], device, a.steps_per_env)
+        print(f"{device} {worlds[0]:6d} worlds, PPO iteration: {iteration['samples_per_s']:.0f} "
+              f"samples/s (collect {iteration['collect_s']:.2f} s, update "
+              f"{iteration['update_s']:.2f} s)")  # fmt: skip
     ref = cpu_reference(256, a.seconds)
     cpus = os.cpu_count()
     print(f"C MuJoCo, {cpus} CPU threads, 256 worlds: {ref['env_steps_per_s']:.0f} env steps/s")
@@ -100,8 +154,10 @@ def main() -> None:
         "warp": rows,
         "cpu_c_mujoco_reference": ref,
         "gpu": "measured" if device.startswith("cuda") else "not measured (no CUDA device)",
-        "env_on_device": "not implemented",
-        "training_iteration": "not implemented",
+        "env_host_readings": env,
+        "training_iteration": iteration,
+        "env_per_step_work": "host (numpy), one device-to-host state copy per physics step",
+        "ppo_update": "cpu",
     }
     print(json.dumps(result))
 

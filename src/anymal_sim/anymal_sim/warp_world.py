@@ -98,9 +98,11 @@ class WarpWorld(WorldReadings):
                 m, data, nworld=num_envs,
                 nconmax=NCONMAX_PER_WORLD, njmax=NJMAX_PER_WORLD,
             )  # fmt: skip
-        # The CPU path runs the same 4 Newton iterations without a word when they do not
-        # converge; MJWarp would print a warning every step.
-        self._m.opt.warn_overflow &= ~mjw.OverflowType.ITERATIONS
+        # The CPU path runs the same 4 Newton iterations and 6 line-search steps without a word
+        # when they do not converge; MJWarp would print a warning every step.
+        for kind in ("ITERATIONS", "LS_ITERATIONS"):
+            if hasattr(mjw.OverflowType, kind):
+                self._m.opt.warn_overflow &= ~getattr(mjw.OverflowType, kind)
         self._friction = np.tile(m.geom_friction.astype(np.float32), (num_envs, 1, 1))
         self.pd_gains: tuple[float, float] | None = None
         if pd_gains is None:
