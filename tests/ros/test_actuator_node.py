@@ -207,7 +207,9 @@ def test_learned_net_keeps_per_joint_history_across_messages(graph, tmp_path):
         expected.append(offline.torques(targets[None], q[None], qd[None])[0])
         d.wait(i + 1)
     got = np.array([m.effort for m in d.torques])
-    np.testing.assert_allclose(got, np.array(expected), atol=1e-5)
+    # Same model, other process: float rounding differs (torch threads, and the exp-form tanh
+    # of CPUs without AVX-512 turns a 1-ulp input difference into ~1e-7 absolute), ~2e-5 N m.
+    np.testing.assert_allclose(got, np.array(expected), atol=1e-4)
     assert np.all(np.abs(got) <= constants.TORQUE_LIMIT_NM) and np.all(np.isfinite(got))
     # A fresh net on the last sample alone differs: the node really used the history.
     fresh = LearnedActuator(1).torques(targets[None], q[None], qd[None])[0]
