@@ -76,3 +76,11 @@ def test_numpy_actor_passes_the_sensor_height_scan_raw_like_the_export(tmp_path)
         ref, _ = module(torch.from_numpy(obs).float().unsqueeze(0), torch.zeros(1, 1, 1))
         fast, _ = actor(obs, h)
         assert np.abs(fast - ref.squeeze(0).double().numpy()).max() < NUMPY_TOLERANCE
+
+
+def test_compiled_actor_keeps_a_non_finite_observation_visible(tmp_path):
+    """The kernel's fast-math must not turn NaN into numbers: the node's safe state needs it."""
+    p = DeployedPolicy.load(_perturbed(tmp_path, "ppo-rnn-concat"), backend="numpy")
+    obs = np.zeros(48)
+    obs[5] = np.nan
+    assert not np.all(np.isfinite(p.act(obs)))

@@ -36,6 +36,7 @@ ROSDEP_KEYS = {
     "mujoco": "python3-mujoco-pip",
     "rosbags": "python3-rosbags-pip",
     "PIL": "python3-pil",
+    "numba": "python3-numba",
 }
 ROS_MODULE = re.compile(
     r"(rclpy|launch|launch_ros|ament_index_python|\w+_(msgs|srvs|interfaces))$"
