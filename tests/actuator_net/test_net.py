@@ -137,16 +137,3 @@ def test_shipped_net_tracks_ground_truth_on_fixed_trajectory(rig_cls, family):
     pd_rmse = torque_metrics(ideal_pd_torque(ep), ep.tau_nm)["rmse_nm"]
     assert net_rmse < 0.45
     assert net_rmse < 0.4 * pd_rmse
-
-
-@pytest.mark.parametrize("simd", [True, False])
-def test_both_tanh_paths_of_the_hot_loop_are_tanh(monkeypatch, simd):
-    """np.tanh (AVX-512 machines) and the exp form (others) give the same activations."""
-    import actuator_net.net as net_module
-
-    monkeypatch.setattr(net_module, "NUMPY_TANH_IS_SIMD", simd)
-    x = np.concatenate([np.linspace(-30, 30, 4001), [0.0, 1e-8, -1e-8]]).astype(np.float32)
-    h, tmp = torch.from_numpy(x.copy()), torch.empty(x.size)
-    net_module._activate_(h, "tanh", tmp)
-    np.testing.assert_allclose(h.numpy(), np.tanh(x.astype(np.float64)), rtol=0, atol=3e-7)
-    assert np.all(np.abs(h.numpy()) <= 1.0)

@@ -23,6 +23,7 @@ from torch import nn
 
 from actuator_net.base import check_actuator_inputs
 from actuator_net.config import DEFAULT_WEIGHTS
+from actuator_net.net_kernel import tanh_inplace
 from anymal_sim import constants
 
 ACTIVATIONS = {"softsign": nn.Softsign, "tanh": nn.Tanh, "elu": nn.ELU}
@@ -255,38 +256,12 @@ def _ring_layouts(w: torch.Tensor, taps: tuple[int, ...]) -> list[torch.Tensor]:
     return layouts
 
 
-TANH_SATURATION = 9.0  # |x| beyond which float32 tanh(x) is exactly ±1
-
-
-def _numpy_tanh_is_simd() -> bool:
-    """Whether numpy vectorizes float32 tanh: only with AVX-512 (docs/ACTUATOR.md, V2)."""
-    try:
-        from numpy._core._multiarray_umath import __cpu_features__ as features
-    except ImportError:  # numpy < 2
-        from numpy.core._multiarray_umath import __cpu_features__ as features
-    return bool(features.get("AVX512_SKX", False))
-
-
-NUMPY_TANH_IS_SIMD = _numpy_tanh_is_simd()  # fixed per machine: the same choice every run
-
-
 def _activate_(h: torch.Tensor, activation: str, tmp: torch.Tensor) -> None:
     """In-place activation (same functions as `ACTIVATIONS`)."""
     if activation == "tanh":
-        hn = h.numpy()  # numpy on a view of the torch buffer: torch's tanh is slower here
-        if NUMPY_TANH_IS_SIMD:  # AVX-512: np.tanh is vectorized (12 µs for 3072 x 16)
-            np.tanh(hn, out=hn)
-            return
-        # Without AVX-512 numpy's float32 tanh is scalar (145 µs for 3072 x 16); its exp is
-        # vectorized: tanh(x) = 1 - 2 / (exp(2x) + 1), 30% faster and within 2e-7 of np.tanh.
-        # The clamp (float32 tanh(±9) is ±1) keeps exp from overflowing.
-        tn = tmp.numpy()
-        np.clip(hn, -TANH_SATURATION, TANH_SATURATION, out=hn)
-        np.multiply(hn, 2.0, out=tn)
-        np.exp(tn, out=tn)
-        tn += 1.0
-        np.divide(-2.0, tn, out=tn)
-        np.add(tn, 1.0, out=hn)
+        # numpy and torch evaluate float32 tanh with scalar code without AVX-512 (145 µs for
+        # 3072 x 16 here); the compiled rational form vectorizes (17 µs, within 4e-7)
+        tanh_inplace(h.numpy().reshape(-1))
     elif activation == "elu":
         torch.nn.functional.elu_(h)
     else:  # softsign: h / (1 + |h|)
