@@ -112,5 +112,5 @@ experiments:
     seeds: [0, 1, 2]
     config:
       model: {asymmetric_critic: true, estimator: true}
-      env: {reward_weights: {feet_slide: -0.25, base_height_l2: -50.0}}
+      env: {reward_weights: {feet_slide: -0.25, base_height_l2: -10.0}}  # -50 failed: V9
     algos: [ppo-rnn-concat, ppo]
