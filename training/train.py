@@ -92,7 +92,8 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument(
         "--device",
         default=None,
-        help="Warp device of --backend warp: cpu (tests) or cuda / cuda:N (default cpu)",
+        help="training device: Warp's physics (--backend warp) and the PPO update: cpu (tests) "
+        "or cuda / cuda:N (default cpu)",
     )
     p.add_argument("--no-progress", action="store_true")
     return p.parse_args(argv)

@@ -134,7 +134,7 @@ def fused_gru(
             f"{gru.weight_hh_l0.dtype}; use nn.GRU"
         )
     steps, batch, _ = x.shape
-    keep = torch.ones(steps, batch)
+    keep = torch.ones(steps, batch, device=x.device)
     if episode_starts is not None:
         keep[1:] = 1.0 - episode_starts[1:].float()
     out = x

@@ -72,8 +72,11 @@ class PPO:
         self.optimizer = torch.optim.Adam(model.parameters(), lr=cfg.learning_rate)
         self.carry_hidden = model.cfg.rl2_carry_hidden
         self._t: dict[str, torch.Tensor | None] = {}
-        self._next_episode_starts = torch.ones(storage.num_envs)  # first step starts an episode
-        self._sequence_gru = fused_gru if cfg.fused_gru and model.is_recurrent else None
+        # the first step starts an episode
+        self._next_episode_starts = torch.ones(storage.num_envs, device=storage.device)
+        # the compiled GRU loop is CPU code (numba); on a GPU the update uses nn.GRU (cuDNN)
+        fused = cfg.fused_gru and model.is_recurrent and storage.device.type == "cpu"
+        self._sequence_gru = fused_gru if fused else None
 
     # ------------------------------------------------------------------ rollout
     def act(
@@ -166,7 +169,9 @@ class PPO:
             if estimate is not None:
                 # Supervised ground estimator: MSE to the true (μ, base velocity).
                 error = estimate - batch["estimator_targets"]
-                weights = torch.as_tensor(c.estimator_loss_weights, dtype=error.dtype)
+                weights = torch.tensor(
+                    c.estimator_loss_weights, dtype=error.dtype, device=error.device
+                )
                 estimator_loss = (weights * error**2).mean()
                 loss = loss + c.estimator_loss_coef * estimator_loss
                 with torch.no_grad():
@@ -224,7 +229,7 @@ class PPO:
         self.learning_rate = float(state["learning_rate"])
         for group in self.optimizer.param_groups:
             group["lr"] = self.learning_rate
-        self._next_episode_starts = state["next_episode_starts"].clone()
+        self._next_episode_starts = state["next_episode_starts"].to(self.storage.device).clone()
 
 
 _LOG_SQRT_2PI = 0.5 * math.log(2.0 * math.pi)

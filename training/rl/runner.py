@@ -29,7 +29,7 @@ from rl2_controller.checkpoint import (
 )
 from rl2_controller.export import export_policy
 from rl2_controller.networks import make_actor_critic
-from training.rl.config import to_dict
+from training.rl.config import ConfigError, to_dict
 from training.rl.logger import (
     EpisodeAccumulator,
     OtherProcessesLoad,
@@ -74,16 +74,26 @@ class Runner:
         torch.set_num_threads(r.torch_threads)
         torch.manual_seed(r.seed)
         self.env = env
-        self.model = make_actor_critic(
-            self.env.obs_dim, self.env.action_dim, cfg.model, r.num_envs,
-            privileged_dim=self.env.privileged_dim, estimator_dim=self.env.estimator_dim,
-        )  # fmt: skip
+        # The training device (env.device): Warp's physics and the PPO update. Every tensor is
+        # created on it explicitly (tests/training/rl/test_device_placement.py).
+        self.device = torch.device(cfg.env.device)
+        if self.device.type == "cuda" and not torch.cuda.is_available():
+            raise ConfigError(
+                f"device {cfg.env.device}: torch {torch.__version__} sees no CUDA device (a CPU "
+                "build, or no GPU): install a CUDA build of torch for GPU training (docs/GPU.md)"
+            )
+        with self.device:
+            self.model = make_actor_critic(
+                self.env.obs_dim, self.env.action_dim, cfg.model, r.num_envs,
+                privileged_dim=self.env.privileged_dim, estimator_dim=self.env.estimator_dim,
+            )  # fmt: skip
         hidden = self.model.hidden_shape(r.num_envs)
         storage = RolloutStorage(
             r.num_steps_per_env, r.num_envs, self.env.obs_dim, self.env.action_dim,
             (hidden[0], hidden[2]) if self.model.is_recurrent else None,
             privileged_dim=self.model.privileged_dim,
             estimator_dim=self.env.estimator_dim if self.model.estimator is not None else 0,
+            device=self.device,
         )  # fmt: skip
         self.alg = PPO(self.model, storage, cfg.ppo)
         self.iteration, self.env_steps, self.wall_s = 0, 0, 0.0
@@ -120,7 +130,7 @@ class Runner:
             train_config=to_dict(self.cfg),
             counters={"iteration": self.iteration, "env_steps": self.env_steps,
                       "wall_s": self.wall_s, "command_scale": float(self.env.commands.scale)},
-            hidden=h.clone() if h is not None else torch.zeros(0),
+            hidden=h.cpu() if h is not None else torch.zeros(0, device="cpu"),
             terrain_level=torch.from_numpy(self.env.terrain_level.copy()),
             rng={"torch": torch.get_rng_state(), "numpy_env": _np_state(self.env.rng)},
         )  # fmt: skip
@@ -142,7 +152,7 @@ class Runner:
         if self.model.is_recurrent:
             if data["hidden"].shape != self.model.hidden_shape(self.cfg.runner.num_envs):
                 raise CheckpointError(f"{path}: hidden state was saved with another num_envs")
-            self.model.set_hidden_state(data["hidden"])
+            self.model.set_hidden_state(data["hidden"].to(self.device))
         if "terrain_level" in data:  # checkpoints before it was saved restart at initial levels
             levels = data["terrain_level"].numpy()
             try:
@@ -167,7 +177,7 @@ class Runner:
         if max_iterations is not None:
             total_iters = min(total_iters, max_iterations)
         old_handler = signal.signal(signal.SIGTERM, _raise_interrupt)
-        obs = torch.from_numpy(self.env.reset())
+        obs = self._tensor(self.env.reset())
         self.env.randomize_episode_progress()
         last_save = time.monotonic()
         bar = tqdm(total=total_iters, disable=not progress, dynamic_ncols=True)
@@ -226,14 +236,14 @@ class Runner:
                 actions = self.alg.act(
                     model.normalizer(obs), self._privileged(), self._estimator_targets()
                 )
-                obs_np, rew, term, trunc, info = env.step(actions.numpy())
-                obs = torch.from_numpy(obs_np)
+                obs_np, rew, term, trunc, info = env.step(actions.cpu().numpy())
+                obs = self._tensor(obs_np)
                 if self._shaped:
                     # a diverged world scores exactly 0 in the env (and may carry NaN terms)
                     shaped = np.nan_to_num(self._training_reward(info), nan=0.0)
                     rew = np.where(term & (rew == 0.0), 0.0, shaped)
                 self.alg.process_env_step(
-                    torch.from_numpy(rew).float(), torch.from_numpy(term), torch.from_numpy(trunc)
+                    self._tensor(rew).float(), self._tensor(term), self._tensor(trunc)
                 )
                 acc.add_step(rew, info)
             self.alg.compute_returns(model.normalizer(obs), self._privileged(update=False))
@@ -244,7 +254,7 @@ class Runner:
         """Normalized privileged critic input of the current state (None: shared critic)."""
         if not self.model.privileged_dim:
             return None
-        p = torch.from_numpy(self.env.privileged_observation())
+        p = self._tensor(self.env.privileged_observation())
         if update:
             self.model.privileged_normalizer.update(p)
         return self.model.privileged_normalizer(p)
@@ -252,7 +262,11 @@ class Runner:
     def _estimator_targets(self) -> torch.Tensor | None:
         if self.model.estimator is None:
             return None
-        return torch.from_numpy(self.env.estimator_targets())
+        return self._tensor(self.env.estimator_targets())
+
+    def _tensor(self, array: np.ndarray) -> torch.Tensor:
+        """An env array (host numpy) on the training device."""
+        return torch.from_numpy(array).to(self.device)
 
     def _update_curriculum(self) -> None:
         r = self.cfg.runner

@@ -9,6 +9,7 @@ GRU call over it. For the per-episode-reset variant it also hands the episode-st
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Iterator
 
 import torch
@@ -25,6 +26,7 @@ class RolloutStorage:
         hidden_shape: (layers, hidden) of the GRU state, or None for the MLP.
         privileged_dim: size of the critic's privileged vector (0: none stored).
         estimator_dim: size of the ground estimator's targets (0: none stored).
+        device: where every tensor lives (the training device).
 
     """
 
@@ -37,25 +39,28 @@ class RolloutStorage:
         hidden_shape: tuple[int, int] | None = None,
         privileged_dim: int = 0,
         estimator_dim: int = 0,
+        device: torch.device | str = "cpu",
     ) -> None:
         T, N = num_steps, num_envs
         self.num_steps, self.num_envs = T, N
-        self.obs = torch.zeros(T, N, obs_dim)
-        self.actions = torch.zeros(T, N, action_dim)
-        self.log_probs = torch.zeros(T, N)
-        self.mu = torch.zeros(T, N, action_dim)
-        self.sigma = torch.zeros(T, N, action_dim)
-        self.values = torch.zeros(T, N)
-        self.rewards = torch.zeros(T, N)
-        self.dones = torch.zeros(T, N)  # episode ended after step t (terminated or truncated)
-        self.episode_starts = torch.zeros(T, N)  # step t is the first step of an episode
-        self.returns = torch.zeros(T, N)
-        self.advantages = torch.zeros(T, N)
+        self.device = torch.device(device)
+        zeros = functools.partial(torch.zeros, device=self.device)
+        self.obs = zeros(T, N, obs_dim)
+        self.actions = zeros(T, N, action_dim)
+        self.log_probs = zeros(T, N)
+        self.mu = zeros(T, N, action_dim)
+        self.sigma = zeros(T, N, action_dim)
+        self.values = zeros(T, N)
+        self.rewards = zeros(T, N)
+        self.dones = zeros(T, N)  # episode ended after step t (terminated or truncated)
+        self.episode_starts = zeros(T, N)  # step t is the first step of an episode
+        self.returns = zeros(T, N)
+        self.advantages = zeros(T, N)
         # (T, layers, N, hidden): state fed into step t
-        self.hidden = torch.zeros(T, hidden_shape[0], N, hidden_shape[1]) if hidden_shape else None
+        self.hidden = zeros(T, hidden_shape[0], N, hidden_shape[1]) if hidden_shape else None
         # stored normalized, as the critic saw it / raw targets of the supervised estimator
-        self.privileged = torch.zeros(T, N, privileged_dim) if privileged_dim else None
-        self.estimator_targets = torch.zeros(T, N, estimator_dim) if estimator_dim else None
+        self.privileged = zeros(T, N, privileged_dim) if privileged_dim else None
+        self.estimator_targets = zeros(T, N, estimator_dim) if estimator_dim else None
         self.step = 0
 
     def add(
@@ -142,7 +147,7 @@ class RolloutStorage:
         size = total // num_mini_batches
         flat = {k: v.reshape(total, *v.shape[2:]) for k, v in self._fields().items()}
         for _ in range(num_epochs):
-            perm = torch.randperm(total, generator=generator)
+            perm = torch.randperm(total, generator=generator, device="cpu").to(self.device)
             for i in range(num_mini_batches):
                 idx = perm[i * size : (i + 1) * size]
                 yield {k: v[idx] for k, v in flat.items()}
@@ -179,7 +184,7 @@ class RolloutStorage:
         h0 = h0.permute(1, 0, 2, 3).reshape(h0.shape[1], K * N, h0.shape[3])  # (layers, K*N, H)
         size = num_seq // num_mini_batches
         for _ in range(num_epochs):
-            perm = torch.randperm(num_seq, generator=generator)
+            perm = torch.randperm(num_seq, generator=generator, device="cpu").to(self.device)
             for i in range(num_mini_batches):
                 idx = perm[i * size : (i + 1) * size]
                 batch = {k: v[:, idx] for k, v in seqs.items()}

@@ -40,6 +40,7 @@ class EnvConfig:
     nthread: int | None = None
     # Physics backend: "mujoco" (C MuJoCo, mujoco.batch threads; the default) or "warp" (MuJoCo
     # Warp on `device`: "cpu" for tests, "cuda"/"cuda:N" on a GPU; needs the gpu extra).
+    # `device` is also where the Runner puts the networks and the PPO update.
     backend: str = "mujoco"
     device: str = "cpu"
     # Rough ground (None = flat plane) and the PPO-Sensor height scan (48 -> 235 dims).

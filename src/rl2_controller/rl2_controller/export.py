@@ -130,9 +130,17 @@ def export_policy(ac: ActorCritic, metadata: dict, out_dir: str | Path, onnx: bo
     onnx package installed, policy.onnx; return the dir.
 
     The metadata is also embedded in the TorchScript archive (extra file "metadata.json") and
-    the ONNX model, so a lone policy.pt or policy.onnx stays self-describing.
+    the ONNX model, so a lone policy.pt or policy.onnx stays self-describing. An export is a
+    CPU artefact: a model trained on a GPU is copied to the CPU first, and the whole export runs
+    with the CPU as torch's default device (the ONNX exporter creates tensors of its own).
     """
-    out = Path(out_dir)
+    if any(p.device.type != "cpu" for p in ac.parameters()):
+        ac = copy.deepcopy(ac).cpu()
+    with torch.device("cpu"):
+        return _export_on_cpu(ac, metadata, Path(out_dir), onnx)
+
+
+def _export_on_cpu(ac: ActorCritic, metadata: dict, out: Path, onnx: bool) -> Path:
     blob = json.dumps(metadata, indent=2, sort_keys=True)
     scripted = scripted_actor(ac)
     _atomic_write_bytes(

@@ -343,8 +343,9 @@ class RecurrentActorCritic(ActorCritic):
         return (self.cfg.gru_layers, batch, self.cfg.gru_hidden_size)
 
     def resize_hidden(self, num_envs: int) -> None:
-        """Zero rollout state for `num_envs` envs."""
-        self.hidden = torch.zeros(self.hidden_shape(num_envs))
+        """Zero rollout state for `num_envs` envs, on the device of the weights."""
+        device = self.memory.weight_hh_l0.device
+        self.hidden = torch.zeros(self.hidden_shape(num_envs), device=device)
 
     def reset(self, dones: torch.Tensor | None = None) -> None:
         """Zero the state of envs with dones == True (all envs if None)."""
