@@ -16,10 +16,11 @@ Equations (PyTorch's gate order r, z, n), per layer, with h masked at episode st
 
 from __future__ import annotations
 
-import numba
 import numpy as np
 import torch
 from torch import nn
+
+from anymal_sim.compiled import njit_cached
 
 # float32 literals keep the kernels' arithmetic and exp in single precision
 _ONE, _TWO = np.float32(1.0), np.float32(2.0)
@@ -27,7 +28,7 @@ _ONE, _TWO = np.float32(1.0), np.float32(2.0)
 _FAST_MATH = {"contract", "afn", "arcp", "nsz", "reassoc"}
 
 
-@numba.njit(cache=True, fastmath=_FAST_MATH)
+@njit_cached(fastmath=_FAST_MATH)
 def _forward(gi, h0, w_hh_t, b_hh, keep):  # noqa: ANN001, ANN202 - numba kernel
     """Inputs: gi (L, B, 3H), h0 (B, H), w_hh_t (H, 3H), b_hh (3H,), keep (L, B)."""
     steps, batch, gates3 = gi.shape
@@ -60,7 +61,7 @@ def _forward(gi, h0, w_hh_t, b_hh, keep):  # noqa: ANN001, ANN202 - numba kernel
     return out, h_prev, gates, gh_n
 
 
-@numba.njit(cache=True, fastmath=_FAST_MATH)
+@njit_cached(fastmath=_FAST_MATH)
 def _backward(d_out, h_prev, gates, gh_n, w_hh, keep):  # noqa: ANN001, ANN202 - numba kernel
     """Gradients w.r.t. gi (L, B, 3H), the hidden pre-activations gh (L, B, 3H) and h0 (B, H)."""
     steps, batch, hid = d_out.shape

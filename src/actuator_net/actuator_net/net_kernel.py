@@ -21,6 +21,8 @@ from __future__ import annotations
 import numba
 import numpy as np
 
+from anymal_sim.compiled import njit_cached
+
 TANH_CLAMP = 9.0
 # tanh(x) ≈ x P(t) / Q(t), t = x², coefficients in increasing powers (fit_rational_tanh(5, 4))
 TANH_P = (1.0, 0.1368367, 0.0038730956, 2.8107414e-05, 3.0839935e-08, -1.2405153e-11)
@@ -63,7 +65,7 @@ def rational_tanh(v):  # noqa: ANN001, ANN201 - numba kernel, float32 in and out
     return min(max(v * num / den, -_ONE), _ONE)  # rounding may step 1 ulp past ±1
 
 
-@numba.njit(cache=True, fastmath=True, error_model="numpy")
+@njit_cached(fastmath=True, error_model="numpy")
 def tanh_inplace(x):  # noqa: ANN001, ANN201 - numba kernel
     """x[:] = tanh(x) for a contiguous 1-D float32 array."""
     for i in range(x.size):

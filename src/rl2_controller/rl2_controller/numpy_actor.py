@@ -21,6 +21,8 @@ from typing import Any
 import numba
 import numpy as np
 
+from anymal_sim.compiled import njit_cached
+
 ACTIVATION_CODES = {"elu": 0, "relu": 1, "tanh": 2}
 # Reassociation lets LLVM vectorize the dot products; no "no NaN/inf" flag, so a non-finite
 # input still gives a non-finite output (which the node turns into its safe state).
@@ -37,7 +39,7 @@ def _affine(w, b, x, out):  # noqa: ANN001, ANN202 - numba kernel
         out[i] = s
 
 
-@numba.njit(cache=True, fastmath=_FAST_MATH)
+@njit_cached(fastmath=_FAST_MATH)
 def _actor_kernel(  # noqa: ANN001, ANN202, PLR0913 - numba kernel: plain arrays in, arrays out
     obs, h, mean, scale, clip, raw, n_gru, w_ih, w_hh, b_x, b_hn, concat,
     trunk_w, trunk_b, activation, head_w, head_b, est_w, est_b, out_action, out_h, out_est,
