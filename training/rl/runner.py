@@ -37,6 +37,7 @@ from training.rl.logger import (
     truncate_progress,
 )
 from training.rl.ppo import PPO
+from training.rl.reward_shaping import training_reward
 from training.rl.storage import RolloutStorage
 from training.rl.train_config import TrainConfig
 from training.task.locomotion_env import LocomotionEnv
@@ -106,7 +107,9 @@ class Runner:
         weights = cfg.env.reward_weights.as_dict()
         self._penalties = {k for k, w in weights.items() if w < 0}
         rr = cfg.runner
-        self._shaped = rr.clip_reward_at_zero or rr.penalty_scale_start != 1.0
+        self._shaped = (
+            rr.clip_reward_at_zero or rr.penalty_scale_start != 1.0 or rr.termination_penalty != 0
+        )
         if self._shaped and cfg.env.only_positive_rewards:
             raise ValueError("use runner.clip_reward_at_zero with penalty shaping, not env's")
 
@@ -239,9 +242,12 @@ class Runner:
                 obs_np, rew, term, trunc, info = env.step(actions.cpu().numpy())
                 obs = self._tensor(obs_np)
                 if self._shaped:
+                    shaped = training_reward(
+                        info["reward_terms"], self._penalties, self.penalty_scale,
+                        r.clip_reward_at_zero, term, r.termination_penalty,
+                    )  # fmt: skip
                     # a diverged world scores exactly 0 in the env (and may carry NaN terms)
-                    shaped = np.nan_to_num(self._training_reward(info), nan=0.0)
-                    rew = np.where(term & (rew == 0.0), 0.0, shaped)
+                    rew = np.where(term & (rew == 0.0), 0.0, np.nan_to_num(shaped, nan=0.0))
                 self.alg.process_env_step(
                     self._tensor(rew).float(), self._tensor(term), self._tensor(trunc)
                 )
@@ -276,13 +282,6 @@ class Runner:
         self.penalty_scale = _ramp(
             r.penalty_scale_start, r.penalty_scale_ramp_env_steps, self.env_steps
         )
-
-    def _training_reward(self, info: dict) -> np.ndarray:
-        """Shaped reward (N,) from the env's per-term values (already x weight x dt)."""
-        bonus = sum(v for k, v in info["reward_terms"].items() if k not in self._penalties)
-        penalty = sum(v for k, v in info["reward_terms"].items() if k in self._penalties)
-        reward = bonus + self.penalty_scale * penalty
-        return np.maximum(reward, 0.0) if self.cfg.runner.clip_reward_at_zero else reward
 
     # ------------------------------------------------------------------ logging
     def _log(self, collect_s: float, update_s: float, per_iter: int) -> dict[str, float]:

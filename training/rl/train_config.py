@@ -6,6 +6,7 @@ Config precedence: code defaults < training/configs/<algo>.yaml < --config file 
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -41,6 +42,9 @@ class RunnerConfig:
     penalty_scale_start: float = 1.0
     penalty_scale_ramp_env_steps: int = 0
     clip_reward_at_zero: bool = False
+    # Added (<= 0) on the step an episode ends by a fall, after the clip (legged_gym's
+    # termination term; training/rl/reward_shaping.py): 0 = none, as in the thesis.
+    termination_penalty: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -95,7 +99,10 @@ def validate(cfg: TrainConfig) -> TrainConfig:
             f"model.seq_len={cfg.model.seq_len}"
         )
     r = cfg.runner
-    if (r.clip_reward_at_zero or r.penalty_scale_start != 1.0) and cfg.env.only_positive_rewards:
+    if not (r.termination_penalty <= 0.0 and math.isfinite(r.termination_penalty)):
+        raise ConfigError(f"runner.termination_penalty={r.termination_penalty}: expected <= 0")
+    shaped = r.clip_reward_at_zero or r.penalty_scale_start != 1.0 or r.termination_penalty != 0
+    if shaped and cfg.env.only_positive_rewards:
         raise ConfigError(
             "env.only_positive_rewards=true: use runner.clip_reward_at_zero with penalty shaping"
         )
