@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from anymal_ros.input_validation import (
+    HELD,
     InputError,
     JointNameMap,
     ResetGate,
@@ -100,13 +101,26 @@ def test_trouble_tracker_logs_once_per_episode_and_counts_every_message():
 
 def test_reset_gate_accepts_only_the_sessions_events_once_each():
     gate = ResetGate()
-    assert gate.check(reset_frame_id("fall", "abc"), 100) is not None  # no session yet
     gate.set_session("abc")
     assert gate.check("fall", 100) is not None  # no token: a forged or foreign event
     assert gate.check(reset_frame_id("fall", "xyz"), 100) is not None
     assert gate.check(reset_frame_id("fall", "abc"), 100) is None
     assert gate.check(reset_frame_id("fall", "abc"), 100) is not None  # a replay
     assert gate.check(reset_frame_id("service", "abc"), 200) is None
-    assert (gate.accepted, gate.refused) == (2, 4)
+    assert (gate.accepted, gate.refused) == (2, 3)
+
+
+def test_reset_gate_judges_events_that_arrive_before_the_session_when_it_comes():
+    """Latched topics have no order between them: the sim's first reset may beat its token."""
+    gate = ResetGate()
+    assert gate.check("fall", 50) == HELD  # a forged one
+    assert gate.check(reset_frame_id("service", "abc"), 100) == HELD  # the sim's own
+    assert (gate.accepted, gate.refused) == (0, 0)
+    judged = gate.set_session("abc")
+    assert [reason is None for _, reason in judged] == [False, True]
+    assert judged[1][0] == reset_frame_id("service", "abc")
+    assert (gate.accepted, gate.refused) == (1, 1)
+    assert gate.set_session("abc") == []  # judged once
+    assert gate.check(reset_frame_id("service", "abc"), 100) is not None  # now a replay
     assert reset_reason(reset_frame_id("service", "abc")) == "service"
     assert reset_reason("fall") == "fall"

@@ -131,7 +131,9 @@ def test_two_namespaced_robots_step_without_cross_talk_and_only_the_sims_resets_
         assert sim["counters"]["timeouts"] == 0 and ctrl["counters"]["timeouts"] == 0
         resets = 1 if ns == "/robot1" else 0
         assert sim["counters"]["resets"] == resets  # the service reset, on robot1 only
-        assert ctrl["counters"]["resets"] == resets and act["counters"]["resets"] == resets
+        # (on failure: the counters say which node refused the sim's reset, the logs why)
+        why = (ns, ctrl["counters"], act["counters"], graph.logs())
+        assert ctrl["counters"]["resets"] == resets and act["counters"]["resets"] == resets, why
     assert stats["robot1_rl2_controller"]["counters"]["rejected_resets"] == 5
     assert stats["robot1_actuator_net"]["counters"]["rejected_resets"] == 5
     assert stats["robot2_rl2_controller"]["counters"]["rejected_resets"] == 0

@@ -40,6 +40,7 @@ from anymal_ros.health import (
     trouble_values,
 )
 from anymal_ros.input_validation import (
+    HELD,
     InputError,
     JointNameMap,
     ResetGate,
@@ -244,18 +245,23 @@ class ActuatorNetNode(Node):
             self._resolve_pending()
 
     def _on_session(self, msg: String) -> None:
-        self.reset_gate.set_session(msg.data)
+        for frame_id, refused in self.reset_gate.set_session(msg.data):  # events held till now
+            self._judged_reset(frame_id, refused)
 
     def _on_reset(self, msg: Header) -> None:
         """The sim reset the robot: forget the model's history (only the sim's events count)."""
-        refused = self.reset_gate.check(msg.frame_id, stamp_ns(msg.stamp))
+        self._judged_reset(msg.frame_id, self.reset_gate.check(msg.frame_id, stamp_ns(msg.stamp)))
+
+    def _judged_reset(self, frame_id: str, refused: str | None) -> None:
+        if refused == HELD:
+            return
         if refused is not None:
             self.counters["rejected_resets"] += 1
             self.log.warning("rejected_reset", f"reset event refused: {refused}")
             return
         self.model.reset(np.array([0]))
         self.counters["resets"] += 1
-        self.log.info("reset", f"model state reset ({reset_reason(msg.frame_id)})")
+        self.log.info("reset", f"model state reset ({reset_reason(frame_id)})")
 
     def on_live_parameters(self, names: list[str]) -> None:
         """A live parameter changed (declare_params wrote it into self.p); apply side effects."""

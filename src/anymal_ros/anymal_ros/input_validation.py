@@ -9,7 +9,7 @@ and once when valid input returns, instead of 200 lines per second.
 
 from __future__ import annotations
 
-from collections import Counter
+from collections import Counter, deque
 from collections.abc import Callable, Sequence
 
 import numpy as np
@@ -224,6 +224,9 @@ def reset_reason(frame_id: str) -> str:
     return frame_id.split(_SESSION_TAG, 1)[0]
 
 
+HELD = "held until the simulator's session token arrives"
+
+
 class ResetGate:
     """Accepts a reset event only if it is the simulator's: its session token, a new stamp.
 
@@ -235,22 +238,34 @@ class ResetGate:
     party that reads the graph can still read the token (use SROS2 for real authentication).
     """
 
+    # Latched topics give no order between them: at start-up the sim's first reset event can
+    # arrive before its session token. Events from before any session are held (a few) and
+    # judged when the token comes.
+    MAX_HELD = 16
+
     def __init__(self) -> None:
         self.session: str | None = None
         self._last_ns = -1
         self.accepted = 0
         self.refused = 0
+        self._held: deque[tuple[str, int]] = deque(maxlen=self.MAX_HELD)
 
-    def set_session(self, token: str) -> None:
+    def set_session(self, token: str) -> list[tuple[str, str | None]]:
+        """Adopt the sim's token; returns the held events judged now: (frame_id, reason)."""
         if token != self.session:
             self.session, self._last_ns = token, -1
+        held, self._held = list(self._held), deque(maxlen=self.MAX_HELD)
+        return [(frame_id, self.check(frame_id, stamp)) for frame_id, stamp in held]
 
     def check(self, frame_id: str, stamp_ns: int) -> str | None:
-        """None if the event is the sim's (and remember it), else why it is refused."""
-        reason = None
+        """None if the event is the sim's (and remember it), HELD before any session, else
+        why it is refused.
+        """
         if self.session is None:
-            reason = "no simulator session announced yet"
-        elif frame_id != reset_frame_id(reset_reason(frame_id), self.session):
+            self._held.append((frame_id, stamp_ns))
+            return HELD
+        reason = None
+        if frame_id != reset_frame_id(reset_reason(frame_id), self.session):
             reason = "wrong or missing session token"
         elif stamp_ns <= self._last_ns:
             reason = "stamp not after the last accepted reset (replay)"

@@ -44,6 +44,7 @@ from anymal_ros.health import (
     trouble_values,
 )
 from anymal_ros.input_validation import (
+    HELD,
     InputError,
     JointNameMap,
     ResetGate,
@@ -235,7 +236,8 @@ class Rl2ControllerNode(Node):
         return v, w, quat
 
     def _on_session(self, msg: String) -> None:
-        self.reset_gate.set_session(msg.data)
+        for frame_id, refused in self.reset_gate.set_session(msg.data):  # events held till now
+            self._judged_reset(frame_id, refused)
 
     def _on_reset(self, msg: Header) -> None:
         """A new episode: zero the last action; keep the GRU state (RL²) unless told not to.
@@ -243,7 +245,11 @@ class Rl2ControllerNode(Node):
         Only the simulator's events count (input_validation.ResetGate); others are refused and
         counted.
         """
-        refused = self.reset_gate.check(msg.frame_id, stamp_ns(msg.stamp))
+        self._judged_reset(msg.frame_id, self.reset_gate.check(msg.frame_id, stamp_ns(msg.stamp)))
+
+    def _judged_reset(self, frame_id: str, refused: str | None) -> None:
+        if refused == HELD:
+            return
         if refused is not None:
             self.counters["rejected_resets"] += 1
             self.log.warning("rejected_reset", f"reset event refused: {refused}")
@@ -252,7 +258,7 @@ class Rl2ControllerNode(Node):
         if not self.carry_hidden:
             self.policy.reset()
         self.counters["resets"] += 1
-        reason = reset_reason(msg.frame_id)
+        reason = reset_reason(frame_id)
         self.log.info("reset", f"episode reset ({reason}); GRU kept: {self.carry_hidden}")
 
     def on_live_parameters(self, names: list[str]) -> None:
