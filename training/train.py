@@ -42,7 +42,7 @@ from training.rl.train_config import (
     validate,
 )
 from training.task.conditions import FRICTIONS, TERRAINS
-from training.task.env_config import BACKENDS
+from training.task.env_config import BACKENDS, ENV_ARRAYS
 from training.task.locomotion_env import LocomotionEnv
 
 
@@ -95,6 +95,13 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         help="training device: Warp's physics (--backend warp) and the PPO update: cpu (tests) "
         "or cuda / cuda:N (default cpu)",
     )
+    p.add_argument(
+        "--arrays",
+        choices=ENV_ARRAYS,
+        default=None,
+        help="where the env's per-step state and math live: numpy (host) or torch (on the Warp "
+        "device, nothing of the state copied to the host); auto (default): torch on cuda",
+    )
     p.add_argument("--no-progress", action="store_true")
     return p.parse_args(argv)
 
@@ -122,8 +129,10 @@ def _cli_overrides(a: argparse.Namespace) -> dict[str, Any]:
 
 
 def _placement(a: argparse.Namespace) -> dict[str, str]:
-    """The env keys of --backend/--device (a --device alone implies the warp backend)."""
+    """The env keys of --backend/--device/--arrays (a --device alone implies warp)."""
     out = {}
+    if a.arrays is not None:
+        out["arrays"] = a.arrays
     if a.backend is not None:
         out["backend"] = a.backend
     if a.device is not None:

@@ -130,11 +130,11 @@ def test_robot_spawns_on_the_platform_without_interpenetration(kind):
     env = LocomotionEnv(cfg, num_envs=2, seed=0)
     env.reset()
     w = env.world
-    clearance = w.base_pos_w[:, 2] - env.env_origin_w[:, 2]
+    clearance = w.base_pos_w[:, 2] - env.placement.origin_w[:, 2]
     np.testing.assert_allclose(clearance, 0.6, atol=1e-9)
     for _ in range(50):  # 1 s standing with the PD holding the default pose
         env.step(np.zeros((2, 12)))
-    stand = w.base_pos_w[:, 2] - env.env_origin_w[:, 2]
+    stand = w.base_pos_w[:, 2] - env.placement.origin_w[:, 2]
     assert np.all((stand > 0.42) & (stand < 0.62)), stand
     assert not w.illegal_contact.any()
 
@@ -197,8 +197,10 @@ def _curriculum_env(num_envs: int, max_init_level: int) -> LocomotionEnv:
 def test_the_first_reset_places_robots_without_moving_their_curriculum_level():
     env = _curriculum_env(num_envs=8, max_init_level=0)
     env.reset()  # no episode has been walked yet: nothing to promote
-    assert env.terrain_level.tolist() == [0] * 8
-    np.testing.assert_allclose(env.world.base_pos_w[:, :2], env.env_origin_w[:, :2], atol=1e-9)
+    assert env.placement.level.tolist() == [0] * 8
+    np.testing.assert_allclose(
+        env.world.base_pos_w[:, :2], env.placement.origin_w[:, :2], atol=1e-9
+    )
 
 
 def test_curriculum_moves_up_after_walking_off_the_tile_and_down_after_walking_little():
@@ -211,9 +213,9 @@ def test_curriculum_moves_up_after_walking_off_the_tile_and_down_after_walking_l
     env.commands.command[1] = [1.0, 0.0, 0.0]  # 20 m commanded, ~0 m walked
     env.episode_step[:] = env.max_episode_steps - 1
     env.step(np.zeros((2, 12)))  # both episodes time out and reset
-    assert env.terrain_level.tolist() == [2, 0]
-    origins = env.terrain.origins_w[[2, 0], env.terrain_type]
-    np.testing.assert_allclose(env.env_origin_w, origins)
+    assert env.placement.level.tolist() == [2, 0]
+    origins = env.terrain.origins_w[[2, 0], env.placement.type]
+    np.testing.assert_allclose(env.placement.origin_w, origins)
 
 
 def test_terrain_levels_outside_the_grid_are_refused():

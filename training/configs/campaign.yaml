@@ -113,4 +113,7 @@ experiments:
     config:
       model: {asymmetric_critic: true, estimator: true}
       env: {reward_weights: {feet_slide: -0.25, base_height_l2: -10.0}}  # -50 failed: V9
+      # -10 without it: 0.64-0.78 falls at iterations 300-420 (V9); a fall now costs 2, about
+      # 4.5 s of perfect tracking, so a clipped 0 per step alive beats falling
+      runner: {termination_penalty: -2.0}
     algos: [ppo-rnn-concat, ppo]

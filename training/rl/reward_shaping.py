@@ -13,21 +13,23 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 
-import numpy as np
+from anymal_sim.array_namespace import Array, to_float
 
 
 def training_reward(
-    terms: Mapping[str, np.ndarray],
+    terms: Mapping[str, Array],
     penalties: set[str],
     penalty_scale: float,
     clip_at_zero: bool,
-    fell: np.ndarray,
+    fell: Array,
     termination_penalty: float = 0.0,
-) -> np.ndarray:
-    """(N,) training reward from the per-term rewards of one step (already x weight x dt)."""
+) -> Array:
+    """(N,) training reward from the per-term rewards of one step (already x weight x dt);
+    numpy or torch, as the terms are.
+    """
     bonus = sum(v for k, v in terms.items() if k not in penalties)
     penalty = sum(v for k, v in terms.items() if k in penalties)
-    reward = np.asarray(bonus + penalty_scale * penalty, dtype=np.float64)
+    reward = bonus + penalty_scale * penalty  # float arrays: float64 numpy, or torch's
     if clip_at_zero:
-        reward = np.maximum(reward, 0.0)
-    return reward + termination_penalty * np.asarray(fell, dtype=np.float64)
+        reward = reward.clip(0.0, None)
+    return reward + termination_penalty * to_float(fell, reward)

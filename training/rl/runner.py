@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 import torch
 
+from anymal_sim.array_namespace import array_namespace
 from rl2_controller.checkpoint import (
     CheckpointError,
     load_checkpoint,
@@ -134,7 +135,7 @@ class Runner:
             counters={"iteration": self.iteration, "env_steps": self.env_steps,
                       "wall_s": self.wall_s, "command_scale": float(self.env.commands.scale)},
             hidden=h.cpu() if h is not None else torch.zeros(0, device="cpu"),
-            terrain_level=torch.from_numpy(self.env.terrain_level.copy()),
+            terrain_level=torch.from_numpy(self.env.placement.level.copy()),
             rng={"torch": torch.get_rng_state(), "numpy_env": _np_state(self.env.rng)},
         )  # fmt: skip
 
@@ -239,15 +240,20 @@ class Runner:
                 actions = self.alg.act(
                     model.normalizer(obs), self._privileged(), self._estimator_targets()
                 )
-                obs_np, rew, term, trunc, info = env.step(actions.cpu().numpy())
-                obs = self._tensor(obs_np)
+                # a device-resident env takes the actions where they are; a host env numpy
+                on_device = env.arrays == "torch"
+                obs, rew, term, trunc, info = env.step(
+                    actions if on_device else actions.cpu().numpy()
+                )
+                obs = self._tensor(obs)
                 if self._shaped:
                     shaped = training_reward(
                         info["reward_terms"], self._penalties, self.penalty_scale,
                         r.clip_reward_at_zero, term, r.termination_penalty,
                     )  # fmt: skip
                     # a diverged world scores exactly 0 in the env (and may carry NaN terms)
-                    rew = np.where(term & (rew == 0.0), 0.0, np.nan_to_num(shaped, nan=0.0))
+                    xp = array_namespace(shaped)
+                    rew = xp.where(term & (rew == 0.0), 0.0, xp.nan_to_num(shaped, nan=0.0))
                 self.alg.process_env_step(
                     self._tensor(rew).float(), self._tensor(term), self._tensor(trunc)
                 )
@@ -270,9 +276,11 @@ class Runner:
             return None
         return self._tensor(self.env.estimator_targets())
 
-    def _tensor(self, array: np.ndarray) -> torch.Tensor:
-        """An env array (host numpy) on the training device."""
-        return torch.from_numpy(array).to(self.device)
+    def _tensor(self, array: np.ndarray | torch.Tensor) -> torch.Tensor:
+        """An env array (host numpy, or a tensor of a device-resident env) on the training
+        device; no copy when it is already there.
+        """
+        return torch.as_tensor(array, device=self.device)
 
     def _update_curriculum(self) -> None:
         r = self.cfg.runner

@@ -43,6 +43,10 @@ class EnvConfig:
     # `device` is also where the Runner puts the networks and the PPO update.
     backend: str = "mujoco"
     device: str = "cpu"
+    # Where the env's per-step state and math live: "numpy" (host, float64: the CPU path, and
+    # Warp with one state copy to the host per physics step) or "torch" (Warp only: tensors on
+    # `device`, float32, the state never copied to the host). "auto": torch for warp on cuda.
+    arrays: str = "auto"
     # Rough ground (None = flat plane) and the PPO-Sensor height scan (48 -> 235 dims).
     terrain: TerrainConfig | None = None
     height_scan: bool = False
@@ -52,9 +56,21 @@ class EnvConfig:
     def __post_init__(self) -> None:
         obs_lib.check_observation(self.observation)
         check_backend(self.backend, self.device)
+        if self.arrays not in ENV_ARRAYS:
+            raise ValueError(f"env.arrays must be one of {ENV_ARRAYS}, got {self.arrays!r}")
+        if self.arrays == "torch" and self.backend != "warp":
+            raise ValueError("env.arrays 'torch' needs env.backend 'warp' (C MuJoCo is numpy)")
+
+    @property
+    def resolved_arrays(self) -> str:
+        """The env's array kind, numpy or torch, "auto" resolved (torch for warp on cuda)."""
+        if self.arrays != "auto":
+            return self.arrays
+        return "torch" if self.backend == "warp" and self.device.startswith("cuda") else "numpy"
 
 
 BACKENDS = ("mujoco", "warp")
+ENV_ARRAYS = ("auto", "numpy", "torch")
 
 
 def check_backend(backend: str, device: str) -> None:

@@ -13,6 +13,12 @@ Composition, each piece defined once elsewhere:
 Envs that terminate (base contact, divergence) or time out (20 s, or the base within 3 m of the
 height field's edge: truncations) are reset inside `step`; the returned observation is then the
 first one of the new episode.
+
+Arrays (`EnvConfig.arrays`): the per-step state and math are numpy on the host, or torch
+tensors on the Warp world's device, by the same code (anymal_sim.array_namespace). What stays
+on the host either way is event bookkeeping: the random draws (resets, pushes, commands,
+friction), the timers that schedule them, and the curriculum; per step that is the done mask
+(device -> host) and the commands (host -> device), never the robots' state.
 """
 
 from __future__ import annotations
@@ -22,6 +28,17 @@ import numpy as np
 from actuator_net.base import Actuator
 from actuator_net.ideal_pd import IdealPD
 from anymal_sim import constants
+from anymal_sim.array_namespace import (
+    Array,
+    Uniform,
+    array_namespace,
+    concat_float32,
+    like,
+    to_float,
+    to_numpy,
+    torch_inference,
+    zeros,
+)
 from anymal_sim.backends import make_world
 from anymal_sim.model import HeightField
 from anymal_sim.randomize import sample_reset_state
@@ -32,12 +49,10 @@ from terrain_manager.friction import FrictionSampler
 from terrain_manager.height_scan import height_scan
 from terrain_manager.terrain import Terrain, build_terrain
 from training.task.env_config import EnvConfig, PushConfig
-from training.task.terrain_curriculum import next_terrain_levels
+from training.task.terrain_curriculum import TerrainPlacement
 from training.task.velocity_commands import VelocityCommand
 
 __all__ = ["EnvConfig", "LocomotionEnv", "PushConfig"]
-
-OUT_OF_BOUNDS_MARGIN_M = 3.0  # IsaacLab's distance_buffer of terrain_out_of_bounds
 
 
 class LocomotionEnv:
@@ -66,8 +81,14 @@ class LocomotionEnv:
         if cfg.terrain is not None and cfg.terrain.kind != "flat":
             self.terrain = build_terrain(cfg.terrain)
             hfield = HeightField(self.terrain.heights_m, self.terrain.horizontal_scale_m)
-        self.world = make_world(cfg.backend, n, cfg.device, cfg.nthread, cfg.solver, hfield)
-        self._init_terrain_levels()
+        self.arrays = cfg.resolved_arrays
+        self.world = make_world(
+            cfg.backend, n, cfg.device, cfg.nthread, cfg.solver, hfield, self.arrays
+        )
+        self._ref = self.world.joint_pos_rad  # the kind, device and float type of env arrays
+        self.placement = TerrainPlacement(
+            self.terrain, n, cfg.terrain.max_init_level if self.terrain else 0, self.rng
+        )
         self.actuator = actuator or IdealPD()
         if self.actuator.mujoco_pd_gains is not None:
             self.world.set_pd_mode(*self.actuator.mujoco_pd_gains)
@@ -77,29 +98,32 @@ class LocomotionEnv:
             cfg.friction, n, self.rng, cfg.friction_random_range, cfg.friction_ri_interval_s
         )
         self.commands = VelocityCommand(cfg.commands, n, self.rng)
-        self.feet = rew.FeetAirTime(n)
+        self.feet = rew.FeetAirTime(n, like=self._ref)
         self.obs_dim = obs_lib.obs_dim(cfg.observation, cfg.height_scan)
         self.privileged_dim = obs_lib.privileged_dim(self.terrain is not None)
         self.estimator_dim = len(obs_lib.ESTIMATOR_OUTPUTS)
         self.action_dim = constants.NUM_JOINTS
         self.max_episode_steps = round(cfg.episode_length_s / constants.POLICY_DT_S)
         noise = obs_lib.noise_scale_vector(cfg.height_scan, cfg.observation)
-        self._noise = noise.astype(np.float32)
-        self.episode_step = np.zeros(n, dtype=np.int64)
-        self.last_action = np.zeros((n, constants.NUM_JOINTS))
-        self.last_joint_vel = np.zeros((n, constants.NUM_JOINTS))
-        self.push_time_left_s = np.zeros(n)
-        self.last_push_w = np.zeros((n, 2))  # privileged: the last kick and its age
-        self.time_since_push_s = np.full(n, obs_lib.LAST_PUSH_AGE_CAP_S)
-        self.episode_return = np.zeros(n)
-        self.episode_terms = {k: np.zeros(n) for k in cfg.reward_weights.as_dict()}
-        self.episode_lin_err_sum = np.zeros(n)
+        ref = self._ref
+        self._noise = like(noise, ref, "float32")
+        self._noise_draws = Uniform(ref, self.rng, seed)  # torch: a generator on the device
+        self.episode_step = zeros((n,), ref, "int64")
+        self.last_action = zeros((n, constants.NUM_JOINTS), ref)
+        self.last_joint_vel = zeros((n, constants.NUM_JOINTS), ref)
+        self.push_time_left_s = np.zeros(n)  # host timer
+        self.last_push_w = zeros((n, 2), ref)  # privileged: the last kick and its age
+        self.time_since_push_s = zeros((n,), ref) + obs_lib.LAST_PUSH_AGE_CAP_S
+        self.episode_return = zeros((n,), ref)
+        self.episode_terms = {k: zeros((n,), ref) for k in cfg.reward_weights.as_dict()}
+        self.episode_lin_err_sum = zeros((n,), ref)
         self.diverged_count = 0
         self.out_of_bounds_count = 0
-        self._obs = np.zeros((n, self.obs_dim), dtype=np.float32)
+        self._obs = zeros((n, self.obs_dim), ref)
 
     # ------------------------------------------------------------------------------ reset
-    def reset(self) -> np.ndarray:
+    @torch_inference
+    def reset(self) -> Array:
         """Reset every env and return the first observation (N, 48).
 
         No episode lies behind this reset, so the terrain curriculum keeps the levels it has
@@ -109,87 +133,46 @@ class LocomotionEnv:
         self._obs = self._observe()
         return self._obs
 
+    @torch_inference
     def randomize_episode_progress(self) -> None:
         """Spread episode start times so time-outs do not all happen at once (rsl_rl init)."""
-        self.episode_step[:] = self.rng.integers(0, self.max_episode_steps, self.num_envs)
+        steps = self.rng.integers(0, self.max_episode_steps, self.num_envs)
+        self.episode_step[:] = like(steps, self.episode_step)
 
     # ------------------------------------------------------------------------------ terrain
-    def _init_terrain_levels(self) -> None:
-        """Spread envs evenly over terrain types; start at random levels <= max_init_level."""
-        n = self.num_envs
-        self.terrain_type = np.zeros(n, dtype=np.int64)
-        self.terrain_level = np.zeros(n, dtype=np.int64)
-        self.env_origin_w = np.zeros((n, 3))
-        if self.terrain is None:
-            return
-        levels, types = self.terrain.origins_w.shape[:2]
-        self.terrain_type = (np.arange(n) * types) // n
-        top = min(self.cfg.terrain.max_init_level, levels - 1)
-        self.set_terrain_levels(self.rng.integers(0, top + 1, n))
-
+    # Where each robot spawns and its curriculum level: `placement` (TerrainPlacement).
     def set_terrain_levels(self, levels: np.ndarray) -> None:
         """Put each env on the tile of its terrain type at `levels` (e.g. a resumed curriculum);
         takes effect at each env's next reset.
         """
-        levels = np.asarray(levels, dtype=np.int64)
-        num_levels = 1 if self.terrain is None else self.terrain.origins_w.shape[0]
-        if levels.shape != (self.num_envs,) or levels.min() < 0 or levels.max() >= num_levels:
-            raise ValueError(
-                f"terrain levels must be {self.num_envs} integers in [0, {num_levels}), got "
-                f"shape {levels.shape}, range [{levels.min()}, {levels.max()}]"
-            )
-        if self.terrain is None:
-            return
-        self.terrain_level = levels.copy()
-        self.env_origin_w = self.terrain.origins_w[self.terrain_level, self.terrain_type].copy()
-
-    def _out_of_bounds(self) -> np.ndarray:
-        """(N,) base within OUT_OF_BOUNDS_MARGIN_M of the height field's edge.
-
-        Past the edge there is no ground: a robot would fall for the rest of the episode. As in
-        IsaacLab's `terrain_out_of_bounds` the episode ends as a time-out (not a fall).
-        """
-        if self.terrain is None:
-            return np.zeros(self.num_envs, dtype=bool)
-        half_x, half_y = self.terrain.half_extent_m
-        pos = self.world.base_pos_w
-        margin = OUT_OF_BOUNDS_MARGIN_M
-        return (np.abs(pos[:, 0]) > half_x - margin) | (np.abs(pos[:, 1]) > half_y - margin)
-
-    def _update_terrain_curriculum(self, ids: np.ndarray) -> None:
-        """The curriculum's level rule (terrain_curriculum) for the envs `ids` that just ended."""
-        if self.terrain is None or not self.cfg.terrain.curriculum or ids.size == 0:
-            return
-        offset = self.world.base_pos_w[ids, :2] - self.env_origin_w[ids, :2]
-        walked = np.linalg.norm(offset, axis=1)
-        commanded = (
-            np.linalg.norm(self.commands.command[ids, 0:2], axis=1) * self.cfg.episode_length_s
-        )
-        self.terrain_level[ids] = next_terrain_levels(
-            self.terrain_level[ids], walked, commanded, self.cfg.terrain.tile_size_m,
-            self.terrain.origins_w.shape[0], self.rng,
-        )  # fmt: skip
-        self.env_origin_w[ids] = self.terrain.origins_w[
-            self.terrain_level[ids], self.terrain_type[ids]
-        ]
+        self.placement.set_levels(levels)
 
     def _reset_envs(self, ids: np.ndarray, curriculum: bool = True) -> None:
+        """Start new episodes in envs `ids` (host indices; draws on the host, state where the
+        env's arrays are).
+        """
         if ids.size == 0:
             return
-        if curriculum:
-            self._update_terrain_curriculum(ids)
-        state = sample_reset_state(self.rng, ids.size, self.cfg.reset_randomization)
-        state["base_pos"] = state["base_pos"] + self.env_origin_w[ids]
-        self.world.reset(ids, **state)
-        self.friction.reset(ids)
-        self.world.set_ground_friction(ids, self.friction.coefficient[ids])
-        self.commands.resample(ids)
+        host_ids, ids = ids, like(ids, self._ref, "int64")
+        if curriculum and self.terrain is not None and self.cfg.terrain.curriculum:
+            base_xy = to_numpy(self.world.base_pos_w)[host_ids, :2]
+            command_xy = self.commands.command[host_ids, 0:2]
+            commanded_m = np.linalg.norm(command_xy, axis=1) * self.cfg.episode_length_s
+            self.placement.update(host_ids, base_xy, commanded_m, self.cfg.terrain.tile_size_m)
+        state = sample_reset_state(self.rng, host_ids.size, self.cfg.reset_randomization)
+        state["base_pos"] = state["base_pos"] + self.placement.origin_w[host_ids]
+        self.world.reset(host_ids, **state)
+        self.friction.reset(host_ids)
+        self.world.set_ground_friction(host_ids, self.friction.coefficient[host_ids])
+        self.commands.resample(host_ids)
         self.feet.reset(ids)
-        self.actuator.reset(ids)
+        self.actuator.reset(host_ids)
         self.episode_step[ids] = 0
         self.last_action[ids] = 0.0
         self.last_joint_vel[ids] = self.world.joint_vel_rad_s[ids]
-        self.push_time_left_s[ids] = self.rng.uniform(*self.cfg.push.interval_s, ids.size)
+        self.push_time_left_s[host_ids] = self.rng.uniform(
+            *self.cfg.push.interval_s, host_ids.size
+        )
         self.last_push_w[ids] = 0.0
         self.time_since_push_s[ids] = obs_lib.LAST_PUSH_AGE_CAP_S
         self.episode_return[ids] = 0.0
@@ -198,23 +181,26 @@ class LocomotionEnv:
             v[ids] = 0.0
 
     # ------------------------------------------------------------------------------ step
-    def step(
-        self, action: np.ndarray
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict]:
+    @torch_inference
+    def step(self, action: Array) -> tuple[Array, Array, Array, Array, dict]:
         """Apply raw actions (N, 12) for one 20 ms policy step.
 
         Returns:
             obs (N, 48) float32, reward (N,), terminated (N,) bool, truncated (N,) bool, info
             with per-term rewards ("reward_terms"), the unclipped thesis-scale reward
-            ("thesis_reward"), tracking errors, and "episode" stats of envs that just ended.
+            ("thesis_reward"), tracking errors, and "episode" stats (host numpy) of envs that
+            just ended. Arrays are of the env's kind (`arrays`); actions may be either kind.
 
         """
-        action = np.asarray(action, dtype=np.float64)
-        if action.shape != (self.num_envs, constants.NUM_JOINTS):
-            raise ValueError(f"action must have shape ({self.num_envs}, 12), got {action.shape}")
-        if not np.all(np.isfinite(action)):
+        action = self._as_env_array(action)
+        if tuple(action.shape) != (self.num_envs, constants.NUM_JOINTS):
+            raise ValueError(
+                f"action must have shape ({self.num_envs}, 12), got {tuple(action.shape)}"
+            )
+        xp = array_namespace(action)
+        if not bool(xp.all(xp.isfinite(action))):
             raise ValueError("action contains NaN or Inf")
-        action = np.clip(action, -self.cfg.action_clip, self.cfg.action_clip)
+        action = xp.clip(action, -self.cfg.action_clip, self.cfg.action_clip)
         targets = constants.joint_targets_from_action(action)
         self._advance_physics(targets)
 
@@ -230,7 +216,7 @@ class LocomotionEnv:
         joint_acc = (joint_vel - self.last_joint_vel) / dt
         in_contact = w.foot_contact_force_n > constants.CONTACT_FORCE_THRESHOLD_N
         first_contact, last_air = self.feet.update(in_contact, dt)
-        command = self.commands.command
+        command = like(self.commands.command, self._ref)  # host draws, device math
         terms = rew.reward_terms(
             self.cfg.reward_weights,
             command,
@@ -248,23 +234,23 @@ class LocomotionEnv:
         )
         thesis_reward = sum(terms.values())
         reward = (
-            np.maximum(thesis_reward, 0.0) if self.cfg.only_positive_rewards else thesis_reward
+            xp.clip(thesis_reward, 0.0, None) if self.cfg.only_positive_rewards else thesis_reward
         )
-        lin_err = np.linalg.norm(command[:, 0:2] - base_lin_vel_b[:, 0:2], axis=1)
-        ang_err = np.abs(command[:, 2] - base_ang_vel_b[:, 2])
+        lin_err = xp.sqrt(((command[:, 0:2] - base_lin_vel_b[:, 0:2]) ** 2).sum(1))
+        ang_err = abs(command[:, 2] - base_ang_vel_b[:, 2])
 
         diverged = w.diverged()
         self.diverged_count += int(diverged.sum())
         terminated = w.base_contact | diverged
-        out_of_bounds = self._out_of_bounds()
+        out_of_bounds = self.placement.out_of_bounds(w.base_pos_w)
         self.out_of_bounds_count += int(out_of_bounds.sum())
         truncated = ((self.episode_step >= self.max_episode_steps) | out_of_bounds) & ~terminated
-        if diverged.any():  # never hand NaN/absurd values to the learner or the logs: score 0
-            reward = np.where(diverged, 0.0, reward)
-            thesis_reward = np.where(diverged, 0.0, thesis_reward)
-            terms = {k: np.where(diverged, 0.0, v) for k, v in terms.items()}
-            lin_err = np.where(diverged, 0.0, lin_err)
-            ang_err = np.where(diverged, 0.0, ang_err)
+        if bool(diverged.any()):  # never hand NaN/absurd values to the learner or logs: 0
+            reward = xp.where(diverged, 0.0, reward)
+            thesis_reward = xp.where(diverged, 0.0, thesis_reward)
+            terms = {k: xp.where(diverged, 0.0, v) for k, v in terms.items()}
+            lin_err = xp.where(diverged, 0.0, lin_err)
+            ang_err = xp.where(diverged, 0.0, ang_err)
 
         self.episode_return += thesis_reward
         self.episode_lin_err_sum += lin_err
@@ -280,16 +266,17 @@ class LocomotionEnv:
             "lin_vel_error_m_s": lin_err,
             "ang_vel_error_rad_s": ang_err,
         }
-        done = np.nonzero(terminated | truncated)[0]
+        done = np.nonzero(to_numpy(terminated | truncated))[0]  # the one mask sent to the host
         if done.size:
-            steps = np.maximum(self.episode_step[done], 1)
+            at = like(done, self._ref, "int64")
+            steps = np.maximum(to_numpy(self.episode_step[at]), 1)
             info["episode"] = {
                 "env_ids": done,
-                "return": self.episode_return[done].copy(),
-                "length_steps": self.episode_step[done].copy(),
-                "fell": terminated[done].copy(),
-                "lin_vel_error_m_s": self.episode_lin_err_sum[done] / steps,
-                "terms": {k: v[done].copy() for k, v in self.episode_terms.items()},
+                "return": to_numpy(self.episode_return[at]),
+                "length_steps": to_numpy(self.episode_step[at]),
+                "fell": to_numpy(terminated[at]),
+                "lin_vel_error_m_s": to_numpy(self.episode_lin_err_sum[at]) / steps,
+                "terms": {k: to_numpy(v[at]) for k, v in self.episode_terms.items()},
             }
             self._reset_envs(done)
         self._obs = self._observe()
@@ -305,22 +292,23 @@ class LocomotionEnv:
             out["base_height_m"] = self.base_height_above_ground_m()
         return out
 
-    def base_height_above_ground_m(self) -> np.ndarray:
+    def base_height_above_ground_m(self) -> Array:
         """(N,) base height above the ground under it (the height field's, on rough ground)."""
         pos = self.world.base_pos_w
         if self.terrain is None:
             return pos[:, 2]
         return pos[:, 2] - self.terrain.height_at(pos[:, 0], pos[:, 1])
 
-    def _advance_physics(self, targets: np.ndarray) -> None:
+    def _advance_physics(self, targets: Array) -> None:
         if self.actuator.mujoco_pd_gains is not None:
             self.world.step(targets, nstep=constants.DECIMATION)
             return
+        # Actuator models run on the host (numpy): with torch arrays this is a copy of the
+        # joint state and the torques each physics step (docs/GPU.md)
+        targets = to_numpy(targets)
         for _ in range(constants.DECIMATION):
-            tau = self.actuator.torques(
-                targets, self.world.joint_pos_rad, self.world.joint_vel_rad_s
-            )
-            self.world.step(tau, nstep=1)
+            q, qd = to_numpy(self.world.joint_pos_rad), to_numpy(self.world.joint_vel_rad_s)
+            self.world.step(self.actuator.torques(targets, q, qd), nstep=1)
 
     def _apply_friction_changes(self, ids: np.ndarray) -> None:
         if ids.size:
@@ -329,8 +317,8 @@ class LocomotionEnv:
     def _apply_pushes(self, dt: float) -> None:
         if not self.cfg.push.enabled:
             return
-        self.time_since_push_s = np.minimum(
-            self.time_since_push_s + dt, obs_lib.LAST_PUSH_AGE_CAP_S
+        self.time_since_push_s = (self.time_since_push_s + dt).clip(
+            None, obs_lib.LAST_PUSH_AGE_CAP_S
         )
         self.push_time_left_s -= dt
         due = np.nonzero(self.push_time_left_s <= 0)[0]
@@ -339,12 +327,19 @@ class LocomotionEnv:
             kick = np.zeros((due.size, 3))
             kick[:, 0:2] = self.rng.uniform(-v, v, (due.size, 2))
             self.world.add_base_velocity_w(due, kick)
-            self.last_push_w[due] = kick[:, 0:2]
-            self.time_since_push_s[due] = 0.0
+            at = like(due, self._ref, "int64")
+            self.last_push_w[at] = like(kick[:, 0:2], self._ref)
+            self.time_since_push_s[at] = 0.0
             self.push_time_left_s[due] = self.rng.uniform(*self.cfg.push.interval_s, due.size)
 
     # ------------------------------------------------------------------------------ observation
-    def _observe(self) -> np.ndarray:
+    def _as_env_array(self, action: Array) -> Array:
+        """Actions in the env's kind and float type (a host copy, or an upload, if needed)."""
+        if self.arrays == "numpy":
+            return np.asarray(to_numpy(action), dtype=np.float64)
+        return like(action, self._ref) if isinstance(action, np.ndarray) else action.to(self._ref)
+
+    def _observe(self) -> Array:
         w = self.world
         scan = None
         if self.cfg.height_scan:
@@ -353,7 +348,7 @@ class LocomotionEnv:
             w.base_lin_vel_b,
             w.base_ang_vel_b,
             w.projected_gravity_b,
-            self.commands.command,
+            like(self.commands.command, self._ref),
             w.joint_pos_rad,
             w.joint_vel_rad_s,
             self.last_action,
@@ -361,11 +356,12 @@ class LocomotionEnv:
             self.cfg.observation,
         )
         if self.cfg.observation_noise:
-            obs += self._noise * self.rng.uniform(-1.0, 1.0, obs.shape).astype(np.float32)
+            obs += self._noise * self._noise_draws(obs.shape, -1.0, 1.0)
         return obs
 
     # ------------------------------------------------------------------------------ privileged
-    def privileged_observation(self) -> np.ndarray:
+    @torch_inference
+    def privileged_observation(self) -> Array:
         """(N, privileged_dim) float32 simulator truths for the critic, same state as the obs.
 
         Layout: rl2_controller.observation.PRIVILEGED_TERMS (+ the noise-free height scan on
@@ -375,11 +371,11 @@ class LocomotionEnv:
         force = w.foot_contact_force_n
         base_z = self.base_height_above_ground_m()
         parts = [
-            self.friction.static[:, None],
-            self.friction.dynamic[:, None],
+            like(self.friction.static[:, None], force),
+            like(self.friction.dynamic[:, None], force),
             force,
             w.foot_slip_vel_m_s,
-            (force > constants.CONTACT_FORCE_THRESHOLD_N).astype(np.float64),
+            to_float(force > constants.CONTACT_FORCE_THRESHOLD_N, force),
             base_z[:, None],
             w.base_lin_vel_b,
             w.base_ang_vel_b,
@@ -388,13 +384,14 @@ class LocomotionEnv:
         ]
         if self.terrain is not None:
             parts.append(height_scan(self.terrain, w.base_pos_w, yaw_from_quat(w.base_quat_wxyz)))
-        out = np.concatenate(parts, axis=1, dtype=np.float32)
+        out = concat_float32(parts, axis=1)
         assert out.shape[1] == self.privileged_dim
         return out
 
-    def estimator_targets(self) -> np.ndarray:
+    @torch_inference
+    def estimator_targets(self) -> Array:
         """(N, 4) float32 what the ground estimator learns: MuJoCo's μ in force and the true
         base linear velocity (base frame), in `ESTIMATOR_OUTPUTS` order.
         """
-        mu = self.friction.coefficient[:, None]
-        return np.concatenate([mu, self.world.base_lin_vel_b], axis=1, dtype=np.float32)
+        mu = like(self.friction.coefficient[:, None], self._ref)
+        return concat_float32([mu, self.world.base_lin_vel_b], axis=1)

@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from anymal_sim.array_namespace import is_torch, like
+
 LEG_NAMES: tuple[str, ...] = ("LF", "RF", "LH", "RH")
 JOINT_KINDS: tuple[str, ...] = ("HAA", "HFE", "KFE")
 JOINT_NAMES: tuple[str, ...] = tuple(f"{leg}_{kind}" for leg in LEG_NAMES for kind in JOINT_KINDS)
@@ -56,5 +58,7 @@ GRAVITY_M_S2: float = 9.81
 
 
 def joint_targets_from_action(action: np.ndarray) -> np.ndarray:
-    """Map a raw policy action (..., 12) to joint position targets in rad."""
+    """Map a raw policy action (..., 12) to joint position targets in rad (numpy or torch)."""
+    if is_torch(action):
+        return like(DEFAULT_JOINT_POS_RAD, action) + ACTION_SCALE * action
     return DEFAULT_JOINT_POS_RAD + ACTION_SCALE * np.asarray(action)

@@ -8,11 +8,13 @@ friction is a batched model field, one value per world, as `BatchWorld.set_groun
 
 The interface is `BatchWorld`'s, so `LocomotionEnv` runs on either (`EnvConfig.backend`): torque
 or PD control, resets with velocities, pushes, per-world friction, divergence, and every reading
-of `anymal_sim.world_readings`. After each step the state (qpos, qvel, sensordata, cvel) is
-copied to the host once and the readings are computed there with numpy: one device-to-host
-round trip per physics step. That keeps every formula defined once and makes the backend usable
-for training now; keeping the env's per-step work on the device is the step that makes it fast
-on a GPU (docs/GPU.md says what exists and what does not).
+of `anymal_sim.world_readings`. Two ways to read the state (qpos, qvel, sensordata, cvel):
+
+- `arrays="numpy"`: copied to the host after each step and read with numpy (float64), one
+  device-to-host round trip per physics step; the env then runs exactly the CPU path's code.
+- `arrays="torch"`: zero-copy torch views of the device arrays (float32, `warp.to_torch`); the
+  same reading formulas run as torch ops on the device, and resets, pushes and friction write
+  into the views. Nothing of the state crosses to the host (the device-resident env).
 
 Needs the optional extra `.[gpu]` (mujoco-warp 4.0.0 with mujoco 4.0.1: a bare mujoco-warp pulls
 a newer mujoco whose model it cannot read).
@@ -23,6 +25,7 @@ from __future__ import annotations
 import numpy as np
 
 from anymal_sim import constants
+from anymal_sim.array_namespace import Array, copy, is_torch, like, to_numpy
 from anymal_sim.model import HeightField, SolverConfig, build_model, set_actuator_mode
 from anymal_sim.world_readings import WorldReadings
 
@@ -30,6 +33,7 @@ from anymal_sim.world_readings import WorldReadings
 # the elliptic cone gives 3 constraint rows a contact, plus joint limits.
 NCONMAX_PER_WORLD = 24
 NJMAX_PER_WORLD = 128
+ARRAYS = ("numpy", "torch")
 
 
 class WarpUnavailableError(RuntimeError):
@@ -66,7 +70,9 @@ def check_device(device: str) -> str:
 
 
 class WarpWorld(WorldReadings):
-    """Physics of `num_envs` ANYmal C robots on a Warp device; readings are host numpy arrays."""
+    """Physics of `num_envs` ANYmal C robots on a Warp device; readings as host numpy arrays
+    or as torch tensors on the device (`arrays`).
+    """
 
     def __init__(
         self,
@@ -75,6 +81,7 @@ class WarpWorld(WorldReadings):
         solver: SolverConfig | None = None,
         terrain: HeightField | None = None,
         pd_gains: tuple[float, float] | None = None,
+        arrays: str = "numpy",
     ) -> None:
         """`pd_gains` (kp, kd): ctrl is a joint target and MuJoCo's actuators apply the PD law
         (the CPU path's implicit PD, `BatchWorld.set_pd_mode`); None: ctrl is a joint torque.
@@ -83,6 +90,9 @@ class WarpWorld(WorldReadings):
 
         if num_envs < 1:
             raise ValueError(f"num_envs must be >= 1, got {num_envs}")
+        if arrays not in ARRAYS:
+            raise ValueError(f"arrays must be one of {ARRAYS}, got {arrays!r}")
+        self.arrays = arrays
         self.device = check_device(device)
         wp, mjw = _import_warp()
         self._wp, self._mjw = wp, mjw
@@ -104,12 +114,35 @@ class WarpWorld(WorldReadings):
             if hasattr(mjw.OverflowType, kind):
                 self._m.opt.warn_overflow &= ~getattr(mjw.OverflowType, kind)
         self._friction = np.tile(m.geom_friction.astype(np.float32), (num_envs, 1, 1))
+        if arrays == "torch":
+            self._bind_torch_views()
         self.pd_gains: tuple[float, float] | None = None
         if pd_gains is None:
             self.set_torque_mode()
         else:
             self.set_pd_mode(*pd_gains)
         self.reset(np.arange(num_envs))
+
+    def _bind_torch_views(self) -> None:
+        """State, ctrl and friction as torch views of the Warp arrays (shared memory)."""
+        import torch
+
+        wp = self._wp
+        self._qpos, self._qvel = wp.to_torch(self._d.qpos), wp.to_torch(self._d.qvel)
+        self._sensordata, self._cvel = wp.to_torch(self._d.sensordata), wp.to_torch(self._d.cvel)
+        self._ctrl = wp.to_torch(self._d.ctrl)
+        self._friction_view = wp.to_torch(self._m.geom_friction)
+        dev = self._qpos.device
+        for name in ("_joint_qpos", "_joint_qvel", "_foot_bodies"):  # indices live on device
+            setattr(self, name, torch.as_tensor(getattr(self, name), device=dev))
+        self._diverged = torch.zeros(self.num_envs, dtype=torch.bool, device=dev)
+
+    def _torch_done(self) -> None:
+        """Before Warp reads what torch wrote: torch's CUDA stream has finished (no-op on CPU)."""
+        if self.arrays == "torch" and self._qpos.is_cuda:
+            import torch
+
+            torch.cuda.current_stream(self._qpos.device).synchronize()
 
     # ----------------------------------------------------------------------------- actuation
     def set_torque_mode(self) -> None:
@@ -133,15 +166,22 @@ class WarpWorld(WorldReadings):
         self.pd_gains = None if kp is None else (kp, kd)
 
     # ----------------------------------------------------------------------------- stepping
-    def step(self, ctrl: np.ndarray, nstep: int = 1) -> None:
-        """Hold `ctrl` (N, 12: torques in N m, or targets in rad with `pd_gains`) for `nstep`."""
-        tau = np.asarray(ctrl, dtype=np.float32)
-        if tau.shape != (self.num_envs, constants.NUM_JOINTS):
-            raise ValueError(f"ctrl must have shape ({self.num_envs}, 12), got {tau.shape}")
-        if not np.all(np.isfinite(tau)):
+    def step(self, ctrl: Array, nstep: int = 1) -> None:
+        """Hold `ctrl` (N, 12: torques in N m, or targets in rad with `pd_gains`) for `nstep`;
+        a numpy array, or with `arrays="torch"` also a tensor (then it never leaves the device).
+        """
+        torch_ctrl = self.arrays == "torch" and is_torch(ctrl)
+        tau = ctrl.to(self._ctrl.dtype) if torch_ctrl else np.asarray(ctrl, dtype=np.float32)
+        if tuple(tau.shape) != (self.num_envs, constants.NUM_JOINTS):
+            raise ValueError(f"ctrl must have shape ({self.num_envs}, 12), got {tuple(tau.shape)}")
+        if not bool((tau.isfinite() if torch_ctrl else np.isfinite(tau)).all()):
             raise ValueError("ctrl contains NaN or Inf")
+        if self.arrays == "torch":
+            self._ctrl.copy_(tau if torch_ctrl else like(tau, self._ctrl))
+            self._torch_done()
         with self._wp.ScopedDevice(self.device):
-            self._d.ctrl.assign(tau)
+            if self.arrays == "numpy":
+                self._d.ctrl.assign(tau)
             for _ in range(nstep):
                 self._mjw.step(self._m, self._d)
             self._wp.synchronize_device(self.device)
@@ -149,17 +189,21 @@ class WarpWorld(WorldReadings):
         self._check_divergence()
 
     def _pull(self) -> None:
-        """Copy the state the readings use to the host (the one round trip per step)."""
+        """Copy the state the readings use to the host (the one round trip per step); the
+        torch views need no copy.
+        """
+        self._rotation = None
+        if self.arrays == "torch":
+            return
         self._qpos = self._d.qpos.numpy().astype(np.float64)
         self._qvel = self._d.qvel.numpy().astype(np.float64)
         self._sensordata = self._d.sensordata.numpy().astype(np.float64)
         self._cvel = self._d.cvel.numpy().astype(np.float64)
-        self._rotation = None
 
     # ----------------------------------------------------------------------------- state I/O
     def reset(
         self,
-        env_ids: np.ndarray,
+        env_ids: Array,
         base_pos: np.ndarray | None = None,
         base_quat_wxyz: np.ndarray | None = None,
         base_lin_vel_w: np.ndarray | None = None,
@@ -167,46 +211,63 @@ class WarpWorld(WorldReadings):
         joint_pos_rad: np.ndarray | None = None,
     ) -> None:
         """Place robots `env_ids`; unspecified parts default to the standing pose at rest."""
-        ids = np.asarray(env_ids, dtype=np.int64)
+        ids = to_numpy(env_ids).astype(np.int64)
         if ids.size == 0:
             return
-        qpos, qvel = self._d.qpos.numpy().copy(), self._d.qvel.numpy().copy()
+        if self.arrays == "torch":  # write into the device state itself
+            qpos, qvel, ctrl = self._qpos, self._qvel, self._ctrl
+            ids = like(ids, qpos, dtype="int64")
+        else:  # edit host copies, then upload them
+            qpos, qvel = self._d.qpos.numpy().copy(), self._d.qvel.numpy().copy()
+            ctrl = self._d.ctrl.numpy().copy()
         qpos[ids] = 0.0
         qvel[ids] = 0.0
-        qpos[ids, 0:3] = (0.0, 0.0, constants.SPAWN_HEIGHT_M) if base_pos is None else base_pos
-        qpos[ids, 3:7] = (1.0, 0.0, 0.0, 0.0) if base_quat_wxyz is None else base_quat_wxyz
+        pos = (0.0, 0.0, constants.SPAWN_HEIGHT_M) if base_pos is None else base_pos
+        qpos[ids, 0:3] = like(pos, qpos)
+        quat = (1.0, 0.0, 0.0, 0.0) if base_quat_wxyz is None else base_quat_wxyz
+        qpos[ids, 3:7] = like(quat, qpos)
         jp = constants.DEFAULT_JOINT_POS_RAD if joint_pos_rad is None else joint_pos_rad
-        qpos[np.ix_(ids, self._joint_qpos)] = jp
+        qpos[ids[:, None], self._joint_qpos[None, :]] = like(jp, qpos)
         if base_lin_vel_w is not None:
-            qvel[ids, 0:3] = base_lin_vel_w
+            qvel[ids, 0:3] = like(base_lin_vel_w, qvel)
         if base_ang_vel_b is not None:
-            qvel[ids, 3:6] = base_ang_vel_b
-        ctrl = self._d.ctrl.numpy().copy()
+            qvel[ids, 3:6] = like(base_ang_vel_b, qvel)
         ctrl[ids] = 0.0
+        self._torch_done()
         with self._wp.ScopedDevice(self.device):
-            self._d.qpos.assign(qpos)
-            self._d.qvel.assign(qvel)
-            self._d.ctrl.assign(ctrl)
+            if self.arrays == "numpy":
+                self._d.qpos.assign(qpos)
+                self._d.qvel.assign(qvel)
+                self._d.ctrl.assign(ctrl)
             self._mjw.forward(self._m, self._d)
             self._wp.synchronize_device(self.device)
         self._diverged[ids] = False
         self._pull()
 
-    def add_base_velocity_w(self, env_ids: np.ndarray, delta_m_s: np.ndarray) -> None:
+    def add_base_velocity_w(self, env_ids: Array, delta_m_s: np.ndarray) -> None:
         """Add a world-frame linear velocity kick (a push) to the bases of `env_ids`."""
-        ids = np.asarray(env_ids, dtype=np.int64)
+        ids = to_numpy(env_ids).astype(np.int64)
         if ids.size == 0:
+            return
+        if self.arrays == "torch":  # summed in float64 like the host path, so both agree
+            at, v = like(ids, self._qvel, dtype="int64"), self._qvel
+            v[at, 0:3] = (v[at, 0:3].double() + like(delta_m_s, v, "float64")).to(v.dtype)
             return
         self._qvel[ids, 0:3] += delta_m_s
         with self._wp.ScopedDevice(self.device):
             self._d.qvel.assign(self._qvel.astype(np.float32))
 
-    def set_ground_friction(self, env_ids: np.ndarray, mu: np.ndarray | float) -> None:
+    def set_ground_friction(self, env_ids: Array, mu: np.ndarray | float) -> None:
         """Set the ground's Coulomb coefficient in worlds `env_ids` (a batched model field)."""
-        mu = np.broadcast_to(np.asarray(mu, dtype=np.float64), (np.size(env_ids),))
+        ids = to_numpy(env_ids).astype(np.int64)
+        mu = np.broadcast_to(np.asarray(to_numpy(mu), dtype=np.float64), (ids.size,))
         if not np.all(np.isfinite(mu)) or np.any(mu < 0):
             raise ValueError(f"friction coefficients must be finite and >= 0, got {mu}")
-        self._friction[np.asarray(env_ids), self._ground_geom, 0] = mu
+        self._friction[ids, self._ground_geom, 0] = mu
+        if self.arrays == "torch":
+            view = self._friction_view
+            view[like(ids, view, dtype="int64"), self._ground_geom, 0] = like(mu, view)
+            return
         with self._wp.ScopedDevice(self.device):
             self._m.geom_friction.assign(self._friction)
 
@@ -219,9 +280,9 @@ class WarpWorld(WorldReadings):
         return self._d.time.numpy().astype(np.float64)
 
     @property
-    def qpos(self) -> np.ndarray:
-        return self._qpos.copy()
+    def qpos(self) -> Array:
+        return copy(self._qpos)
 
     @property
-    def qvel(self) -> np.ndarray:
-        return self._qvel.copy()
+    def qvel(self) -> Array:
+        return copy(self._qvel)

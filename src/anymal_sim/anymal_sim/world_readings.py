@@ -1,9 +1,11 @@
 """What a robot world reads out, defined once for both physics backends.
 
-`BatchWorld` (C MuJoCo, live views into mujoco.batch) and `WarpWorld` (MJWarp, host copies of
-the device arrays) both hold (N, ...) numpy arrays `_qpos`, `_qvel`, `_sensordata` and `_cvel`
-of the same model; every reading below is one vectorized expression over them, so the two
-backends cannot drift apart in what "base linear velocity" or "foot slip" means.
+`BatchWorld` (C MuJoCo, live views into mujoco.batch) and `WarpWorld` (MJWarp: host copies of
+the device arrays, or with `arrays="torch"` zero-copy torch views of them on the device) hold
+(N, ...) arrays `_qpos`, `_qvel`, `_sensordata` and `_cvel` of the same model; every reading
+below is one vectorized expression over them, written once for numpy and torch
+(`anymal_sim.array_namespace`), so the backends cannot drift apart in what "base linear
+velocity" or "foot slip" means.
 """
 
 from __future__ import annotations
@@ -12,41 +14,45 @@ import mujoco
 import numpy as np
 
 from anymal_sim import constants
+from anymal_sim.array_namespace import Array, array_namespace, copy
 
 
-def _quat_to_rotmat(q_wxyz: np.ndarray) -> np.ndarray:
+def _quat_to_rotmat(q_wxyz: Array) -> Array:
     """(N, 4) unit quaternions (w, x, y, z) -> (N, 3, 3) rotation matrices (body -> world)."""
+    xp = array_namespace(q_wxyz)
     w, x, y, z = q_wxyz[:, 0], q_wxyz[:, 1], q_wxyz[:, 2], q_wxyz[:, 3]
-    r = np.empty((q_wxyz.shape[0], 3, 3))
-    r[:, 0, 0] = 1 - 2 * (y * y + z * z)
-    r[:, 0, 1] = 2 * (x * y - w * z)
-    r[:, 0, 2] = 2 * (x * z + w * y)
-    r[:, 1, 0] = 2 * (x * y + w * z)
-    r[:, 1, 1] = 1 - 2 * (x * x + z * z)
-    r[:, 1, 2] = 2 * (y * z - w * x)
-    r[:, 2, 0] = 2 * (x * z - w * y)
-    r[:, 2, 1] = 2 * (y * z + w * x)
-    r[:, 2, 2] = 1 - 2 * (x * x + y * y)
-    return r
+    rows = [
+        1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y),
+        2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x),
+        2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y),
+    ]  # fmt: skip
+    return xp.stack(rows, axis=1).reshape(q_wxyz.shape[0], 3, 3)
 
 
-def yaw_from_quat(q_wxyz: np.ndarray) -> np.ndarray:
+def yaw_from_quat(q_wxyz: Array) -> Array:
     """Heading (rad) of (N, 4) base quaternions."""
+    xp = array_namespace(q_wxyz)
     w, x, y, z = q_wxyz[:, 0], q_wxyz[:, 1], q_wxyz[:, 2], q_wxyz[:, 3]
-    return np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+    return xp.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
 
 
-def contact_point_slip_xy(
-    v_centre_w: np.ndarray, omega_w: np.ndarray, radius_m: float
-) -> np.ndarray:
+def contact_point_slip_xy(v_centre_w: Array, omega_w: Array, radius_m: float) -> Array:
     """(..., 2) world xy velocity of the lowest point of a sphere (its contact on flat ground).
 
     v_contact = v_centre + omega x (p_contact - p_centre), p_contact - p_centre = (0, 0, -r):
     a sphere rolling without slipping (v_centre = omega x (0, 0, r)) reads 0.
     """
-    v, w = np.asarray(v_centre_w), np.asarray(omega_w)
+    xp = array_namespace(v_centre_w, omega_w)
+    v, w = v_centre_w, omega_w
+    if xp is np:
+        v, w = np.asarray(v), np.asarray(w)
     # omega x (0, 0, -r) = (-r * wy, r * wx, 0)
-    return np.stack([v[..., 0] - radius_m * w[..., 1], v[..., 1] + radius_m * w[..., 0]], -1)
+    return xp.stack([v[..., 0] - radius_m * w[..., 1], v[..., 1] + radius_m * w[..., 0]], -1)
+
+
+def _norm_last(x: Array) -> Array:
+    """Euclidean norm over the last axis (numpy's and torch's `linalg.norm` differ in name)."""
+    return array_namespace(x).sqrt((x * x).sum(-1))
 
 
 # Above this |qvel| (rad/s or m/s, any DoF) a world counts as diverged: 130x the 7.5 rad/s joint
@@ -59,10 +65,15 @@ class WorldReadings:
 
     model: mujoco.MjModel
     num_envs: int
-    _qpos: np.ndarray  # (N, nq)
-    _qvel: np.ndarray  # (N, nv)
-    _sensordata: np.ndarray  # (N, nsensordata)
-    _cvel: np.ndarray  # (N, nbody, 6): angular (world), then linear
+    _qpos: Array  # (N, nq)
+    _qvel: Array  # (N, nv)
+    _sensordata: Array  # (N, nsensordata)
+    _cvel: Array  # (N, nbody, 6): angular (world), then linear
+    _diverged: Array  # (N,) bool
+
+    @property
+    def _xp(self):  # noqa: ANN202 - numpy or torch, after the state arrays
+        return array_namespace(self._qpos)
 
     def _index_model(self, m: mujoco.MjModel) -> None:
         """Addresses of joints, sensors, feet and the ground in the model (once, at init)."""
@@ -78,7 +89,7 @@ class WorldReadings:
         actuator_ids = [m.actuator(n).id for n in constants.JOINT_NAMES]
         if actuator_ids != list(range(constants.NUM_JOINTS)):
             raise RuntimeError("MJCF actuator order differs from constants.JOINT_NAMES")
-        self._rotation: np.ndarray | None = None  # cached per state, cleared by step/reset
+        self._rotation: Array | None = None  # cached per state, cleared by step/reset
         self._diverged = np.zeros(self.num_envs, dtype=bool)
 
     def _check_divergence(self) -> None:
@@ -88,104 +99,107 @@ class WorldReadings:
         logged a joint at ~1e6 rad/s one step before MuJoCo reset it, and that step's
         acceleration penalty alone was -7e8. No ANYmal DoF moves at 1000 rad/s or m/s.
         """
-        self._diverged |= ~np.isfinite(self._qpos).all(axis=1)
-        self._diverged |= ~(np.abs(self._qvel) < MAX_PLAUSIBLE_SPEED).all(axis=1)
+        xp = self._xp
+        self._diverged |= ~xp.all(xp.isfinite(self._qpos), axis=1)
+        self._diverged |= ~xp.all(xp.abs(self._qvel) < MAX_PLAUSIBLE_SPEED, axis=1)
 
-    def diverged(self) -> np.ndarray:
+    def diverged(self) -> Array:
         """(N,) bool: worlds that went unstable since their last reset (the env resets them)."""
-        return self._diverged.copy()
+        return copy(self._diverged)
 
-    def _sensor(self, name: str) -> np.ndarray:
+    def _sensor(self, name: str) -> Array:
         return self._sensordata[:, self._sensor_slices[name]]
 
     # ----------------------------------------------------------------------------- readings
     # Kinematic readings come from the current state (exact); force/IMU readings are MuJoCo
     # sensors evaluated during the last physics step (5 ms old, like a real sensor sample).
     @property
-    def joint_pos_rad(self) -> np.ndarray:
+    def joint_pos_rad(self) -> Array:
         return self._qpos[:, self._joint_qpos]
 
     @property
-    def joint_vel_rad_s(self) -> np.ndarray:
+    def joint_vel_rad_s(self) -> Array:
         return self._qvel[:, self._joint_qvel]
 
     @property
-    def joint_torque_nm(self) -> np.ndarray:
+    def joint_torque_nm(self) -> Array:
         """Torque the actuators applied during the last physics step."""
-        return np.concatenate([self._sensor(f"tau_{n}") for n in constants.JOINT_NAMES], axis=1)
+        taus = [self._sensor(f"tau_{n}") for n in constants.JOINT_NAMES]
+        return self._xp.concatenate(taus, axis=1)
 
     @property
-    def base_pos_w(self) -> np.ndarray:
-        return self._qpos[:, 0:3].copy()
+    def base_pos_w(self) -> Array:
+        return copy(self._qpos[:, 0:3])
 
     @property
-    def base_quat_wxyz(self) -> np.ndarray:
+    def base_quat_wxyz(self) -> Array:
         q = self._qpos[:, 3:7]
-        return q / np.linalg.norm(q, axis=1, keepdims=True)
+        return q / _norm_last(q)[:, None]
 
-    def base_rotation(self) -> np.ndarray:
+    def base_rotation(self) -> Array:
         """(N, 3, 3) base-to-world rotation (computed once per state)."""
         if self._rotation is None:
             self._rotation = _quat_to_rotmat(self.base_quat_wxyz)
         return self._rotation
 
     @property
-    def base_lin_vel_b(self) -> np.ndarray:
+    def base_lin_vel_b(self) -> Array:
         """Base linear velocity in the base frame (m/s)."""
-        return np.einsum("nji,nj->ni", self.base_rotation(), self._qvel[:, 0:3])
+        return self._xp.einsum("nji,nj->ni", self.base_rotation(), self._qvel[:, 0:3])
 
     @property
-    def base_lin_vel_w(self) -> np.ndarray:
-        return self._qvel[:, 0:3].copy()
+    def base_lin_vel_w(self) -> Array:
+        return copy(self._qvel[:, 0:3])
 
     @property
-    def base_ang_vel_b(self) -> np.ndarray:
+    def base_ang_vel_b(self) -> Array:
         """Base angular velocity in the base frame (rad/s); MuJoCo's free joint stores it so."""
-        return self._qvel[:, 3:6].copy()
+        return copy(self._qvel[:, 3:6])
 
     @property
-    def projected_gravity_b(self) -> np.ndarray:
+    def projected_gravity_b(self) -> Array:
         """Unit gravity direction expressed in the base frame ((0, 0, -1) when level)."""
         return -self.base_rotation()[:, 2, :]
 
     @property
-    def imu_lin_acc_b(self) -> np.ndarray:
+    def imu_lin_acc_b(self) -> Array:
         """Accelerometer (m/s^2): proper acceleration, i.e. +9.81 on z when at rest and level."""
-        return self._sensor("imu_acc").copy()
+        return copy(self._sensor("imu_acc"))
 
     @property
-    def imu_ang_vel_b(self) -> np.ndarray:
-        return self._sensor("imu_gyro").copy()
+    def imu_ang_vel_b(self) -> Array:
+        return copy(self._sensor("imu_gyro"))
 
     @property
-    def imu_quat_wxyz(self) -> np.ndarray:
-        return self._sensor("imu_quat").copy()
+    def imu_quat_wxyz(self) -> Array:
+        return copy(self._sensor("imu_quat"))
 
     @property
-    def base_height_m(self) -> np.ndarray:
+    def base_height_m(self) -> Array:
         """Base height above the world z = 0 plane (terrain height is subtracted by callers)."""
-        return self._qpos[:, 2].copy()
+        return copy(self._qpos[:, 2])
 
     @property
-    def foot_contact_force_n(self) -> np.ndarray:
+    def foot_contact_force_n(self) -> Array:
         """(N, 4) normal contact force on each foot (LF, RF, LH, RH)."""
-        return np.concatenate([self._sensor(f"force_{f}") for f in constants.FOOT_NAMES], axis=1)
+        forces = [self._sensor(f"force_{f}") for f in constants.FOOT_NAMES]
+        return self._xp.concatenate(forces, axis=1)
 
     @property
-    def foot_vel_w(self) -> np.ndarray:
+    def foot_vel_w(self) -> Array:
         """(N, 4, 3) world-frame linear velocity of each foot centre."""
-        return np.stack([self._sensor(f"vel_{f}") for f in constants.FOOT_NAMES], axis=1)
+        return self._xp.stack([self._sensor(f"vel_{f}") for f in constants.FOOT_NAMES], axis=1)
 
     @property
-    def foot_slip_vel_m_s(self) -> np.ndarray:
+    def foot_slip_vel_m_s(self) -> Array:
         """(N, 4) tangential (xy) speed of each foot while it touches the ground, else 0."""
-        speed = np.linalg.norm(self.foot_vel_w[:, :, 0:2], axis=2)
-        return np.where(
+        speed = _norm_last(self.foot_vel_w[:, :, 0:2])
+        return self._xp.where(
             self.foot_contact_force_n > constants.CONTACT_FORCE_THRESHOLD_N, speed, 0.0
         )
 
     @property
-    def foot_contact_slip_vel_m_s(self) -> np.ndarray:
+    def foot_contact_slip_vel_m_s(self) -> Array:
         """(N, 4) xy speed of each foot's contact point while it touches the ground, else 0.
 
         Unlike `foot_slip_vel_m_s` (the foot centre's speed, which counts a foot rolling with
@@ -194,25 +208,23 @@ class WorldReadings:
         """
         omega = self._cvel[:, self._foot_bodies, 0:3]
         slip = contact_point_slip_xy(self.foot_vel_w, omega, self._foot_radius_m)
-        speed = np.linalg.norm(slip, axis=2)
-        return np.where(
+        speed = _norm_last(slip)
+        return self._xp.where(
             self.foot_contact_force_n > constants.CONTACT_FORCE_THRESHOLD_N, speed, 0.0
         )
 
     @property
-    def base_contact(self) -> np.ndarray:
+    def base_contact(self) -> Array:
         """(N,) bool: the base touches the ground (termination)."""
         return self._sensor("contact_base")[:, 0] > 0
 
     @property
-    def thigh_contacts(self) -> np.ndarray:
+    def thigh_contacts(self) -> Array:
         """(N, 4) bool: each thigh touches the ground (undesired contact)."""
-        return (
-            np.concatenate([self._sensor(f"contact_{t}") for t in constants.THIGH_NAMES], axis=1)
-            > 0
-        )
+        contacts = [self._sensor(f"contact_{t}") for t in constants.THIGH_NAMES]
+        return self._xp.concatenate(contacts, axis=1) > 0
 
     @property
-    def illegal_contact(self) -> np.ndarray:
+    def illegal_contact(self) -> Array:
         """(N,) bool: base or any thigh touches the ground."""
-        return self.base_contact | self.thigh_contacts.any(axis=1)
+        return self.base_contact | self._xp.any(self.thigh_contacts, axis=1)

@@ -19,6 +19,7 @@ from __future__ import annotations
 import numpy as np
 
 from anymal_sim import constants
+from anymal_sim.array_namespace import Array, concat_float32, like
 
 OBS_TERMS: tuple[tuple[str, int], ...] = (
     ("base_lin_vel", 3),
@@ -132,19 +133,20 @@ def noise_scale_vector(
 
 
 def build_observation(
-    base_lin_vel_b: np.ndarray,
-    base_ang_vel_b: np.ndarray,
-    projected_gravity_b: np.ndarray,
-    velocity_command: np.ndarray,
-    joint_pos_rad: np.ndarray,
-    joint_vel_rad_s: np.ndarray,
-    last_action: np.ndarray,
-    height_scan: np.ndarray | None = None,
+    base_lin_vel_b: Array,
+    base_ang_vel_b: Array,
+    projected_gravity_b: Array,
+    velocity_command: Array,
+    joint_pos_rad: Array,
+    joint_vel_rad_s: Array,
+    last_action: Array,
+    height_scan: Array | None = None,
     observation: str = DEFAULT_OBSERVATION,
-) -> np.ndarray:
+) -> Array:
     """Concatenate the terms into (N, obs_dim) float32 (joints in JOINT_NAMES order).
 
-    `observation` "no_lin_vel" leaves out `base_lin_vel_b` (45-D, 232-D with the scan).
+    `observation` "no_lin_vel" leaves out `base_lin_vel_b` (45-D, 232-D with the scan). numpy
+    inputs give a numpy array, torch tensors a tensor on their device.
     """
     check_observation(observation)
     parts = [] if observation == "no_lin_vel" else [base_lin_vel_b]
@@ -152,13 +154,13 @@ def build_observation(
         base_ang_vel_b,
         projected_gravity_b,
         velocity_command,
-        joint_pos_rad - constants.DEFAULT_JOINT_POS_RAD,
+        joint_pos_rad - like(constants.DEFAULT_JOINT_POS_RAD, joint_pos_rad),
         joint_vel_rad_s,
         last_action,
     ]
     if height_scan is not None:
         parts.append(height_scan)
-    obs = np.concatenate(parts, axis=-1, dtype=np.float32)
+    obs = concat_float32(parts, axis=-1)
     expected = obs_dim(observation, height_scan is not None)
     if obs.shape[1] != expected:
         raise ValueError(f"observation has {obs.shape[1]} dims, expected {expected}")

@@ -7,15 +7,17 @@ episodes and recorded slip-test bags, so "episode return" means the same thing e
 Two gait terms are not the thesis's (docs/DECISIONS.md V9): `feet_slide` and `base_height_l2`.
 Their weights default to 0, and a term with weight 0 is not computed or logged at all, so the
 thesis reward, its logs and its tables are unchanged unless a config asks for them.
+
+Every function takes numpy arrays (CPU path, bags) or torch tensors (the device-resident Warp
+path) and returns the same kind: one definition for both (`anymal_sim.array_namespace`).
 """
 
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass
 
-import numpy as np
-
 from anymal_sim import constants
+from anymal_sim.array_namespace import Array, array_namespace, to_float, zeros
 
 TRACKING_STD: float = 0.5  # sqrt(0.25), IsaacLab std for both tracking kernels
 FEET_AIR_TIME_THRESHOLD_S: float = 0.5
@@ -48,56 +50,54 @@ GAIT_TERMS = ("feet_slide", "base_height_l2")
 BASE_HEIGHT_TARGET_M: float = 0.52  # walking height to hold (nominal stance 0.55 m)
 
 
-def track_lin_vel_xy_exp(command: np.ndarray, base_lin_vel_b: np.ndarray) -> np.ndarray:
-    err = np.sum((command[:, 0:2] - base_lin_vel_b[:, 0:2]) ** 2, axis=1)
-    return np.exp(-err / TRACKING_STD**2)
+def track_lin_vel_xy_exp(command: Array, base_lin_vel_b: Array) -> Array:
+    err = ((command[:, 0:2] - base_lin_vel_b[:, 0:2]) ** 2).sum(1)
+    return array_namespace(err).exp(-err / TRACKING_STD**2)
 
 
-def track_ang_vel_z_exp(command: np.ndarray, base_ang_vel_b: np.ndarray) -> np.ndarray:
+def track_ang_vel_z_exp(command: Array, base_ang_vel_b: Array) -> Array:
     err = (command[:, 2] - base_ang_vel_b[:, 2]) ** 2
-    return np.exp(-err / TRACKING_STD**2)
+    return array_namespace(err).exp(-err / TRACKING_STD**2)
 
 
-def lin_vel_z_l2(base_lin_vel_b: np.ndarray) -> np.ndarray:
+def lin_vel_z_l2(base_lin_vel_b: Array) -> Array:
     return base_lin_vel_b[:, 2] ** 2
 
 
-def ang_vel_xy_l2(base_ang_vel_b: np.ndarray) -> np.ndarray:
-    return np.sum(base_ang_vel_b[:, 0:2] ** 2, axis=1)
+def ang_vel_xy_l2(base_ang_vel_b: Array) -> Array:
+    return (base_ang_vel_b[:, 0:2] ** 2).sum(1)
 
 
-def dof_torques_l2(joint_torque_nm: np.ndarray) -> np.ndarray:
-    return np.sum(joint_torque_nm**2, axis=1)
+def dof_torques_l2(joint_torque_nm: Array) -> Array:
+    return (joint_torque_nm**2).sum(1)
 
 
-def dof_acc_l2(joint_acc_rad_s2: np.ndarray) -> np.ndarray:
-    return np.sum(joint_acc_rad_s2**2, axis=1)
+def dof_acc_l2(joint_acc_rad_s2: Array) -> Array:
+    return (joint_acc_rad_s2**2).sum(1)
 
 
-def action_rate_l2(action: np.ndarray, last_action: np.ndarray) -> np.ndarray:
-    return np.sum((action - last_action) ** 2, axis=1)
+def action_rate_l2(action: Array, last_action: Array) -> Array:
+    return ((action - last_action) ** 2).sum(1)
 
 
-def feet_air_time(
-    first_contact: np.ndarray, last_air_time_s: np.ndarray, command: np.ndarray
-) -> np.ndarray:
+def feet_air_time(first_contact: Array, last_air_time_s: Array, command: Array) -> Array:
     """Sum over feet of (air time - 0.5 s) at touchdown; zero for near-zero commands."""
-    reward = np.sum((last_air_time_s - FEET_AIR_TIME_THRESHOLD_S) * first_contact, axis=1)
-    return reward * (np.linalg.norm(command[:, 0:2], axis=1) > FEET_AIR_TIME_MIN_COMMAND_M_S)
+    reward = ((last_air_time_s - FEET_AIR_TIME_THRESHOLD_S) * first_contact).sum(1)
+    speed = array_namespace(command).sqrt((command[:, 0:2] ** 2).sum(1))
+    return reward * (speed > FEET_AIR_TIME_MIN_COMMAND_M_S)
 
 
-def undesired_contacts(thigh_contacts: np.ndarray) -> np.ndarray:
-    return np.sum(thigh_contacts, axis=1).astype(np.float64)
+def undesired_contacts(thigh_contacts: Array, like: Array | None = None) -> Array:
+    """Thighs touching the ground, as a float of `like`'s type (float64 numpy without)."""
+    return to_float(thigh_contacts.sum(1), like)
 
 
-def feet_slide(foot_contact_slip_m_s: np.ndarray) -> np.ndarray:
+def feet_slide(foot_contact_slip_m_s: Array) -> Array:
     """Sum over feet of the contact point's xy speed while the foot touches the ground (m/s)."""
-    return np.sum(foot_contact_slip_m_s, axis=1)
+    return foot_contact_slip_m_s.sum(1)
 
 
-def base_height_l2(
-    base_height_m: np.ndarray, target_m: float = BASE_HEIGHT_TARGET_M
-) -> np.ndarray:
+def base_height_l2(base_height_m: Array, target_m: float = BASE_HEIGHT_TARGET_M) -> Array:
     """Squared distance of the base height above the ground from `target_m` (m^2)."""
     return (base_height_m - target_m) ** 2
 
@@ -105,41 +105,45 @@ def base_height_l2(
 class FeetAirTime:
     """Per-foot air timers at the policy rate (IsaacLab contact sensor semantics)."""
 
-    def __init__(self, num_envs: int, num_feet: int = len(constants.FOOT_NAMES)) -> None:
-        self.air_time_s = np.zeros((num_envs, num_feet))
-        self.last_air_time_s = np.zeros((num_envs, num_feet))
+    def __init__(
+        self, num_envs: int, num_feet: int = len(constants.FOOT_NAMES), like: Array | None = None
+    ) -> None:
+        """`like`: an array of the kind, device and float type to keep the timers in."""
+        self.air_time_s = zeros((num_envs, num_feet), like)
+        self.last_air_time_s = zeros((num_envs, num_feet), like)
 
-    def reset(self, env_ids: np.ndarray) -> None:
+    def reset(self, env_ids: Array) -> None:
         for a in (self.air_time_s, self.last_air_time_s):
             a[env_ids] = 0.0
 
-    def update(self, in_contact: np.ndarray, dt_s: float) -> tuple[np.ndarray, np.ndarray]:
+    def update(self, in_contact: Array, dt_s: float) -> tuple[Array, Array]:
         """Advance by dt; return (first_contact bool (N,4), last_air_time_s (N,4))."""
+        xp = array_namespace(in_contact, self.air_time_s)
         first_contact = in_contact & (self.air_time_s > 0)
-        self.last_air_time_s = np.where(
+        self.last_air_time_s = xp.where(
             first_contact, self.air_time_s + dt_s, self.last_air_time_s
         )
-        self.air_time_s = np.where(in_contact, 0.0, self.air_time_s + dt_s)
+        self.air_time_s = xp.where(in_contact, 0.0, self.air_time_s + dt_s)
         return first_contact, self.last_air_time_s
 
 
 def reward_terms(
     weights: RewardWeights,
-    command: np.ndarray,
-    base_lin_vel_b: np.ndarray,
-    base_ang_vel_b: np.ndarray,
-    joint_torque_nm: np.ndarray,
-    joint_acc_rad_s2: np.ndarray,
-    action: np.ndarray,
-    last_action: np.ndarray,
-    first_contact: np.ndarray,
-    last_air_time_s: np.ndarray,
-    thigh_contacts: np.ndarray,
+    command: Array,
+    base_lin_vel_b: Array,
+    base_ang_vel_b: Array,
+    joint_torque_nm: Array,
+    joint_acc_rad_s2: Array,
+    action: Array,
+    last_action: Array,
+    first_contact: Array,
+    last_air_time_s: Array,
+    thigh_contacts: Array,
     dt_s: float = constants.POLICY_DT_S,
-    foot_contact_slip_m_s: np.ndarray | None = None,
-    base_height_m: np.ndarray | None = None,
+    foot_contact_slip_m_s: Array | None = None,
+    base_height_m: Array | None = None,
     base_height_target_m: float = BASE_HEIGHT_TARGET_M,
-) -> dict[str, np.ndarray]:
+) -> dict[str, Array]:
     """Every active term already multiplied by its weight and dt; their sum is the step reward.
 
     The gait terms need their inputs only when their weight is not 0 (else a ValueError).
@@ -158,7 +162,7 @@ def reward_terms(
         "dof_acc_l2": dof_acc_l2(joint_acc_rad_s2),
         "action_rate_l2": action_rate_l2(action, last_action),
         "feet_air_time": feet_air_time(first_contact, last_air_time_s, command),
-        "undesired_contacts": undesired_contacts(thigh_contacts),
+        "undesired_contacts": undesired_contacts(thigh_contacts, base_lin_vel_b),
     }
     if "feet_slide" in active:
         raw["feet_slide"] = feet_slide(foot_contact_slip_m_s)

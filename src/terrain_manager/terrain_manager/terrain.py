@@ -8,9 +8,11 @@ world, so robots on the same tile never meet.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
+
+from anymal_sim.array_namespace import Array, array_namespace, is_torch, like, to_int
 
 TERRAIN_TYPES: tuple[str, ...] = ("boxes", "random_rough", "pyramid_slope", "pyramid_slope_inv")
 MIXED: str = "mixed"
@@ -140,6 +142,7 @@ class Terrain:
     origins_w: np.ndarray  # (levels, types, 3): spawn point (platform centre, height) per tile
     types: tuple[str, ...]
     difficulties: np.ndarray  # (levels,)
+    _device_heights: dict = field(default_factory=dict, compare=False, repr=False)
 
     @property
     def half_extent_m(self) -> tuple[float, float]:
@@ -147,20 +150,34 @@ class Terrain:
         rows, cols = self.heights_m.shape
         return (cols - 1) / 2 * self.horizontal_scale_m, (rows - 1) / 2 * self.horizontal_scale_m
 
-    def height_at(self, x_m: np.ndarray, y_m: np.ndarray) -> np.ndarray:
-        """Ground height (m) at world points by bilinear interpolation (clamped at the border)."""
+    def height_at(self, x_m: Array, y_m: Array) -> Array:
+        """Ground height (m) at world points by bilinear interpolation (clamped at the border).
+
+        numpy points read the height map, torch points a copy of it on their device (made
+        once per device and dtype).
+        """
+        xp = array_namespace(x_m, y_m)
         rows, cols = self.heights_m.shape
         inv = 1.0 / self.horizontal_scale_m
-        fx = np.minimum(np.maximum(x_m * inv + (cols - 1) / 2, 0.0), cols - 1 - 1e-9)
-        fy = np.minimum(np.maximum(y_m * inv + (rows - 1) / 2, 0.0), rows - 1 - 1e-9)
-        c0, r0 = fx.astype(np.int64), fy.astype(np.int64)  # floor: both are >= 0
+        fx = xp.clip(x_m * inv + (cols - 1) / 2, 0.0, cols - 1 - 1e-9)
+        fy = xp.clip(y_m * inv + (rows - 1) / 2, 0.0, rows - 1 - 1e-9)
+        # floor (both are >= 0); the clip keeps the last cell in float32, where 1e-9 rounds away
+        c0, r0 = xp.clip(to_int(fx), 0, cols - 2), xp.clip(to_int(fy), 0, rows - 2)
         tx, ty = fx - c0, fy - r0
-        flat = self.heights_m.ravel()
+        flat = self._flat_heights(x_m)
         i00 = r0 * cols + c0
-        h00, h01 = flat.take(i00), flat.take(i00 + 1)
-        h10, h11 = flat.take(i00 + cols), flat.take(i00 + cols + 1)
+        h00, h01 = flat[i00], flat[i00 + 1]
+        h10, h11 = flat[i00 + cols], flat[i00 + cols + 1]
         top = h00 + (h01 - h00) * tx
         return top + (h10 + (h11 - h10) * tx - top) * ty
+
+    def _flat_heights(self, ref: Array) -> Array:
+        if not is_torch(ref):
+            return self.heights_m.ravel()
+        key = (str(ref.device), ref.dtype)
+        if key not in self._device_heights:
+            self._device_heights[key] = like(self.heights_m.ravel(), ref)
+        return self._device_heights[key]
 
 
 def build_terrain(cfg: TerrainConfig) -> Terrain:

@@ -83,9 +83,9 @@ def test_resume_puts_every_env_back_on_its_curriculum_level(tmp_path):
     a.save()
     b = train.main(["--resume", str(tmp_path / "a"), "--iterations", "0", "--no-progress",
                     "--out", str(tmp_path / "b")])  # fmt: skip
-    assert b.env.terrain_level.tolist() == levels.tolist()
-    origins = b.env.terrain.origins_w[levels, b.env.terrain_type]
-    np.testing.assert_allclose(b.env.env_origin_w, origins)
+    assert b.env.placement.level.tolist() == levels.tolist()
+    origins = b.env.terrain.origins_w[levels, b.env.placement.type]
+    np.testing.assert_allclose(b.env.placement.origin_w, origins)
     offset = b.env.world.base_pos_w[:, :2] - origins[:, :2]  # spawn randomization, < 1 m
     assert np.abs(offset).max() < 1.0  # on its tile (tiles are 8 m apart)
 

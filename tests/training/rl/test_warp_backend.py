@@ -53,7 +53,8 @@ def test_env_on_warp_gives_the_cpu_env_observation_and_reward_terms_for_one_step
     np.testing.assert_allclose(warp.world.ground_friction(), cpu.world.ground_friction())
 
 
-def test_two_warp_iterations_write_a_policy_the_controller_loads(tmp_path):
+@pytest.mark.parametrize("arrays", ["numpy", "torch"])
+def test_two_warp_iterations_write_a_policy_the_controller_loads(tmp_path, arrays):
     tiny = {
         "runner": {"num_envs": 4, "num_steps_per_env": 16, "save_interval_minutes": 0.0},
         "model": {"seq_len": 8},
@@ -62,15 +63,16 @@ def test_two_warp_iterations_write_a_policy_the_controller_loads(tmp_path):
     out = tmp_path / "warp_run"
     runner = train.main([
         "--algo", "ppo-rnn-concat", "--friction", "RR", "--config", str(tmp_path / "tiny.yaml"),
-        "--backend", "warp", "--device", "cpu", "--actuator", "ideal_pd",
+        "--backend", "warp", "--device", "cpu", "--actuator", "ideal_pd", "--arrays", arrays,
         "--out", str(out), "--no-progress", "--iterations", "2",
     ])  # fmt: skip
     assert type(runner.env.world).__name__ == "WarpWorld"
     data = load_checkpoint(out / "checkpoints" / "last.pt")
     assert data["counters"]["iteration"] == 2
     assert data["train_config"]["env"]["backend"] == "warp"
+    assert data["train_config"]["env"]["arrays"] == arrays
     policy = load_policy(str(out / "policy"))  # what the controller node calls at start-up
-    obs = runner.env.reset()[0]
+    obs = np.asarray(runner.env.reset()[0])  # the node's input is a host vector either way
     action = policy.act(obs)
     assert action.shape == (12,) and np.all(np.isfinite(action))
 
