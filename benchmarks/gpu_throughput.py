@@ -10,11 +10,13 @@ decimation) per world count; on CUDA the step is captured in a CUDA graph, as GP
 do. The reference figure is the C MuJoCo path (`BatchWorld`) on this machine's CPU threads with
 the same model, in the same run.
 
-Then the whole training env on the Warp world (`LocomotionEnv`, `env.backend: warp`: physics
-on the device, the env's per-step work on the host, docs/DECISIONS.md G2) and one full PPO
-iteration of `train.py --backend warp` (rollout + update; the update on the CPU) at the first
-world count. Without a CUDA device every GPU figure is "not measured". Needs the gpu extra
-(`bash setup.sh --gpu`).
+Then the whole training env on the Warp world (`LocomotionEnv`, `env.backend: warp`) at the
+first world count, twice: with `arrays: numpy` (the env's per-step work on the host, one state
+copy per physics step) and `arrays: torch` (the device-resident env: state as views of the
+device arrays, the per-step math as torch ops there), each with MuJoCo's PD and with the learned
+actuator net; and one full PPO iteration of `train.py --backend warp` (rollout + update, both on
+`--device`; torch arrays on cuda). Without a CUDA device every GPU figure is "not measured".
+Needs the gpu extra (`bash setup.sh --gpu`).
 """
 
 from __future__ import annotations
@@ -75,20 +77,24 @@ def cpu_reference(worlds: int, seconds: float) -> dict[str, float]:
             "env_steps_per_s": worlds * n / dt / constants.DECIMATION}  # fmt: skip
 
 
-def env_rate(worlds: int, device: str, seconds: float) -> dict[str, float]:
-    """Policy env steps/s of the training env on the Warp world (host readings each step)."""
+def env_rate(
+    worlds: int, device: str, seconds: float, arrays: str, actuator: str
+) -> dict[str, float | str]:
+    """Policy env steps/s of the training env on the Warp world (numpy or torch arrays)."""
+    from actuator_net.factory import make_actuator
     from training.task.env_config import EnvConfig
     from training.task.locomotion_env import LocomotionEnv
 
-    env = LocomotionEnv(EnvConfig(backend="warp", device=device), worlds)
-    env.reset()
-    action = np.zeros((worlds, constants.NUM_JOINTS))
+    drive = make_actuator(actuator, worlds, device=device if arrays == "torch" else None)
+    env = LocomotionEnv(EnvConfig(backend="warp", device=device, arrays=arrays), worlds, drive)
+    action = env.reset()[:, : constants.NUM_JOINTS] * 0  # zeros of the env's kind
     env.step(action)
     n, t0 = 0, time.perf_counter()
     while time.perf_counter() - t0 < seconds:
         env.step(action)
         n += 1
-    return {"worlds": worlds, "env_steps_per_s": worlds * n / (time.perf_counter() - t0)}
+    rate = worlds * n / (time.perf_counter() - t0)
+    return {"worlds": worlds, "arrays": arrays, "actuator": actuator, "env_steps_per_s": rate}
 
 
 def training_iteration(worlds: int, device: str, steps_per_env: int) -> dict[str, float]:
@@ -137,8 +143,12 @@ def main() -> None:
     for n in worlds:
         rows.append(warp_rate(n, device, a.seconds))
         print(f"{device} {n:6d} worlds: {rows[-1]['env_steps_per_s']:12.0f} env steps/s")
-    env = env_rate(worlds[0], device, a.seconds)
-    print(f"{device} {worlds[0]:6d} worlds, whole env: {env['env_steps_per_s']:12.0f} env steps/s")
+    envs = []
+    for arrays in ("numpy", "torch"):
+        for actuator in ("ideal_pd", "learned"):
+            envs.append(env_rate(worlds[0], device, a.seconds, arrays, actuator))
+            print(f"{device} {worlds[0]:6d} worlds, whole env, {arrays} arrays, {actuator}: "
+                  f"{envs[-1]['env_steps_per_s']:12.0f} env steps/s")  # fmt: skip
     iteration = "skipped (--no-training)"
     if not a.no_training:
         iteration = training_iteration(worlds[0], device, a.steps_per_env)
@@ -154,10 +164,9 @@ def main() -> None:
         "warp": rows,
         "cpu_c_mujoco_reference": ref,
         "gpu": "measured" if device.startswith("cuda") else "not measured (no CUDA device)",
-        "env_host_readings": env,
+        "env": envs,
         "training_iteration": iteration,
-        "env_per_step_work": "host (numpy), one device-to-host state copy per physics step",
-        "ppo_update": "cpu",
+        "ppo_update": device,
     }
     print(json.dumps(result))
 

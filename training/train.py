@@ -165,7 +165,8 @@ def main(argv: list[str] | None = None) -> Runner:
         out = Path(a.out or f"runs/{a.algo}_{cfg.env.friction}_s{cfg.runner.seed}")
     out.mkdir(parents=True, exist_ok=True)
     (out / "config.yaml").write_text(yaml.safe_dump(to_dict(cfg), sort_keys=False))
-    drive = make_actuator(actuator_name, cfg.runner.num_envs, error=SystemExit)
+    on_device = cfg.env.device if cfg.env.resolved_arrays == "torch" else None
+    drive = make_actuator(actuator_name, cfg.runner.num_envs, device=on_device, error=SystemExit)
     env = LocomotionEnv(cfg.env, cfg.runner.num_envs, actuator=drive, seed=cfg.runner.seed)
     runner = Runner(env, cfg, out, actuator_name)
     if resume_path is not None:

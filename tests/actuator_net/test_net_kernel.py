@@ -59,3 +59,22 @@ def test_hot_path_equals_the_torch_net_over_a_history(tmp_path, hidden, activati
         with torch.no_grad():
             ref = net(torch.from_numpy(x.reshape(-1, 6)).float()).numpy().reshape(envs, 12)
         np.testing.assert_allclose(tau, ref, rtol=1e-5, atol=2e-4)
+
+
+def test_the_device_actuator_gives_the_host_actuators_torques_across_resets():
+    """DeviceLearnedActuator (tensors, the device-resident env) = LearnedActuator (numpy)."""
+    import torch
+
+    from actuator_net.net import DeviceLearnedActuator, LearnedActuator
+
+    host, device = LearnedActuator(4), DeviceLearnedActuator(4, "cpu")
+    g = np.random.default_rng(0)
+    for step in range(30):
+        if step == 12:
+            host.reset(np.array([1, 3]))
+            device.reset(np.array([1, 3]))
+        x = [g.normal(0, 0.3, (4, 12)) for _ in range(3)]
+        expected = host.torques(*x)
+        got = device.torques(*(torch.from_numpy(v) for v in x))
+        assert isinstance(got, torch.Tensor) and got.shape == (4, 12)
+        np.testing.assert_allclose(got.numpy(), expected, rtol=1e-5, atol=1e-4)

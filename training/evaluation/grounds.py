@@ -46,10 +46,12 @@ def condition_env_config(train_env: dict[str, Any], condition: str) -> EnvConfig
 
     A friction condition (or "mu<value>") keeps the run's ground; a terrain condition keeps the
     run's friction and spreads the robots evenly over all difficulty levels of that terrain,
-    without curriculum.
+    without curriculum. Every run is evaluated on the CPU path (C MuJoCo, numpy), wherever it
+    was trained, so that all tables share one simulator and a GPU-trained run needs no GPU.
     """
     env = dict(train_env)
     env["only_positive_rewards"] = False
+    env.update(backend="mujoco", device="cpu", arrays="numpy")
     mu = constant_mu(condition)
     if condition in FRICTIONS:
         env["friction"] = condition

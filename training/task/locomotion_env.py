@@ -303,11 +303,13 @@ class LocomotionEnv:
         if self.actuator.mujoco_pd_gains is not None:
             self.world.step(targets, nstep=constants.DECIMATION)
             return
-        # Actuator models run on the host (numpy): with torch arrays this is a copy of the
-        # joint state and the torques each physics step (docs/GPU.md)
-        targets = to_numpy(targets)
+        # numpy actuator models under torch arrays cost a host copy of the joint state and the
+        # torques per physics step; DeviceLearnedActuator takes the tensors (docs/GPU.md)
+        keep = self.arrays == "torch" and getattr(self.actuator, "takes_tensors", False)
+        host = (lambda x: x) if keep else to_numpy
+        targets = host(targets)
         for _ in range(constants.DECIMATION):
-            q, qd = to_numpy(self.world.joint_pos_rad), to_numpy(self.world.joint_vel_rad_s)
+            q, qd = host(self.world.joint_pos_rad), host(self.world.joint_vel_rad_s)
             self.world.step(self.actuator.torques(targets, q, qd), nstep=1)
 
     def _apply_friction_changes(self, ids: np.ndarray) -> None:

@@ -25,6 +25,7 @@ def make_actuator(
     *,
     weights: str | None = None,
     explicit_pd: bool = False,
+    device: str | None = None,
     error: type[Exception] = ActuatorLoadError,
 ) -> Actuator:
     """The actuator model `name` for `num_envs` robots.
@@ -34,6 +35,8 @@ def make_actuator(
         num_envs: robots the model steps at once (its per-joint history is per robot).
         weights: learned-net weights file (default: the shipped ones).
         explicit_pd: ideal_pd only: no MuJoCo-internal PD, torques computed every step.
+        device: learned only: a torch device for a device-resident env (tensors in and out,
+            `DeviceLearnedActuator`); None: numpy in and out.
         error: the exception type raised with the one-line reason (the node's StartupError,
             a CLI's SystemExit).
 
@@ -50,10 +53,12 @@ def make_actuator(
     if name != "learned":
         raise error(f"model must be one of {MODELS}, got {name!r}")
     try:
-        from actuator_net.net import LearnedActuator
+        from actuator_net.net import DeviceLearnedActuator, LearnedActuator
     except ImportError as exc:
         raise error(f"learned actuator net unavailable: {exc}") from exc
     try:
+        if device is not None:
+            return DeviceLearnedActuator(num_envs, device, weights=weights)
         return LearnedActuator(num_envs, weights=weights)
     except FileNotFoundError as exc:
         raise error(f"actuator weights not found: {exc.filename or exc}") from exc

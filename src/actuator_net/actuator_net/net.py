@@ -239,6 +239,63 @@ class LearnedActuator:
         return x
 
 
+class DeviceLearnedActuator(LearnedActuator):
+    """The same fused net with its history ring on a torch device (`device`): joint states in
+    and torques out as tensors, nothing copied to the host. The actuator of the device-resident
+    env (`EnvConfig.arrays: torch`, docs/GPU.md); the math is `LearnedActuator`'s.
+    """
+
+    takes_tensors = True
+
+    def __init__(
+        self,
+        num_envs: int,
+        device: str = "cpu",
+        weights: str | Path | None = None,
+        torque_limit_nm: float = constants.TORQUE_LIMIT_NM,
+    ) -> None:
+        super().__init__(num_envs, weights, torque_limit_nm)
+        dev = self.device = torch.device(device)
+        self._w0_by_head = [w.to(dev) for w in self._w0_by_head]
+        self._biases = [b.to(dev) for b in self._biases]
+        self._weights = [None if w is None else w.to(dev) for w in self._weights]
+        if self._skip_by_head is not None:
+            self._skip_by_head = [w.to(dev) for w in self._skip_by_head]
+        self._ring = torch.zeros(self._ring.shape, device=dev)
+        self._ring_t = self._ring.reshape(-1, self._ring.shape[2]).T
+        self._limits = torch.as_tensor(self._limits, dtype=torch.float32, device=dev)
+        self._h = [h.to(dev) for h in self._h]
+        self._tmp = [t.to(dev) for t in self._tmp]
+        self._skip_out = self._skip_out.to(dev)
+
+    def torques(
+        self,
+        joint_targets_rad: torch.Tensor,
+        joint_pos_rad: torch.Tensor,
+        joint_vel_rad_s: torch.Tensor,
+    ) -> torch.Tensor:
+        """Torques (N, 12) in N m as a float32 tensor on the device; finite and within limit."""
+        shape = (self.num_envs, constants.NUM_JOINTS)
+        for x in (joint_targets_rad, joint_pos_rad, joint_vel_rad_s):
+            if tuple(x.shape) != shape:
+                raise ValueError(f"actuator inputs must have shape {shape}, got {tuple(x.shape)}")
+        self._push(joint_targets_rad, joint_pos_rad, joint_vel_rad_s)
+        lim = self.torque_limit_nm
+        return self._forward().reshape(shape).clamp(-lim, lim)
+
+    def _push(self, target: torch.Tensor, q: torch.Tensor, qd: torch.Tensor) -> None:
+        new = torch.stack([(target - q).reshape(-1), qd.reshape(-1)]).to(torch.float32)
+        new = torch.minimum(torch.maximum(new, -self._limits), self._limits)
+        self._head = (self._head + 1) % self._ring.shape[1]
+        self._ring[:, self._head] = new
+        if self._fresh.any():
+            ids = np.nonzero(self._fresh)[0]
+            cols = (ids[:, None] * constants.NUM_JOINTS + np.arange(constants.NUM_JOINTS)).ravel()
+            cols = torch.as_tensor(cols, device=self.device)
+            self._ring[:, :, cols] = new[:, None, cols]
+            self._fresh[:] = False
+
+
 def _ring_layouts(w: torch.Tensor, taps: tuple[int, ...]) -> list[torch.Tensor]:
     """Per ring position, `w` (rows: err taps then vel taps) re-laid onto the ring's rows.
 
@@ -258,7 +315,9 @@ def _ring_layouts(w: torch.Tensor, taps: tuple[int, ...]) -> list[torch.Tensor]:
 
 def _activate_(h: torch.Tensor, activation: str, tmp: torch.Tensor) -> None:
     """In-place activation (same functions as `ACTIVATIONS`)."""
-    if activation == "tanh":
+    if activation == "tanh" and h.is_cuda:
+        torch.tanh_(h)
+    elif activation == "tanh":
         # numpy and torch evaluate float32 tanh with scalar code without AVX-512 (145 µs for
         # 3072 x 16 here); the compiled rational form vectorizes (17 µs, within 4e-7)
         tanh_inplace(h.numpy().reshape(-1))

@@ -263,3 +263,9 @@ def test_load_policy_names_what_it_looked_for(tmp_path):
 
     with pytest.raises(CheckpointError, match="policy.pt"):
         load_policy(tmp_path)
+
+
+def test_a_gpu_trained_run_is_evaluated_on_the_cpu_path():
+    trained = {"friction": "RR", "backend": "warp", "device": "cuda", "arrays": "torch"}
+    cfg = condition_env_config(trained, "0.1")
+    assert (cfg.backend, cfg.device, cfg.resolved_arrays) == ("mujoco", "cpu", "numpy")

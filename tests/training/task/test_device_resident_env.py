@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 import torch
 
+from anymal_sim import constants
 from anymal_sim.world_readings import _quat_to_rotmat, contact_point_slip_xy, yaw_from_quat
 from rl2_controller import observation as obs_lib
 from rl2_controller import rewards as rew
@@ -164,16 +165,21 @@ def test_the_env_on_torch_arrays_steps_like_the_env_on_numpy_arrays():
     assert ended >= 3  # every env was reset at least once inside the window
 
 
-def test_a_learned_actuator_runs_under_torch_arrays():
-    from actuator_net.net import LearnedActuator
+def test_the_learned_actuator_keeps_its_tensors_on_the_device_under_torch_arrays():
+    from actuator_net.net import DeviceLearnedActuator, LearnedActuator
 
     host = _warp_env("numpy", LearnedActuator(3))
-    device = _warp_env("torch", LearnedActuator(3))
+    drive = DeviceLearnedActuator(3, "cpu")
+    device = _warp_env("torch", drive)
     host.reset(), device.reset()
-    a = np.random.default_rng(1).uniform(-0.5, 0.5, (3, 12))
-    obs_h = host.step(a)[0]
-    obs_d = device.step(torch.from_numpy(a))[0]
-    np.testing.assert_allclose(obs_d.numpy(), obs_h, atol=1e-4)
+    seen = []
+    torques = drive.torques
+    drive.torques = lambda *x: seen.append([type(t).__name__ for t in x]) or torques(*x)
+    for a in np.random.default_rng(1).uniform(-0.5, 0.5, (5, 3, 12)):
+        obs_h = host.step(a)[0]
+        obs_d = device.step(torch.from_numpy(a))[0]
+        np.testing.assert_allclose(obs_d.numpy(), obs_h, **TOL)
+    assert len(seen) == 5 * constants.DECIMATION and {n for s in seen for n in s} == {"Tensor"}
 
 
 def test_torch_arrays_on_the_c_mujoco_backend_are_refused():
