@@ -107,11 +107,8 @@ class Runner:
         self.penalty_scale = 1.0
         weights = cfg.env.reward_weights.as_dict()
         self._penalties = {k for k, w in weights.items() if w < 0}
-        rr = cfg.runner
-        self._shaped = (
-            rr.clip_reward_at_zero or rr.penalty_scale_start != 1.0 or rr.termination_penalty != 0
-        )
-        if self._shaped and cfg.env.only_positive_rewards:
+        self._shaped = cfg.runner.shapes_reward
+        if self._shaped and cfg.env.only_positive_rewards:  # as validate(), for unvalidated cfgs
             raise ValueError("use runner.clip_reward_at_zero with penalty shaping, not env's")
 
     # ------------------------------------------------------------------ metadata/checkpoints

@@ -46,6 +46,15 @@ class RunnerConfig:
     # termination term; training/rl/reward_shaping.py): 0 = none, as in the thesis.
     termination_penalty: float = 0.0
 
+    @property
+    def shapes_reward(self) -> bool:
+        """Whether the training reward differs from the env's (training/rl/reward_shaping.py)."""
+        return (
+            self.clip_reward_at_zero
+            or self.penalty_scale_start != 1.0
+            or self.termination_penalty != 0
+        )
+
 
 @dataclass(frozen=True)
 class TrainConfig:
@@ -101,8 +110,7 @@ def validate(cfg: TrainConfig) -> TrainConfig:
     r = cfg.runner
     if not (r.termination_penalty <= 0.0 and math.isfinite(r.termination_penalty)):
         raise ConfigError(f"runner.termination_penalty={r.termination_penalty}: expected <= 0")
-    shaped = r.clip_reward_at_zero or r.penalty_scale_start != 1.0 or r.termination_penalty != 0
-    if shaped and cfg.env.only_positive_rewards:
+    if r.shapes_reward and cfg.env.only_positive_rewards:
         raise ConfigError(
             "env.only_positive_rewards=true: use runner.clip_reward_at_zero with penalty shaping"
         )

@@ -26,3 +26,21 @@ def test_a_fall_costs_the_termination_penalty_even_where_the_clip_made_the_step_
 def test_a_positive_termination_penalty_is_refused():
     with pytest.raises(ConfigError, match="termination_penalty"):
         build_config(model_architecture("ppo"), None, {"runner": {"termination_penalty": 1.0}})
+
+
+@pytest.mark.parametrize(
+    "runner", [{"clip_reward_at_zero": True}, {"termination_penalty": -1.0},
+               {"clip_reward_at_zero": False, "penalty_scale_start": 0.5}],
+)  # fmt: skip
+def test_runner_shaping_with_the_envs_own_clip_is_refused(runner):
+    """Two clips (the env's and the runner's) would hide which one shaped the reward."""
+    overrides = {"runner": {"clip_reward_at_zero": False, **runner},
+                 "env": {"only_positive_rewards": True}}  # fmt: skip
+    with pytest.raises(ConfigError, match="only_positive_rewards"):
+        build_config(model_architecture("ppo"), None, overrides)
+
+
+def test_an_unshaped_runner_keeps_the_envs_reward():
+    overrides = {"runner": {"clip_reward_at_zero": False, "penalty_scale_start": 1.0}}
+    cfg = build_config(model_architecture("ppo"), None, overrides)
+    assert not cfg.runner.shapes_reward
