@@ -20,7 +20,7 @@ from typing import Any
 import yaml
 
 from actuator_net.factory import make_actuator
-from anymal_sim.warp_world import WarpUnavailableError
+from anymal_sim.warp_world import WarpUnavailableError, check_device
 from rl2_controller.checkpoint import load_checkpoint
 from rl2_controller.networks import ALGOS
 from rl2_controller.observation import OBSERVATIONS
@@ -165,6 +165,8 @@ def main(argv: list[str] | None = None) -> Runner:
         out = Path(a.out or f"runs/{a.algo}_{cfg.env.friction}_s{cfg.runner.seed}")
     out.mkdir(parents=True, exist_ok=True)
     (out / "config.yaml").write_text(yaml.safe_dump(to_dict(cfg), sort_keys=False))
+    if cfg.env.backend == "warp":  # a missing device is Warp's one-line error, before any model
+        check_device(cfg.env.device)
     on_device = cfg.env.device if cfg.env.resolved_arrays == "torch" else None
     drive = make_actuator(actuator_name, cfg.runner.num_envs, device=on_device, error=SystemExit)
     env = LocomotionEnv(cfg.env, cfg.runner.num_envs, actuator=drive, seed=cfg.runner.seed)

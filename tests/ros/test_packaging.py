@@ -51,6 +51,9 @@ UNDECLARED = {
     ("rl2_controller", "onnxruntime"),
     ("anymal_sim", "mujoco_warp"),  # [gpu]: the Warp backend (warp_world.py), imported lazily
     ("anymal_sim", "warp"),
+    # array_namespace / warp_world: only when handed torch tensors (the device-resident training
+    # env); every node passes numpy, so a ROS install never imports it from anymal_sim
+    ("anymal_sim", "torch"),
 }
 
 
