@@ -7,7 +7,7 @@ machine slows all of them alike; the median and 90th percentile are over the per
 all rounds. Last line JSON: per backend, median and p90 µs per call, and the speed-up over
 TorchScript. A backend that cannot load (onnxruntime missing) is reported with its reason.
 
-    python benchmarks/policy_backends.py [--policy policies/ppo_rnn_concat_rr] [--rounds 20]
+    python benchmarks/policy_backends.py [--policy policies/<name>] [--rounds 20]
 """
 
 from __future__ import annotations
@@ -23,15 +23,15 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 import numpy as np  # noqa: E402
 import torch  # noqa: E402
 
+from rl2_controller.deployment import default_policy_path  # noqa: E402
 from rl2_controller.policy import DeployedPolicy, PolicyLoadError  # noqa: E402
 
-ROOT = Path(__file__).resolve().parent.parent
 BACKENDS = ("torchscript", "numpy", "onnx")
 
 
 def main(argv: list[str] | None = None) -> dict:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
-    p.add_argument("--policy", type=Path, default=ROOT / "policies" / "ppo_rnn_concat_rr")
+    p.add_argument("--policy", type=Path, default=default_policy_path())
     p.add_argument("--rounds", type=int, default=20)
     p.add_argument("--calls", type=int, default=200, help="calls per backend per round")
     a = p.parse_args(argv)

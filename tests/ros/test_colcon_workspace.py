@@ -17,6 +17,8 @@ from pathlib import Path
 
 import pytest
 
+from rl2_controller.deployment import DEFAULT_POLICY
+
 pytestmark = pytest.mark.slow
 
 REPO = Path(__file__).resolve().parents[2]
@@ -75,7 +77,7 @@ def test_the_install_resolves_policy_configs_and_executables_through_the_ament_i
                           capture_output=True, text=True, timeout=120)  # fmt: skip
     assert proc.returncode == 0, proc.stderr[-3000:]
     found = json.loads(proc.stdout.strip().splitlines()[-1])
-    policy = install / "rl2_controller/share/rl2_controller/policies/ppo_rnn_concat_rr"
+    policy = install / "rl2_controller/share/rl2_controller/policies" / DEFAULT_POLICY
     assert found["policy"] == str(policy)
     assert all(c.startswith(str(install)) for c in found["configs"]), found["configs"]
     assert all(a.startswith(str(install)) for a in found["argv0"]), found["argv0"]
