@@ -6,6 +6,7 @@ A resumed run takes its config from the checkpoint; only budgets and --out may c
 Examples:
     python training/train.py --algo ppo-rnn-concat --friction RR --out runs/concat_rr_s0
     python training/train.py --resume runs/concat_rr_s0 --max-minutes 90
+    python training/train.py --init-from runs/concat_rr_s0 --config gait.yaml --steps 10000000
     python training/train.py --backend warp --device cuda --num-envs 4096   # the gpu extra
 
 """
@@ -25,6 +26,7 @@ from rl2_controller.checkpoint import load_checkpoint
 from rl2_controller.networks import ALGOS
 from rl2_controller.observation import OBSERVATIONS
 from training.rl.config import (
+    ConfigError,
     from_dict,
     non_negative_int,
     positive_float,
@@ -102,6 +104,12 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         help="where the env's per-step state and math live: numpy (host) or torch (on the Warp "
         "device, nothing of the state copied to the host); auto (default): torch on cuda",
     )
+    p.add_argument(
+        "--init-from",
+        default=None,
+        help="fine-tune: start from this checkpoint's (or run directory's) model, with this "
+        "run's config, a fresh optimizer and its own budget (runner.init_from)",
+    )
     p.add_argument("--no-progress", action="store_true")
     return p.parse_args(argv)
 
@@ -112,6 +120,8 @@ def _cli_overrides(a: argparse.Namespace) -> dict[str, Any]:
                        ("max_minutes", a.max_minutes)):  # fmt: skip
         if value is not None:
             runner[key] = value
+    if a.init_from is not None:
+        runner["init_from"] = a.init_from
     out: dict[str, Any] = {"runner": runner} if runner else {}
     env: dict[str, Any] = {}
     if a.friction is not None:
@@ -142,15 +152,20 @@ def _placement(a: argparse.Namespace) -> dict[str, str]:
     return out
 
 
+def _checkpoint_file(path: Path) -> Path:
+    """A checkpoint file, or a run directory's last checkpoint."""
+    return path / "checkpoints" / "last.pt" if path.is_dir() else path
+
+
 def main(argv: list[str] | None = None) -> Runner:
     a = parse_args(argv)
     # Limit BLAS/OpenMP threads before torch spins up its pool (shared 2-core machine).
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     resume_path = None
+    if a.resume and a.init_from:
+        raise ConfigError("--init-from starts a new run, --resume goes on with one: pick one")
     if a.resume:
-        resume_path = Path(a.resume)
-        if resume_path.is_dir():
-            resume_path = resume_path / "checkpoints" / "last.pt"
+        resume_path = _checkpoint_file(Path(a.resume))
         data = load_checkpoint(resume_path)
         saved = data["train_config"]
         budget = {k: v for k, v in _cli_overrides(a).get("runner", {}).items()
@@ -173,6 +188,8 @@ def main(argv: list[str] | None = None) -> Runner:
     runner = Runner(env, cfg, out, actuator_name)
     if resume_path is not None:
         runner.load(resume_path)
+    elif cfg.runner.init_from:
+        runner.init_from(_checkpoint_file(Path(cfg.runner.init_from)))
     runner.learn(max_iterations=a.iterations, progress=not a.no_progress)
     print(f"saved {out / 'checkpoints' / 'last.pt'} and export {out / 'policy'}")
     return runner

@@ -117,3 +117,21 @@ experiments:
       # 4.5 s of perfect tracking, so a clipped 0 per step alive beats falling
       runner: {termination_penalty: -2.0}
     algos: [ppo-rnn-concat, ppo]
+  # v2_rr_gait trained from scratch fell in 30-50 % of its training episodes (V9). The same terms
+  # as a fine-tune of the finished v2 runs instead: a policy that already walks (RR error 0.16)
+  # is pushed up and off its sliding feet, with a fresh optimizer and full penalties from the
+  # start (the v2 run's penalty curriculum is over), and 9.8 M more samples (300 iterations).
+  - name: v2_rr_gait_ft
+    thesis_table: "4.6"
+    train: RR
+    actuator: learned
+    fine_tunes: v2_rr
+    run_tag: v2_gait_ft
+    keep_final: true
+    steps: 9830400
+    max_minutes: 150.0
+    config:
+      model: {asymmetric_critic: true, estimator: true}
+      env: {reward_weights: {feet_slide: -0.25, base_height_l2: -10.0}}
+      runner: {termination_penalty: -2.0, penalty_scale_start: 1.0}
+    algos: [ppo-rnn-concat, ppo]

@@ -163,6 +163,31 @@ class Runner:
         torch.set_rng_state(data["rng"]["torch"])
         self.env.rng.bit_generator.state = _np_unstate(data["rng"]["numpy_env"])
 
+    def init_from(self, path: str | Path) -> None:
+        """Start from another run's model (fine-tuning with a changed reward, say).
+
+        Only the model: optimizer, counters, RNG and curricula start as a fresh run's, so the
+        budget and the curves count this run's samples alone. The other run must have this
+        run's architecture and observation; a different training condition or actuator is
+        allowed (that is what fine-tuning is for).
+        """
+        data = load_checkpoint(path)
+        meta = data["metadata"]
+        mine = self.metadata()
+        for key in ("algo", "obs_dim", "observation", "critic", "estimator", "gru"):
+            if meta.get(key) != mine.get(key):
+                raise CheckpointError(
+                    f"cannot fine-tune from {path}: its {key} is {meta.get(key)!r}, this run's "
+                    f"is {mine.get(key)!r}"
+                )
+        try:
+            self.model.load_state_dict(data["model"])
+        except RuntimeError as exc:  # same names, other layer sizes (mlp_dims, critic_dims)
+            raise CheckpointError(
+                f"cannot fine-tune from {path}: its model does not fit this run's: "
+                f"{' '.join(str(exc).split())[:300]}"
+            ) from exc
+
     def export(self, out_dir: str | Path | None = None) -> Path:
         return export_policy(self.model, self.metadata(), out_dir or self.out / "policy")
 

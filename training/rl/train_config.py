@@ -45,6 +45,10 @@ class RunnerConfig:
     # Added (<= 0) on the step an episode ends by a fall, after the clip (legged_gym's
     # termination term; training/rl/reward_shaping.py): 0 = none, as in the thesis.
     termination_penalty: float = 0.0
+    # Fine-tuning: a fresh run starts from this checkpoint's model (weights, normalizer, action
+    # std), with its own optimizer, counters and curricula; "" = a random init. A resume ignores
+    # it (the run's own checkpoint holds the fine-tuned weights).
+    init_from: str = ""
 
     @property
     def shapes_reward(self) -> bool:

@@ -31,7 +31,10 @@ An experiment can continue another one with a larger budget (`continues:`, e.g. 
 final checkpoint is kept for that purpose in results/campaign/<run>/final/, instead of training
 the first part again. The schedules depend on samples seen, not on the budget, so a continued run
 is the same as one started with the larger budget. `keep_final: true` keeps an experiment's final
-checkpoints in the same place even before anything continues it.
+checkpoints in the same place even before anything continues it. An experiment can also
+fine-tune another one (`fine_tunes:`): each of its runs starts from the other experiment's
+finished run of the same algorithm and seed (its final model, `train.py --init-from`) with its
+own config and budget, e.g. a changed reward on a policy that already walks.
 """
 
 from __future__ import annotations
@@ -97,7 +100,7 @@ def main(argv: list[str] | None = None) -> int:
             for exp, spec, state in campaign.plan(a.only):
                 source = "" if state == "done" else campaign.source(spec)
                 if state == "wait":
-                    source = f"for {spec.base.name}"  # type: ignore[union-attr]
+                    source = f"for {spec.waits_for.name}"  # type: ignore[union-attr]
                 print(f"{exp.name:>14}  {spec.name:<40} {state}{f' ({source})' if source else ''}")
             return 0
         if a.park:

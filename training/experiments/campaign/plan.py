@@ -40,6 +40,13 @@ class RunSpec:
     base: RunSpec | None = field(default=None, compare=False, hash=False)
     # What the policy trains with; the v1 experiments used the ideal PD (train_config.ACTUATORS).
     actuator: str = "ideal_pd"
+    # The finished run whose final model this one starts from with its own config (`fine_tunes:`).
+    init: RunSpec | None = field(default=None, compare=False, hash=False)
+
+    @property
+    def waits_for(self) -> RunSpec | None:
+        """The run that must finish before this one can start (continued or fine-tuned)."""
+        return self.base or self.init
 
     @property
     def name(self) -> str:
@@ -148,6 +155,7 @@ def _experiments(path: Path, data: dict) -> list[Experiment]:
         "test",
         "config",
         "continues",
+        "fine_tunes",
         "run_tag",
         "keep_final",
         "actuator",
@@ -172,7 +180,10 @@ def _experiments(path: Path, data: dict) -> list[Experiment]:
         actuator = str(e.get("actuator", "ideal_pd"))
         if actuator not in ACTUATORS:
             raise ConfigError(f"{path}: {e['name']}: actuator {actuator!r} not in {ACTUATORS}")
+        if "continues" in e and "fine_tunes" in e:
+            raise ConfigError(f"{path}: {e['name']}: continues and fine_tunes exclude each other")
         bases = _bases(path, e, experiments, train, terrain)
+        inits = _inits(path, e, experiments)
         runs = tuple(
             RunSpec(
                 algo,
@@ -185,6 +196,7 @@ def _experiments(path: Path, data: dict) -> list[Experiment]:
                 str(e.get("run_tag", "")),
                 bases.get((algo, int(seed))),
                 actuator,
+                inits.get((algo, int(seed))),
             )
             for seed in e["seeds"]
             for algo in e["algos"]
@@ -206,6 +218,23 @@ def _finite(value: float, key: str) -> float:
     if not math.isfinite(value):
         raise ConfigError(f"{key}={value!r}: expected a finite number")
     return value
+
+
+def _inits(path: Path, e: dict, earlier: list[Experiment]) -> dict[tuple[str, int], RunSpec]:
+    """(algo, seed) -> the run whose final model `e`'s run of that algo and seed fine-tunes."""
+    if "fine_tunes" not in e:
+        return {}
+    name = e["name"]
+    base = next((x for x in earlier if x.name == e["fine_tunes"]), None)
+    if base is None:
+        raise ConfigError(f"{path}: {name}: fine_tunes {e['fine_tunes']!r}: no earlier experiment")
+    if not e.get("run_tag"):
+        raise ConfigError(f"{path}: {name}: needs a run_tag to tell its runs from {base.name}")
+    runs = {(s.algo, s.seed): s for s in base.runs}
+    missing = [(a, int(s)) for s in e["seeds"] for a in e["algos"] if (a, int(s)) not in runs]
+    if missing:
+        raise ConfigError(f"{path}: {name}: {base.name} has no run of (algo, seed) {missing}")
+    return runs
 
 
 def _bases(

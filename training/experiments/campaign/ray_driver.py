@@ -14,8 +14,8 @@ Without --address the command starts a private local Ray runtime (its own temp d
 CPU, no dashboard) and stops it at the end; trials run one at a time because two trainings at once
 on a 2-core machine are ~50x slower. With --address every trial asks for
 training/configs/ray.yaml's `resources_per_trial` and Ray runs as many at once as the cluster
-holds. A run that continues another (`continues:`) waits for it: the runs are submitted in
-waves, each wave what the plan allows once the previous wave has finished.
+holds. A run that continues or fine-tunes another (`continues:`, `fine_tunes:`) waits for it: the
+runs are submitted in waves, each wave what the plan allows once the previous wave has finished.
 """
 
 from __future__ import annotations

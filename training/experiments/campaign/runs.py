@@ -66,7 +66,9 @@ class Campaign:
         self.parked_dir = parked_dir or results_dir.parent / "in_progress"
         # Finished runs whose last checkpoint is committed: those another experiment continues,
         # and those of experiments that ask for it (`keep_final: true`).
-        self.keeps_final = {s.base.name for e in experiments for s in e.runs if s.base is not None}
+        self.keeps_final = {
+            s.waits_for.name for e in experiments for s in e.runs if s.waits_for is not None
+        }
         self.keeps_final |= {s.name for e in experiments if e.keep_final for s in e.runs}
         # Run in train.py's process before it execs (ray_driver: die with the trial).
         self.child_preexec: Callable[[], None] | None = None
@@ -90,7 +92,8 @@ class Campaign:
 
     def status(self, spec: RunSpec, test: tuple[str, ...], eval_envs: int) -> str:
         """'done', 'evaluate' (budget spent), 'resume' (checkpoint below budget), 'start', or
-        'wait' (it continues a run that has not finished: training it alone would repeat that).
+        'wait' (it continues or fine-tunes a run that has not finished: training it alone would
+        repeat that run's samples, or start from a model that is not there).
         """
         done = self.evaluated(spec, eval_envs)
         if set(test) <= done and (self.summary_dir(spec) / "summary.json").exists():
@@ -103,9 +106,15 @@ class Campaign:
                     f"but its checkpoint {ckpt} is gone; retrain it (delete its summary) or "
                     "restore the checkpoint"
                 )
-            base = spec.base
+            base = spec.waits_for
             if base is not None and not (self.summary_dir(base) / "summary.json").exists():
                 return "wait"
+            if spec.init is not None and not checkpoint_of(self.final_dir(spec.init)).exists():
+                raise RuntimeError(
+                    f"{spec.name} fine-tunes {spec.init.name}, whose final checkpoint "
+                    f"{checkpoint_of(self.final_dir(spec.init))} is not there; train that run "
+                    "again (delete its summary) or restore the checkpoint"
+                )
             return "start"
         data = load_checkpoint(ckpt)
         self._check_matches(spec, data, ckpt)
@@ -233,6 +242,8 @@ class Campaign:
                 config_file = self.runs_dir / f"{spec.name}.overrides.yaml"
                 config_file.write_text(yaml.safe_dump(spec.overrides(), sort_keys=False))
             cmd = spec.train_command(run_dir, config_file)
+            if spec.init is not None:
+                cmd += ["--init-from", str(checkpoint_of(self.final_dir(spec.init)))]
             run_dir.mkdir(parents=True, exist_ok=True)
             (run_dir / "commands.txt").write_text(" ".join(["python", *cmd[1:]]) + "\n")
         print(f"[campaign] {'resume' if resume else 'start'} {spec.name}", flush=True)
@@ -342,7 +353,7 @@ class Campaign:
             if state == "done":
                 continue
             if state == "wait":
-                print(f"[campaign] {spec.name} waits for {spec.base.name}", flush=True)
+                print(f"[campaign] {spec.name} waits for {spec.waits_for.name}", flush=True)
                 continue
             if state in ("start", "resume"):
                 if max_runs is not None and trained >= max_runs:
