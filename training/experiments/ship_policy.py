@@ -62,6 +62,8 @@ def ship(run: Path, dest: Path, eval_dir: Path | None, command: str) -> Path:
         "code_version": meta["code_version"],
         "machine": "2 shared CPU cores, no GPU",
         "final_training_stats": {k: rows[-1].get(k) for k in CURVE_COLUMNS},
+        # a fine-tuned run's counters are its own; the samples of the run it started from add up
+        "fine_tuned_from": data["train_config"]["runner"].get("init_from") or None,
     }
     if eval_dir is not None:
         eval_rows = json.loads((eval_dir / "per_run.json").read_text())

@@ -1,0 +1,33 @@
+"""ship_policy.py: a run's export becomes a policies/<name>/ directory with its card."""
+
+import json
+
+import yaml
+
+from rl2_controller.policy import DeployedPolicy
+from training import train
+from training.experiments.ship_policy import ship
+
+TINY = {
+    "runner": {"num_envs": 4, "num_steps_per_env": 16, "save_interval_minutes": 0.0},
+    "model": {"seq_len": 8},
+    "env": {"nthread": 1},
+}
+
+
+def test_a_shipped_fine_tune_names_the_run_it_started_from(tmp_path):
+    cfg = tmp_path / "tiny.yaml"
+    cfg.write_text(yaml.safe_dump(TINY))
+    args = ["--algo", "ppo", "--friction", "RR", "--config", str(cfg), "--no-progress"]
+    train.main([*args, "--out", str(tmp_path / "base"), "--iterations", "1"])
+    train.main([*args, "--out", str(tmp_path / "ft"), "--iterations", "1",
+                "--init-from", str(tmp_path / "base")])  # fmt: skip
+    shipped = tmp_path / "policies"
+    base_dir = ship(tmp_path / "base", shipped / "base", None, "cmd a")
+    ft_dir = ship(tmp_path / "ft", shipped / "ft", None, "cmd b")
+    base = json.loads((base_dir / "card.json").read_text())
+    ft = json.loads((ft_dir / "card.json").read_text())
+    assert base["fine_tuned_from"] is None
+    assert ft["fine_tuned_from"] == str(tmp_path / "base")
+    assert ft["iterations"] == 1 and ft["command"] == "cmd b"  # its own counters
+    assert DeployedPolicy.load(tmp_path / "policies" / "ft").metadata["algo"] == "ppo"
