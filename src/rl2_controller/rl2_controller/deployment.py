@@ -14,7 +14,9 @@ import numpy as np
 
 from anymal_sim import constants
 
-DEFAULT_POLICY = "ppo_rnn_concat_rr"
+# The v2 gait policy: actuator net, asymmetric critic, estimator, gait fine-tune (docs/RESULTS.md).
+# policies/ppo_rnn_concat_rr (v1, ideal PD) stays for the tables that were made with it.
+DEFAULT_POLICY = "ppo_rnn_concat_rr_v2_gait"
 
 
 class DeploymentError(RuntimeError):
