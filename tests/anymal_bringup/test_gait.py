@@ -10,10 +10,12 @@ from anymal_bringup.bag_data import BagData
 from anymal_bringup.gait import (
     GaitSeries,
     debounce,
+    format_gait,
     gait_summary,
     nominal_stance,
     replay,
     segment_metrics,
+    walking_metrics,
 )
 from anymal_sim import constants
 from anymal_sim.batch_world import BatchWorld
@@ -108,6 +110,20 @@ def test_gait_metrics_of_a_synthetic_trot_equal_the_analytic_values():
     late = segment_metrics(s, 2.0, 4.0)
     assert late["duty_factor"] == pytest.approx(0.6, abs=0.01)
     assert late["stride_frequency_hz"] == pytest.approx(2.0, abs=0.3)
+
+
+def test_walking_metrics_skip_the_settling_second_and_average_slip_over_stance_only():
+    s = _synthetic_series()
+    s.base_height_m[: round(1.0 / DT)] = 0.58  # spawn height while settling: not walking
+    s.base_height_m[round(1.0 / DT) :] = np.linspace(0.40, 0.50, s.t_s.size - round(1.0 / DT))
+    s.contact_slip_m_s[:, 2] = np.where(s.stance[:, 2], 0.2, 5.0)  # swing speed is not slip
+    w = walking_metrics(s)
+    assert w["base_height_median_m"] == pytest.approx(0.45, abs=1e-3)
+    assert w["base_height_p10_m"] == pytest.approx(0.41, abs=1e-3)
+    assert w["stance_contact_slip_per_foot_m_s"] == pytest.approx([0.05, 0.05, 0.2, 0.05])
+    assert w["stance_contact_slip_m_s"] == pytest.approx(0.0875)
+    text = format_gait({"nominal": nominal_stance(), "segments": [], "walking": w}, [])
+    assert "base height median 0.450 m" in text and "0.050 / 0.050 / 0.200 / 0.050" in text
 
 
 def test_replay_of_the_nominal_stance_puts_the_feet_on_the_ground():

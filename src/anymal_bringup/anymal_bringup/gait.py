@@ -189,6 +189,37 @@ def segment_metrics(
     }
 
 
+# The first second is the robot settling from the spawn pose, not walking.
+WALKING_AFTER_S: float = 1.0
+
+
+def walking_metrics(s: GaitSeries, after_s: float = WALKING_AFTER_S) -> dict[str, object]:
+    """Whole-run figures after `after_s`: base height median and 10th/90th percentiles (m), and
+    each foot's mean stance slip at the contact point (m/s, FOOT_NAMES order) and their mean.
+    """
+    sel = s.t_s >= after_s - 1e-9
+    if not sel.any():
+        return {}
+    h = s.base_height_m[sel]
+    out: dict[str, object] = {
+        "after_s": after_s,
+        "base_height_median_m": float(np.median(h)),
+        "base_height_p10_m": float(np.percentile(h, 10)),
+        "base_height_p90_m": float(np.percentile(h, 90)),
+        "stance_contact_slip_per_foot_m_s": None,
+        "stance_contact_slip_m_s": None,
+    }
+    if s.stance is not None:
+        stance, slip = s.stance[sel], s.contact_slip_m_s[sel]
+        per_foot = [
+            float(slip[stance[:, k], k].mean()) if stance[:, k].any() else None for k in range(4)
+        ]
+        out["stance_contact_slip_per_foot_m_s"] = per_foot
+        known = [v for v in per_foot if v is not None]
+        out["stance_contact_slip_m_s"] = float(np.mean(known)) if known else None
+    return out
+
+
 def gait_summary(
     data: BagData, segments: list[tuple[float, float]], series: GaitSeries | None = None
 ) -> dict[str, object] | None:
@@ -202,6 +233,7 @@ def gait_summary(
     return {
         "nominal": nominal_stance(),
         "segments": [segment_metrics(series, a, b) for a, b in segments],
+        "walking": walking_metrics(series),
     }
 
 
@@ -232,5 +264,15 @@ def format_gait(gait: dict[str, object] | None, segments: list[dict]) -> str:
             f"{f(g['foot_clearance_m'], '6.1f', 100)} {f(g['duty_factor'], '5.2f')} "
             f"{f(g['stride_frequency_hz'], '6.2f')} {f(g['contact_slip_m_s'], '7.3f')}/"
             f"{f(g['centre_slip_m_s'], '7.3f')}"
+        )
+    w = gait.get("walking") or {}
+    if w:
+        feet = w["stance_contact_slip_per_foot_m_s"]
+        slip = "-" if feet is None else " / ".join(f(v, ".3f") for v in feet)
+        legs = "/".join(n.removesuffix("_FOOT") for n in constants.FOOT_NAMES)
+        lines.append(
+            f"after {w['after_s']:.0f} s: base height median {w['base_height_median_m']:.3f} m "
+            f"(p10-p90 {w['base_height_p10_m']:.3f}-{w['base_height_p90_m']:.3f}), stance slip "
+            f"at the contact point {legs} {slip} m/s"
         )
     return "\n".join(lines)
