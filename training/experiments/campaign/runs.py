@@ -29,15 +29,8 @@ from training.experiments.campaign.plan import Experiment, RunSpec
 from training.experiments.campaign.tables import experiment_tables
 from training.rl.logger import truncate_progress
 
-CURVE_COLUMNS = (
-    "iteration",
-    "env_steps",
-    "wall_s",
-    "steps_per_s",
-    "episode_return",
-    "lin_vel_error_m_s",
-    "fall_rate",
-)
+CURVE_COLUMNS = ("iteration", "env_steps", "wall_s", "steps_per_s", "episode_return",
+                 "lin_vel_error_m_s", "fall_rate")  # fmt: skip
 
 
 # What a stopped run needs to go on elsewhere: the checkpoint (model, optimizer, counters, GRU
