@@ -220,20 +220,27 @@ def _finite(value: float, key: str) -> float:
     return value
 
 
+def _earlier(path: Path, e: dict, key: str, earlier: list[Experiment]) -> Experiment:
+    """The earlier experiment that `e` names under `key` (continues / fine_tunes); its runs
+    need a run_tag to be named apart from that experiment's.
+    """
+    base = next((x for x in earlier if x.name == e[key]), None)
+    if base is None:
+        raise ConfigError(f"{path}: {e['name']}: {key} {e[key]!r}: no earlier experiment")
+    if not e.get("run_tag"):
+        raise ConfigError(f"{path}: {e['name']}: needs a run_tag to tell its runs apart")
+    return base
+
+
 def _inits(path: Path, e: dict, earlier: list[Experiment]) -> dict[tuple[str, int], RunSpec]:
     """(algo, seed) -> the run whose final model `e`'s run of that algo and seed fine-tunes."""
     if "fine_tunes" not in e:
         return {}
-    name = e["name"]
-    base = next((x for x in earlier if x.name == e["fine_tunes"]), None)
-    if base is None:
-        raise ConfigError(f"{path}: {name}: fine_tunes {e['fine_tunes']!r}: no earlier experiment")
-    if not e.get("run_tag"):
-        raise ConfigError(f"{path}: {name}: needs a run_tag to tell its runs from {base.name}")
+    base = _earlier(path, e, "fine_tunes", earlier)
     runs = {(s.algo, s.seed): s for s in base.runs}
     missing = [(a, int(s)) for s in e["seeds"] for a in e["algos"] if (a, int(s)) not in runs]
     if missing:
-        raise ConfigError(f"{path}: {name}: {base.name} has no run of (algo, seed) {missing}")
+        raise ConfigError(f"{path}: {e['name']}: {base.name} has no run of (algo, seed) {missing}")
     return runs
 
 
@@ -244,16 +251,10 @@ def _bases(
     if "continues" not in e:
         return {}
     name = e["name"]
-    base = next((x for x in earlier if x.name == e["continues"]), None)
-    if base is None:
-        raise ConfigError(f"{path}: {name}: continues {e['continues']!r}, no earlier experiment")
+    base = _earlier(path, e, "continues", earlier)
     first = base.runs[0]
     if (first.train, first.terrain) != (train, terrain):
         raise ConfigError(f"{path}: {name}: must train on what {base.name} trains on")
-    if not e.get("run_tag"):
-        raise ValueError(
-            f"{path}: {name}: needs a run_tag to name its runs apart from {base.name}'s"
-        )
     if int(e["steps"]) <= first.steps:
         raise ConfigError(f"{path}: {name}: steps must exceed {base.name}'s {first.steps}")
     if (e.get("config") or {}) != first.config:
