@@ -113,6 +113,19 @@ def test_weighted_gait_terms_penalize_stance_slip_and_a_low_base():
     np.testing.assert_allclose(terms["base_height_l2"], [0.0, -50.0 * 0.12**2 * 0.02])
 
 
+def test_grip_scaled_slip_is_free_on_ice_and_full_on_grippy_ground():
+    w = R.RewardWeights(feet_slide_grip=-1.0)
+    slip = np.array([[0.1, 0.2, 0.0, 0.3], [0.1, 0.2, 0.0, 0.3]])
+    terms = _terms(w, foot_contact_slip_m_s=slip, ground_friction=np.array([0.0, 0.8]))
+    np.testing.assert_allclose(terms["feet_slide_grip"], [0.0, -1.0 * 0.6 * 0.8 * 0.02])
+    assert "feet_slide" not in terms
+
+
+def test_grip_scaled_slip_without_the_ground_friction_is_an_error():
+    with pytest.raises(ValueError, match="feet_slide_grip"):
+        _terms(R.RewardWeights(feet_slide_grip=-1.0), foot_contact_slip_m_s=np.zeros((2, 4)))
+
+
 def test_a_weighted_gait_term_without_its_input_is_an_error():
     with pytest.raises(ValueError, match="feet_slide"):
         _terms(R.RewardWeights(feet_slide=-0.25), base_height_m=np.zeros(2))

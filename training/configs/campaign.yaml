@@ -135,3 +135,22 @@ experiments:
       env: {reward_weights: {feet_slide: -0.25, base_height_l2: -10.0}}
       runner: {termination_penalty: -2.0, penalty_scale_start: 1.0}
     algos: [ppo-rnn-concat, ppo]
+  # The gait fine-tune met the height target but its stance feet still slide 0.12 m/s per foot on
+  # FI 1.0 (target 0.05). RR's ground is mostly slippery (mean coefficient 1/3), where sliding
+  # cannot be helped, so a uniform slip weight mostly punishes the unavoidable. This adds the
+  # grip-scaled slip term (V11: slip x mu, five times the penalty on mu 1.0, 1.35 times on 0.1)
+  # as a second fine-tune of the gait fine-tune, 300 more iterations.
+  - name: v2_rr_slip_ft
+    thesis_table: "4.6"
+    train: RR
+    actuator: learned
+    fine_tunes: v2_rr_gait_ft
+    run_tag: v2_slip_ft
+    keep_final: true
+    steps: 9830400
+    max_minutes: 150.0
+    config:
+      model: {asymmetric_critic: true, estimator: true}
+      env: {reward_weights: {feet_slide: -0.25, feet_slide_grip: -1.0, base_height_l2: -10.0}}
+      runner: {termination_penalty: -2.0, penalty_scale_start: 1.0}
+    algos: [ppo-rnn-concat, ppo]

@@ -286,8 +286,10 @@ class LocomotionEnv:
         """Inputs of the non-thesis gait terms, read only when their weight is not 0 (V9)."""
         active = self.cfg.reward_weights.as_dict()
         out: dict[str, object] = {"base_height_target_m": self.cfg.base_height_target_m}
-        if "feet_slide" in active:
+        if "feet_slide" in active or "feet_slide_grip" in active:
             out["foot_contact_slip_m_s"] = self.world.foot_contact_slip_vel_m_s
+        if "feet_slide_grip" in active:
+            out["ground_friction"] = like(self.friction.coefficient, self._ref)
         if "base_height_l2" in active:
             out["base_height_m"] = self.base_height_above_ground_m()
         return out

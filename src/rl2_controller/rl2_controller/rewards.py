@@ -4,7 +4,8 @@ Each function returns the unscaled per-env value; `RewardWeights` holds the weig
 total is sum(weight * value * POLICY_DT_S) (thesis Eq. 3-9). The same functions score training
 episodes and recorded slip-test bags, so "episode return" means the same thing everywhere.
 
-Two gait terms are not the thesis's (docs/DECISIONS.md V9): `feet_slide` and `base_height_l2`.
+Three gait terms are not the thesis's (docs/DECISIONS.md V9, V11): `feet_slide`,
+`feet_slide_grip` and `base_height_l2`.
 Their weights default to 0, and a term with weight 0 is not computed or logged at all, so the
 thesis reward, its logs and its tables are unchanged unless a config asks for them.
 
@@ -39,6 +40,7 @@ class RewardWeights:
     undesired_contacts: float = -1.0
     # Not in the thesis (V9); active only with a non-zero weight.
     feet_slide: float = 0.0
+    feet_slide_grip: float = 0.0
     base_height_l2: float = 0.0
 
     def as_dict(self) -> dict[str, float]:
@@ -46,7 +48,7 @@ class RewardWeights:
         return {k: v for k, v in asdict(self).items() if k not in GAIT_TERMS or v != 0.0}
 
 
-GAIT_TERMS = ("feet_slide", "base_height_l2")
+GAIT_TERMS = ("feet_slide", "feet_slide_grip", "base_height_l2")
 BASE_HEIGHT_TARGET_M: float = 0.52  # walking height to hold (nominal stance 0.55 m)
 
 
@@ -97,6 +99,16 @@ def feet_slide(foot_contact_slip_m_s: Array) -> Array:
     return foot_contact_slip_m_s.sum(1)
 
 
+def feet_slide_grip(foot_contact_slip_m_s: Array, ground_friction: Array) -> Array:
+    """`feet_slide` times the ground's Coulomb coefficient (V11): slip where the ground grips.
+
+    Sliding on ice cannot be helped and a uniform weight mostly punishes it (RR's mean coefficient
+    is 1/3); mu * v is the friction power per newton of load, so this term is the scuffing that
+    grip could have prevented. `ground_friction`: (N,) coefficient under each env.
+    """
+    return foot_contact_slip_m_s.sum(1) * ground_friction
+
+
 def base_height_l2(base_height_m: Array, target_m: float = BASE_HEIGHT_TARGET_M) -> Array:
     """Squared distance of the base height above the ground from `target_m` (m^2)."""
     return (base_height_m - target_m) ** 2
@@ -143,14 +155,19 @@ def reward_terms(
     foot_contact_slip_m_s: Array | None = None,
     base_height_m: Array | None = None,
     base_height_target_m: float = BASE_HEIGHT_TARGET_M,
+    ground_friction: Array | None = None,
 ) -> dict[str, Array]:
     """Every active term already multiplied by its weight and dt; their sum is the step reward.
 
     The gait terms need their inputs only when their weight is not 0 (else a ValueError).
     """
     active = weights.as_dict()
-    gait_inputs = {"feet_slide": foot_contact_slip_m_s, "base_height_l2": base_height_m}
-    missing = [k for k in GAIT_TERMS if k in active and gait_inputs[k] is None]
+    gait_inputs = {
+        "feet_slide": (foot_contact_slip_m_s,),
+        "feet_slide_grip": (foot_contact_slip_m_s, ground_friction),
+        "base_height_l2": (base_height_m,),
+    }
+    missing = [k for k in GAIT_TERMS if k in active and any(x is None for x in gait_inputs[k])]
     if missing:
         raise ValueError(f"reward terms {missing} have a weight but no input")
     raw = {
@@ -166,6 +183,8 @@ def reward_terms(
     }
     if "feet_slide" in active:
         raw["feet_slide"] = feet_slide(foot_contact_slip_m_s)
+    if "feet_slide_grip" in active:
+        raw["feet_slide_grip"] = feet_slide_grip(foot_contact_slip_m_s, ground_friction)
     if "base_height_l2" in active:
         raw["base_height_l2"] = base_height_l2(base_height_m, base_height_target_m)
     return {name: active[name] * value * dt_s for name, value in raw.items()}

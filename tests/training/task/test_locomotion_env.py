@@ -165,3 +165,16 @@ def test_weighted_gait_terms_reach_the_step_reward_and_the_episode_log():
     np.testing.assert_allclose(terms["base_height_l2"], expected, rtol=1e-9)
     assert np.all(terms["base_height_l2"] < 0) and np.all(terms["feet_slide"] <= 0)
     np.testing.assert_allclose(reward, sum(terms.values()))
+
+
+def test_the_grip_scaled_slip_term_is_the_slip_term_times_each_envs_ground_coefficient():
+    weights = rew.RewardWeights(feet_slide=-0.25, feet_slide_grip=-0.25)
+    env = LocomotionEnv(dataclasses.replace(STILL, friction="RR", reward_weights=weights), 4)
+    env.reset()
+    for _ in range(10):
+        _, _, _, _, info = env.step(np.zeros((4, 12)))
+    terms = info["reward_terms"]
+    mu = env.friction.coefficient
+    assert len(set(mu.round(6))) > 1  # RR: a different ground under each env
+    assert np.all(terms["feet_slide"] < 0)  # settling feet slide, so the product is not 0 = 0
+    np.testing.assert_allclose(terms["feet_slide_grip"], terms["feet_slide"] * mu, rtol=1e-9)
