@@ -138,7 +138,7 @@ experiments:
   # The gait fine-tune met the height target but its stance feet still slide 0.12 m/s per foot on
   # FI 1.0 (target 0.05). RR's ground is mostly slippery (mean coefficient 1/3), where sliding
   # cannot be helped, so a uniform slip weight mostly punishes the unavoidable. This adds the
-  # grip-scaled slip term (V11: slip x mu, five times the penalty on mu 1.0, 1.35 times on 0.1)
+  # grip-scaled slip term (V11: slip x mu, five times the penalty on mu 1.0, 1.4 times on 0.1)
   # as a second fine-tune of the gait fine-tune, 300 more iterations.
   - name: v2_rr_slip_ft
     thesis_table: "4.6"

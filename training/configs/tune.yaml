@@ -4,19 +4,21 @@
 # seed on an RTX 4090; here Optuna (TPE) picks the configurations, ASHA stops the poor ones early
 # on the training return, and each configuration trains `seeds` seeds (one trial each).
 #
-# The reduced budget below is what a 2-core machine affords: 8 configurations x 2 seeds x
-# 3.3 M samples (100 iterations of 256 envs x 128 steps, ~10 min a trial when the machine is free).
+# The reduced budget below is what one session of a 2-core machine affords: 8 configurations x
+# 2 seeds x 1.6 M samples (50 iterations of 256 envs x 128 steps, ~7 min a trial when the machine
+# is free), ASHA stopping the trailing two thirds at 15 iterations' worth of samples. It ranks how
+# fast a configuration starts to learn, not where it ends (the thesis's runs: ~300 M samples).
 name: concat_rr  # runs/tune/<name>/, results/tune/<name>/, docs/results/tune/<name>/
 algo: ppo-rnn-concat
 actuator: learned  # train.py --actuator: the thesis trained with the actuator net
 train: RR
 configurations: 8  # Optuna suggestions
 seeds: 2  # trials per configuration (seed = 0 .. seeds-1)
-steps: 3276800  # samples per trial
+steps: 1638400  # samples per trial
 max_minutes: 30.0  # safety stop per trial
 sampler_seed: 0  # the same suggestions in the same order on every invocation: resumable
 asha:
-  grace_iterations: 30  # no trial is stopped before this many iterations
+  grace_iterations: 15  # no trial is stopped before this many iterations
   reduction_factor: 3
 # What one trial asks a cluster for; the local runtime runs one trial at a time regardless.
 resources_per_trial: {cpu: 2, gpu: 0}
