@@ -8,6 +8,7 @@
 # 2 seeds x 1.6 M samples (50 iterations of 256 envs x 128 steps, ~7 min a trial when the machine
 # is free), ASHA stopping the trailing two thirds at 15 iterations' worth of samples. It ranks how
 # fast a configuration starts to learn, not where it ends (the thesis's runs: ~300 M samples).
+note: "1.6 M samples a trial (50 iterations; the thesis trained ~300 M): this ranks how fast a configuration starts to learn, not where it ends."
 name: concat_rr  # runs/tune/<name>/, results/tune/<name>/, docs/results/tune/<name>/
 algo: ppo-rnn-concat
 actuator: learned  # train.py --actuator: the thesis trained with the actuator net
