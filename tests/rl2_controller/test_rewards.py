@@ -126,6 +126,13 @@ def test_grip_scaled_slip_without_the_ground_friction_is_an_error():
         _terms(R.RewardWeights(feet_slide_grip=-1.0), foot_contact_slip_m_s=np.zeros((2, 4)))
 
 
+def test_a_foot_held_in_the_air_past_the_limit_costs_and_a_swing_does_not():
+    w = R.RewardWeights(feet_held_up=-1.0)
+    air = np.array([[0.3, 0.0, 0.4, 0.0], [R.FOOT_HELD_UP_S + 0.02, 0.0, 0.3, 5.0]])
+    terms = _terms(w, air_time_s=air)
+    np.testing.assert_allclose(terms["feet_held_up"], [0.0, -1.0 * 2 * 0.02])
+
+
 def test_a_weighted_gait_term_without_its_input_is_an_error():
     with pytest.raises(ValueError, match="feet_slide"):
         _terms(R.RewardWeights(feet_slide=-0.25), base_height_m=np.zeros(2))

@@ -154,3 +154,27 @@ experiments:
       env: {reward_weights: {feet_slide: -0.25, feet_slide_grip: -1.0, base_height_l2: -10.0}}
       runner: {termination_penalty: -2.0, penalty_scale_start: 1.0}
     algos: [ppo-rnn-concat, ppo]
+  # Both fine-tunes above walk on three legs part of the time: on FI 1.0, LF is down 28 % (gait)
+  # and 14 % (slip) of the time against ~50 % for the other feet, and in the default slip test the
+  # shipped policy holds LF up for all 30 s (V12). The slip terms are paid per stance foot, so a
+  # held-up leg pays. This fine-tunes the v2 runs again with every gait term and a penalty per
+  # foot in the air for longer than 1 s (a swing lasts ~0.3 s).
+  - name: v2_rr_gait4_ft
+    thesis_table: "4.6"
+    train: RR
+    actuator: learned
+    fine_tunes: v2_rr
+    run_tag: v2_gait4_ft
+    keep_final: true
+    steps: 9830400
+    max_minutes: 150.0
+    config:
+      model: {asymmetric_critic: true, estimator: true}
+      env:
+        reward_weights:
+          feet_slide: -0.25
+          feet_slide_grip: -1.0
+          base_height_l2: -10.0
+          feet_held_up: -1.0
+      runner: {termination_penalty: -2.0, penalty_scale_start: 1.0}
+    algos: [ppo-rnn-concat, ppo]

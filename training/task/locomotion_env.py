@@ -292,6 +292,8 @@ class LocomotionEnv:
             out["ground_friction"] = like(self.friction.coefficient, self._ref)
         if "base_height_l2" in active:
             out["base_height_m"] = self.base_height_above_ground_m()
+        if "feet_held_up" in active:
+            out["air_time_s"] = self.feet.air_time_s
         return out
 
     def base_height_above_ground_m(self) -> Array:

@@ -4,8 +4,8 @@ Each function returns the unscaled per-env value; `RewardWeights` holds the weig
 total is sum(weight * value * POLICY_DT_S) (thesis Eq. 3-9). The same functions score training
 episodes and recorded slip-test bags, so "episode return" means the same thing everywhere.
 
-Three gait terms are not the thesis's (docs/DECISIONS.md V9, V11): `feet_slide`,
-`feet_slide_grip` and `base_height_l2`.
+Four gait terms are not the thesis's (docs/DECISIONS.md V9, V11, V12): `feet_slide`,
+`feet_slide_grip`, `base_height_l2` and `feet_held_up`.
 Their weights default to 0, and a term with weight 0 is not computed or logged at all, so the
 thesis reward, its logs and its tables are unchanged unless a config asks for them.
 
@@ -42,14 +42,16 @@ class RewardWeights:
     feet_slide: float = 0.0
     feet_slide_grip: float = 0.0
     base_height_l2: float = 0.0
+    feet_held_up: float = 0.0
 
     def as_dict(self) -> dict[str, float]:
         """The active terms: every thesis term, and a gait term only if its weight is not 0."""
         return {k: v for k, v in asdict(self).items() if k not in GAIT_TERMS or v != 0.0}
 
 
-GAIT_TERMS = ("feet_slide", "feet_slide_grip", "base_height_l2")
+GAIT_TERMS = ("feet_slide", "feet_slide_grip", "base_height_l2", "feet_held_up")
 BASE_HEIGHT_TARGET_M: float = 0.52  # walking height to hold (nominal stance 0.55 m)
+FOOT_HELD_UP_S: float = 1.0  # a swing lasts ~0.3 s; a foot in the air longer is held up (V12)
 
 
 def track_lin_vel_xy_exp(command: Array, base_lin_vel_b: Array) -> Array:
@@ -114,6 +116,15 @@ def base_height_l2(base_height_m: Array, target_m: float = BASE_HEIGHT_TARGET_M)
     return (base_height_m - target_m) ** 2
 
 
+def feet_held_up(air_time_s: Array, limit_s: float = FOOT_HELD_UP_S) -> Array:
+    """Number of feet that have been in the air for longer than `limit_s` (V12).
+
+    The slip terms are paid per stance foot, so a gait on three legs slides less; nothing in the
+    thesis's reward stops a policy from holding one leg up for a whole episode.
+    """
+    return to_float((air_time_s > limit_s).sum(1), air_time_s)
+
+
 class FeetAirTime:
     """Per-foot air timers at the policy rate (IsaacLab contact sensor semantics)."""
 
@@ -156,6 +167,7 @@ def reward_terms(
     base_height_m: Array | None = None,
     base_height_target_m: float = BASE_HEIGHT_TARGET_M,
     ground_friction: Array | None = None,
+    air_time_s: Array | None = None,
 ) -> dict[str, Array]:
     """Every active term already multiplied by its weight and dt; their sum is the step reward.
 
@@ -166,6 +178,7 @@ def reward_terms(
         "feet_slide": (foot_contact_slip_m_s,),
         "feet_slide_grip": (foot_contact_slip_m_s, ground_friction),
         "base_height_l2": (base_height_m,),
+        "feet_held_up": (air_time_s,),
     }
     missing = [k for k in GAIT_TERMS if k in active and any(x is None for x in gait_inputs[k])]
     if missing:
@@ -187,4 +200,6 @@ def reward_terms(
         raw["feet_slide_grip"] = feet_slide_grip(foot_contact_slip_m_s, ground_friction)
     if "base_height_l2" in active:
         raw["base_height_l2"] = base_height_l2(base_height_m, base_height_target_m)
+    if "feet_held_up" in active:
+        raw["feet_held_up"] = feet_held_up(air_time_s)
     return {name: active[name] * value * dt_s for name, value in raw.items()}

@@ -178,3 +178,17 @@ def test_the_grip_scaled_slip_term_is_the_slip_term_times_each_envs_ground_coeff
     assert len(set(mu.round(6))) > 1  # RR: a different ground under each env
     assert np.all(terms["feet_slide"] < 0)  # settling feet slide, so the product is not 0 = 0
     np.testing.assert_allclose(terms["feet_slide_grip"], terms["feet_slide"] * mu, rtol=1e-9)
+
+
+def test_a_foot_lifted_for_longer_than_the_limit_is_counted_by_the_held_up_term():
+    env = LocomotionEnv(
+        dataclasses.replace(STILL, reward_weights=rew.RewardWeights(feet_held_up=-1.0)), 2
+    )
+    env.reset()
+    _, _, _, _, info = env.step(np.zeros((2, 12)))
+    assert np.all(info["reward_terms"]["feet_held_up"] == 0.0)  # standing: four feet down
+    env.feet.air_time_s[1, 0] = rew.FOOT_HELD_UP_S  # as if LF had been up for the limit
+    env.world.reset(np.array([1]), base_pos=[[0.0, 0.0, 1.5]])  # all four feet in the air
+    _, _, _, _, info = env.step(np.zeros((2, 12)))
+    held = info["reward_terms"]["feet_held_up"] / (-1.0 * constants.POLICY_DT_S)
+    np.testing.assert_allclose(held, [0.0, 1.0])
