@@ -103,6 +103,19 @@ def test_campaign_config_errors_are_one_line(tmp_path, yaml_text, needles):
     assert_one_line_error(proc, "[campaign] error:", *needles)
 
 
+def test_campaign_list_into_a_reader_that_stops_early_is_quiet(tmp_path):
+    """`campaign.py --list | head -1`: the closed pipe is not an error to print."""
+    env = {**os.environ, "OMP_NUM_THREADS": "1"}
+    cmd = [sys.executable, str(REPO / "training/campaign.py"), "--list"]
+    proc = subprocess.Popen(
+        cmd, cwd=tmp_path, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE
+    )
+    assert proc.stdout.readline()  # the first row, then the reader goes away
+    proc.stdout.close()
+    _, err = proc.communicate(timeout=300)
+    assert proc.returncode == 0 and b"error" not in err, err.decode()
+
+
 @pytest.mark.parametrize(
     ("args", "scenario", "needles"),
     [

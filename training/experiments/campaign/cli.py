@@ -40,6 +40,7 @@ own config and budget, e.g. a changed reward on a policy that already walks.
 from __future__ import annotations
 
 import argparse
+import os
 import signal
 import sys
 from pathlib import Path
@@ -102,6 +103,7 @@ def main(argv: list[str] | None = None) -> int:
                 if state == "wait":
                     source = f"for {spec.waits_for.name}"  # type: ignore[union-attr]
                 print(f"{exp.name:>14}  {spec.name:<40} {state}{f' ({source})' if source else ''}")
+            sys.stdout.flush()  # a closed pipe raises here, inside the handler below
             return 0
         if a.park:
             for path in campaign.park_stopped(a.only):
@@ -118,6 +120,9 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("[campaign] interrupted; the run in progress saved a checkpoint", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # `--list | head`: the reader has all it wanted; say nothing
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
     except ConfigError as exc:  # the user's campaign file or flags: as argparse, status 2
         print(f"[campaign] error: {one_line(exc)}", file=sys.stderr)
         return 2
