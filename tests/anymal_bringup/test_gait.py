@@ -124,6 +124,19 @@ def test_walking_metrics_skip_the_settling_second_and_average_slip_over_stance_o
     assert w["stance_contact_slip_m_s"] == pytest.approx(0.0875)
     text = format_gait({"nominal": nominal_stance(), "segments": [], "walking": w}, [])
     assert "base height median 0.450 m" in text and "0.050 / 0.050 / 0.200 / 0.050" in text
+    assert w["stance_fraction_per_foot"] == pytest.approx([0.6] * 4, abs=0.02)
+    assert "three legs" not in text
+
+
+def test_a_leg_held_up_all_run_is_reported_as_a_walk_on_three_legs():
+    s = _synthetic_series()
+    s.stance[:, 0] = False  # LF never down
+    w = walking_metrics(s)
+    assert w["stance_fraction_per_foot"][0] == 0.0
+    assert w["stance_contact_slip_per_foot_m_s"][0] is None
+    text = format_gait({"nominal": nominal_stance(), "segments": [], "walking": w}, [])
+    assert "time each foot is down LF/RF/LH/RH 0.00 / 0.60 / 0.60 / 0.60" in text
+    assert "warning: LF down < 5% of the time: the robot walks on three legs" in text
 
 
 def test_replay_of_the_nominal_stance_puts_the_feet_on_the_ground():

@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 
 from actuator_net.factory import make_actuator
+from anymal_sim import constants
 from rl2_controller.observation import PROPRIO_OBS_DIM
 from terrain_manager.height_scan import height_scan
 from training.evaluation.grounds import condition_env_config
@@ -38,7 +39,8 @@ def evaluate_run(
     scan: str = "terrain",
     with_episode_index: bool = False,
 ) -> dict[str, np.ndarray]:
-    """Per-episode returns, tracking errors and falls of one policy on one condition.
+    """Per-episode returns, tracking errors, falls and walks on three legs (a foot down for less
+    than HELD_UP_FOOT_DOWN_FRACTION of the episode) of one policy on one condition.
 
     `checkpoint`: a run directory, checkpoint file, shipped policy directory or exported .pt
     (training.evaluation.policy_source), or an already loaded PolicySource.
@@ -60,7 +62,7 @@ def evaluate_run(
     actor = source.actor(num_envs)
     carry = meta["rl2_carry_hidden"]
     done_count = np.zeros(num_envs, dtype=int)
-    out: dict[str, list] = {"return": [], "lin_vel_error_m_s": [], "fell": []}
+    out: dict[str, list] = {"return": [], "lin_vel_error_m_s": [], "fell": [], "three_legged": []}
     robot, episode_index = [], []
     obs = env.reset()  # hidden state starts at zero: the start of the trial
     while done_count.min() < episodes_per_env:
@@ -76,6 +78,8 @@ def evaluate_run(
             out["return"] += list(ep["return"][keep])
             out["lin_vel_error_m_s"] += list(ep["lin_vel_error_m_s"][keep])
             out["fell"] += list(ep["fell"][keep].astype(float))
+            held = ep["foot_down_fraction"][keep].min(1) < constants.HELD_UP_FOOT_DOWN_FRACTION
+            out["three_legged"] += list(held.astype(float))
             robot += list(ep["env_ids"][keep])
             episode_index += list(done_count[ep["env_ids"][keep]])
         done_count += ended
@@ -130,6 +134,7 @@ def evaluate_runs(
             if log:
                 print(
                     f"{run} {cond:>4}: return {r['return'].mean():6.2f}  "
-                    f"err {r['lin_vel_error_m_s'].mean():.3f} m/s  falls {r['fell'].mean():.2f}"
+                    f"err {r['lin_vel_error_m_s'].mean():.3f} m/s  falls {r['fell'].mean():.2f}  "
+                    f"on three legs {r['three_legged'].mean():.2f}"
                 )
     return results

@@ -139,8 +139,12 @@ def results_to_json(results: list[dict[str, Any]]) -> list[dict[str, Any]]:
              for k, v in r.items()} for r in results]  # fmt: skip
 
 
+# Per-episode values beside the table metrics (older per_episode.json files lack them).
+EPISODE_VALUES = (*METRICS, "three_legged")
+
+
 def results_from_json(items: list[dict[str, Any]]) -> list[dict[str, Any]]:
-    return [{k: (np.asarray(v, dtype=float) if k in METRICS else v) for k, v in r.items()}
+    return [{k: (np.asarray(v, dtype=float) if k in EPISODE_VALUES else v) for k, v in r.items()}
             for r in items]  # fmt: skip
 
 

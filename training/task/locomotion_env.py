@@ -117,6 +117,7 @@ class LocomotionEnv:
         self.episode_return = zeros((n,), ref)
         self.episode_terms = {k: zeros((n,), ref) for k in cfg.reward_weights.as_dict()}
         self.episode_lin_err_sum = zeros((n,), ref)
+        self.episode_foot_down_steps = zeros((n, len(constants.FOOT_NAMES)), ref)
         self.diverged_count = 0
         self.out_of_bounds_count = 0
         self._obs = zeros((n, self.obs_dim), ref)
@@ -177,6 +178,7 @@ class LocomotionEnv:
         self.time_since_push_s[ids] = obs_lib.LAST_PUSH_AGE_CAP_S
         self.episode_return[ids] = 0.0
         self.episode_lin_err_sum[ids] = 0.0
+        self.episode_foot_down_steps[ids] = 0.0
         for v in self.episode_terms.values():
             v[ids] = 0.0
 
@@ -254,6 +256,7 @@ class LocomotionEnv:
 
         self.episode_return += thesis_reward
         self.episode_lin_err_sum += lin_err
+        self.episode_foot_down_steps += in_contact
         for k, v in terms.items():
             self.episode_terms[k] += v
         self.last_action = action
@@ -276,6 +279,7 @@ class LocomotionEnv:
                 "length_steps": to_numpy(self.episode_step[at]),
                 "fell": to_numpy(terminated[at]),
                 "lin_vel_error_m_s": to_numpy(self.episode_lin_err_sum[at]) / steps,
+                "foot_down_fraction": to_numpy(self.episode_foot_down_steps[at]) / steps[:, None],
                 "terms": {k: to_numpy(v[at]) for k, v in self.episode_terms.items()},
             }
             self._reset_envs(done)

@@ -194,8 +194,9 @@ WALKING_AFTER_S: float = 1.0
 
 
 def walking_metrics(s: GaitSeries, after_s: float = WALKING_AFTER_S) -> dict[str, object]:
-    """Whole-run figures after `after_s`: base height median and 10th/90th percentiles (m), and
-    each foot's mean stance slip at the contact point (m/s, FOOT_NAMES order) and their mean.
+    """Whole-run figures after `after_s`: base height median and 10th/90th percentiles (m),
+    each foot's mean stance slip at the contact point (m/s, FOOT_NAMES order) and their mean, and
+    the share of the time each foot is down.
     """
     sel = s.t_s >= after_s - 1e-9
     if not sel.any():
@@ -208,9 +209,12 @@ def walking_metrics(s: GaitSeries, after_s: float = WALKING_AFTER_S) -> dict[str
         "base_height_p90_m": float(np.percentile(h, 90)),
         "stance_contact_slip_per_foot_m_s": None,
         "stance_contact_slip_m_s": None,
+        "stance_fraction_per_foot": None,
     }
     if s.stance is not None:
         stance, slip = s.stance[sel], s.contact_slip_m_s[sel]
+        # a foot that is almost never down is a leg held up: a walk on three legs (V12)
+        out["stance_fraction_per_foot"] = [float(x) for x in stance.mean(0)]
         per_foot = [
             float(slip[stance[:, k], k].mean()) if stance[:, k].any() else None for k in range(4)
         ]
@@ -275,4 +279,14 @@ def format_gait(gait: dict[str, object] | None, segments: list[dict]) -> str:
             f"(p10-p90 {w['base_height_p10_m']:.3f}-{w['base_height_p90_m']:.3f}), stance slip "
             f"at the contact point {legs} {slip} m/s"
         )
+        down = w.get("stance_fraction_per_foot")
+        if down is not None:
+            lines.append(f"time each foot is down {legs} " + " / ".join(f"{x:.2f}" for x in down))
+            limit = constants.HELD_UP_FOOT_DOWN_FRACTION
+            held = [
+                n.removesuffix("_FOOT") for n, x in zip(constants.FOOT_NAMES, down) if x < limit
+            ]
+            if held:
+                lines.append(f"warning: {', '.join(held)} down < {limit:.0%} of the time: the "
+                             "robot walks on three legs")  # fmt: skip
     return "\n".join(lines)

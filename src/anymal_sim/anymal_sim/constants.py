@@ -53,6 +53,8 @@ PD_KD_NM_S_PER_RAD: float = 2.0
 FOOT_RADIUS_M: float = 0.03
 # A foot counts as in contact above this normal force (IsaacLab contact sensor threshold).
 CONTACT_FORCE_THRESHOLD_N: float = 1.0
+# A foot down for less than this share of the time is a leg held up: a walk on three legs.
+HELD_UP_FOOT_DOWN_FRACTION: float = 0.05
 
 GRAVITY_M_S2: float = 9.81
 

@@ -237,6 +237,7 @@ def test_evaluating_the_export_gives_the_returns_of_the_checkpoint(tiny_run):
     assert a["return"].size == 6
     np.testing.assert_allclose(a["return"], b["return"], rtol=1e-4, atol=1e-4)
     np.testing.assert_array_equal(a["fell"], b["fell"])
+    assert a["three_legged"].shape == (6,) and set(a["three_legged"]) <= {0.0, 1.0}
 
 
 def test_evaluate_cli_runs_a_shipped_policy_directory_and_a_lone_policy_pt(tmp_path):

@@ -192,3 +192,16 @@ def test_a_foot_lifted_for_longer_than_the_limit_is_counted_by_the_held_up_term(
     _, _, _, _, info = env.step(np.zeros((2, 12)))
     held = info["reward_terms"]["feet_held_up"] / (-1.0 * constants.POLICY_DT_S)
     np.testing.assert_allclose(held, [0.0, 1.0])
+
+
+def test_an_episode_reports_the_share_of_its_steps_each_foot_was_down():
+    env = LocomotionEnv(dataclasses.replace(STILL, episode_length_s=0.2), 2)
+    env.reset()
+    env.world.reset(np.array([1]), base_pos=[[0.0, 0.0, 1.5]])  # robot 1 drops from 1.5 m
+    for _ in range(10):
+        _, _, _, _, info = env.step(np.zeros((2, 12)))
+    down = info["episode"]["foot_down_fraction"]
+    # robot 0 drops ~4 cm from the spawn pose (~0.09 s) and then stands on all four feet
+    np.testing.assert_allclose(down[0], 0.5)
+    np.testing.assert_array_equal(down[1], 0.0)  # a 0.95 m fall lasts 0.44 s: never down
+    assert np.all(env.episode_foot_down_steps == 0)  # counters start again with the episode
