@@ -24,12 +24,21 @@ from pathlib import Path
 from rl2_controller.checkpoint import load_checkpoint
 from rl2_controller.export import METADATA_FILE, ONNX_FILE, POLICY_FILE, export_onnx
 from rl2_controller.policy import ONNX_TOLERANCE, DeployedPolicy, PolicyLoadError
+from training import REPO
 from training.rl.config import run_cli
 
 CURVE_COLUMNS = (
     "iteration", "env_steps", "wall_s", "steps_per_s", "episode_return", "lin_vel_error_m_s",
     "fall_rate", "action_std", "penalty_scale",
 )  # fmt: skip
+
+
+def repo_relative(path: str | None) -> str | None:
+    """`path` relative to the repository when inside it: a card names no machine's paths."""
+    if not path:
+        return None
+    p = Path(path)
+    return str(p.relative_to(REPO)) if p.is_absolute() and p.is_relative_to(REPO) else path
 
 
 def ship(run: Path, dest: Path, eval_dir: Path | None, command: str) -> Path:
@@ -63,7 +72,7 @@ def ship(run: Path, dest: Path, eval_dir: Path | None, command: str) -> Path:
         "machine": "2 shared CPU cores, no GPU",
         "final_training_stats": {k: rows[-1].get(k) for k in CURVE_COLUMNS},
         # a fine-tuned run's counters are its own; the samples of the run it started from add up
-        "fine_tuned_from": data["train_config"]["runner"].get("init_from") or None,
+        "fine_tuned_from": repo_relative(data["train_config"]["runner"].get("init_from")),
     }
     if eval_dir is not None:
         eval_rows = json.loads((eval_dir / "per_run.json").read_text())

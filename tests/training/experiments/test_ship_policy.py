@@ -31,3 +31,12 @@ def test_a_shipped_fine_tune_names_the_run_it_started_from(tmp_path):
     assert ft["fine_tuned_from"] == str(tmp_path / "base")
     assert ft["iterations"] == 1 and ft["command"] == "cmd b"  # its own counters
     assert DeployedPolicy.load(tmp_path / "policies" / "ft").metadata["algo"] == "ppo"
+
+
+def test_a_card_names_a_path_inside_the_repository_relative_to_it():
+    from training import REPO
+    from training.experiments.ship_policy import repo_relative
+
+    assert repo_relative(str(REPO / "results" / "x" / "last.pt")) == "results/x/last.pt"
+    assert repo_relative("/elsewhere/last.pt") == "/elsewhere/last.pt"
+    assert repo_relative(None) is None
