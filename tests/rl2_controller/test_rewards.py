@@ -133,6 +133,23 @@ def test_a_foot_held_in_the_air_past_the_limit_costs_and_a_swing_does_not():
     np.testing.assert_allclose(terms["feet_held_up"], [0.0, -1.0 * 2 * 0.02])
 
 
+def test_stance_balance_is_zero_for_feet_used_alike_and_grows_for_a_held_leg():
+    share = R.StanceShare(2)
+    dt = 0.02
+    for k in range(500):  # 10 s: a trot on robot 0, the same with LF always up on robot 1
+        trot = np.array([k % 20 < 10, k % 20 >= 10, k % 20 >= 10, k % 20 < 10])
+        held = trot.copy()
+        held[0] = False
+        share.update(np.stack([trot, held]), dt)
+    value = R.feet_stance_balance(share.share)
+    assert value[0] < 0.005  # pairs alike: only the ±0.05 ripple of the average (0.0025)
+    np.testing.assert_allclose(value[1], np.var([0.0, 0.5, 0.5, 0.5]), atol=0.01)
+    terms = _terms(R.RewardWeights(feet_stance_balance=-20.0), stance_share=share.share)
+    np.testing.assert_allclose(terms["feet_stance_balance"], -20.0 * value * 0.02)
+    share.reset(np.array([1]))
+    assert np.all(share.share[1] == 1.0)  # a new episode starts standing
+
+
 def test_a_weighted_gait_term_without_its_input_is_an_error():
     with pytest.raises(ValueError, match="feet_slide"):
         _terms(R.RewardWeights(feet_slide=-0.25), base_height_m=np.zeros(2))

@@ -178,3 +178,28 @@ experiments:
           feet_held_up: -1.0
       runner: {termination_penalty: -2.0, penalty_scale_start: 1.0}
     algos: [ppo-rnn-concat, ppo]
+  # The held-up penalty cut the three-legged robots on RR from 56 % to 19 %, but LF still taps
+  # the ground (down 0.14 of the time against 0.34-0.47): a foot that touches down once a second
+  # escapes a 1 s limit (V12). This adds the variance over the feet of each foot's recent share of
+  # time on the ground (0 for a trot or a stand, 0.047 for one leg held up), weight -20: ~0.9 per
+  # second for a held leg, ~0.2 for the tapping LF.
+  - name: v2_rr_balance_ft
+    thesis_table: "4.6"
+    train: RR
+    actuator: learned
+    fine_tunes: v2_rr
+    run_tag: v2_balance_ft
+    keep_final: true
+    steps: 9830400
+    max_minutes: 150.0
+    config:
+      model: {asymmetric_critic: true, estimator: true}
+      env:
+        reward_weights:
+          feet_slide: -0.25
+          feet_slide_grip: -1.0
+          base_height_l2: -10.0
+          feet_held_up: -1.0
+          feet_stance_balance: -20.0
+      runner: {termination_penalty: -2.0, penalty_scale_start: 1.0}
+    algos: [ppo-rnn-concat, ppo]

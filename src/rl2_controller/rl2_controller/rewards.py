@@ -4,8 +4,8 @@ Each function returns the unscaled per-env value; `RewardWeights` holds the weig
 total is sum(weight * value * POLICY_DT_S) (thesis Eq. 3-9). The same functions score training
 episodes and recorded slip-test bags, so "episode return" means the same thing everywhere.
 
-Four gait terms are not the thesis's (docs/DECISIONS.md V9, V11, V12): `feet_slide`,
-`feet_slide_grip`, `base_height_l2` and `feet_held_up`.
+Five gait terms are not the thesis's (docs/DECISIONS.md V9, V11, V12): `feet_slide`,
+`feet_slide_grip`, `base_height_l2`, `feet_held_up` and `feet_stance_balance`.
 Their weights default to 0, and a term with weight 0 is not computed or logged at all, so the
 thesis reward, its logs and its tables are unchanged unless a config asks for them.
 
@@ -18,7 +18,7 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass
 
 from anymal_sim import constants
-from anymal_sim.array_namespace import Array, array_namespace, to_float, zeros
+from anymal_sim.array_namespace import Array, array_namespace, is_torch, to_float, zeros
 
 TRACKING_STD: float = 0.5  # sqrt(0.25), IsaacLab std for both tracking kernels
 FEET_AIR_TIME_THRESHOLD_S: float = 0.5
@@ -43,15 +43,23 @@ class RewardWeights:
     feet_slide_grip: float = 0.0
     base_height_l2: float = 0.0
     feet_held_up: float = 0.0
+    feet_stance_balance: float = 0.0
 
     def as_dict(self) -> dict[str, float]:
         """The active terms: every thesis term, and a gait term only if its weight is not 0."""
         return {k: v for k, v in asdict(self).items() if k not in GAIT_TERMS or v != 0.0}
 
 
-GAIT_TERMS = ("feet_slide", "feet_slide_grip", "base_height_l2", "feet_held_up")
+GAIT_TERMS = (
+    "feet_slide",
+    "feet_slide_grip",
+    "base_height_l2",
+    "feet_held_up",
+    "feet_stance_balance",
+)
 BASE_HEIGHT_TARGET_M: float = 0.52  # walking height to hold (nominal stance 0.55 m)
 FOOT_HELD_UP_S: float = 1.0  # a swing lasts ~0.3 s; a foot in the air longer is held up (V12)
+STANCE_SHARE_TIME_CONSTANT_S: float = 1.0  # ~2 strides: smooths one step, not a held leg (V12)
 
 
 def track_lin_vel_xy_exp(command: Array, base_lin_vel_b: Array) -> Array:
@@ -125,6 +133,39 @@ def feet_held_up(air_time_s: Array, limit_s: float = FOOT_HELD_UP_S) -> Array:
     return to_float((air_time_s > limit_s).sum(1), air_time_s)
 
 
+def feet_stance_balance(stance_share: Array) -> Array:
+    """Variance over the four feet of each foot's recent share of time on the ground (V12).
+
+    0 for any gait that uses the feet alike (trot, pace, standing); a leg held up or only
+    tapped makes its share small and the variance large, where `feet_held_up` cannot see a
+    foot that touches down once a second.
+    """
+    return stance_share.var(1, correction=0) if is_torch(stance_share) else stance_share.var(1)
+
+
+class StanceShare:
+    """Per-foot exponential average of "foot down" (1) or "foot up" (0) at the policy rate."""
+
+    def __init__(
+        self,
+        num_envs: int,
+        num_feet: int = len(constants.FOOT_NAMES),
+        like: Array | None = None,
+        time_constant_s: float = STANCE_SHARE_TIME_CONSTANT_S,
+    ) -> None:
+        self.share = zeros((num_envs, num_feet), like)
+        self.share += 1.0  # a robot starts standing on all four feet
+        self.time_constant_s = time_constant_s
+
+    def reset(self, env_ids: Array) -> None:
+        self.share[env_ids] = 1.0
+
+    def update(self, in_contact: Array, dt_s: float) -> Array:
+        down = to_float(in_contact, self.share)
+        self.share += (down - self.share) * (dt_s / self.time_constant_s)
+        return self.share
+
+
 class FeetAirTime:
     """Per-foot air timers at the policy rate (IsaacLab contact sensor semantics)."""
 
@@ -168,6 +209,7 @@ def reward_terms(
     base_height_target_m: float = BASE_HEIGHT_TARGET_M,
     ground_friction: Array | None = None,
     air_time_s: Array | None = None,
+    stance_share: Array | None = None,
 ) -> dict[str, Array]:
     """Every active term already multiplied by its weight and dt; their sum is the step reward.
 
@@ -179,6 +221,7 @@ def reward_terms(
         "feet_slide_grip": (foot_contact_slip_m_s, ground_friction),
         "base_height_l2": (base_height_m,),
         "feet_held_up": (air_time_s,),
+        "feet_stance_balance": (stance_share,),
     }
     missing = [k for k in GAIT_TERMS if k in active and any(x is None for x in gait_inputs[k])]
     if missing:
@@ -202,4 +245,6 @@ def reward_terms(
         raw["base_height_l2"] = base_height_l2(base_height_m, base_height_target_m)
     if "feet_held_up" in active:
         raw["feet_held_up"] = feet_held_up(air_time_s)
+    if "feet_stance_balance" in active:
+        raw["feet_stance_balance"] = feet_stance_balance(stance_share)
     return {name: active[name] * value * dt_s for name, value in raw.items()}

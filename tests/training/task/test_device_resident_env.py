@@ -39,6 +39,7 @@ def _random_inputs(seed: int = 0) -> dict[str, np.ndarray]:
         "base_height_m": g.uniform(0.3, 0.6, N),
         "ground_friction": g.uniform(0, 1, N),
         "air_time_s": g.uniform(0, 2, (N, 4)),
+        "stance_share": g.uniform(0, 1, (N, 4)),
     }
 
 
@@ -48,8 +49,9 @@ def _torch(values: dict[str, np.ndarray]) -> dict[str, torch.Tensor]:
 
 def test_every_reward_term_is_the_same_on_numpy_and_torch():
     weights = rew.RewardWeights(
-        feet_slide=-0.25, feet_slide_grip=-1.0, base_height_l2=-10.0, feet_held_up=-1.0
-    )
+        feet_slide=-0.25, feet_slide_grip=-1.0, base_height_l2=-10.0, feet_held_up=-1.0,
+        feet_stance_balance=-20.0,
+    )  # fmt: skip
     x = _random_inputs()
     on_numpy = rew.reward_terms(weights, **x)
     on_torch = rew.reward_terms(weights, **_torch(x))
@@ -120,8 +122,9 @@ def _warp_env(arrays: str, actuator=None):
         backend="warp", arrays=arrays, episode_length_s=0.5,
         push=PushConfig(interval_s=(0.1, 0.3)),
         reward_weights=rew.RewardWeights(
-            feet_slide=-0.25, feet_slide_grip=-1.0, base_height_l2=-10.0, feet_held_up=-1.0
-        ),
+            feet_slide=-0.25, feet_slide_grip=-1.0, base_height_l2=-10.0, feet_held_up=-1.0,
+            feet_stance_balance=-20.0,
+        ),  # fmt: skip
     )  # fmt: skip
     return LocomotionEnv(cfg, num_envs=3, actuator=actuator, seed=5)
 
