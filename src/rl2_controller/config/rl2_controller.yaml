@@ -2,7 +2,7 @@
 /**/rl2_controller:  # any namespace (-r __ns:=/robot1)
   ros__parameters:
     use_sim_time: true
-    policy_path: ""              # empty: <repo>/policies/ppo_rnn_concat_rr_v2_gait
+    policy_path: ""              # empty: <repo>/policies/ppo_rnn_concat_rr_v2_balance
     joint_states_topic: joint_states     # relative: -r __ns:=/robot1 moves the robot
     odom_topic: odom
     cmd_vel_topic: cmd_vel            # volatile (teleop) and transient-local writers

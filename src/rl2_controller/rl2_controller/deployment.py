@@ -14,9 +14,10 @@ import numpy as np
 
 from anymal_sim import constants
 
-# The v2 gait policy: actuator net, asymmetric critic, estimator, gait fine-tune (docs/RESULTS.md).
-# policies/ppo_rnn_concat_rr (v1, ideal PD) stays for the tables that were made with it.
-DEFAULT_POLICY = "ppo_rnn_concat_rr_v2_gait"
+# The v2 policy with the four-legged gait fine-tune: actuator net, asymmetric critic, estimator
+# (docs/RESULTS.md, DECISIONS V13). policies/ppo_rnn_concat_rr (v1, ideal PD) and
+# policies/ppo_rnn_concat_rr_v2_gait (it walks on three legs) stay for the tables made with them.
+DEFAULT_POLICY = "ppo_rnn_concat_rr_v2_balance"
 
 
 class DeploymentError(RuntimeError):
