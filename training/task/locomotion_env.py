@@ -49,6 +49,7 @@ from terrain_manager.friction import FrictionSampler
 from terrain_manager.height_scan import height_scan
 from terrain_manager.terrain import Terrain, build_terrain
 from training.task.env_config import EnvConfig, PushConfig
+from training.task.pushes import RandomPushes
 from training.task.terrain_curriculum import TerrainPlacement
 from training.task.velocity_commands import VelocityCommand
 
@@ -112,9 +113,7 @@ class LocomotionEnv:
         self.episode_step = zeros((n,), ref, "int64")
         self.last_action = zeros((n, constants.NUM_JOINTS), ref)
         self.last_joint_vel = zeros((n, constants.NUM_JOINTS), ref)
-        self.push_time_left_s = np.zeros(n)  # host timer
-        self.last_push_w = zeros((n, 2), ref)  # privileged: the last kick and its age
-        self.time_since_push_s = zeros((n,), ref) + obs_lib.LAST_PUSH_AGE_CAP_S
+        self.pushes = RandomPushes(cfg.push, n, self.rng, ref)
         self.episode_return = zeros((n,), ref)
         self.episode_terms = {k: zeros((n,), ref) for k in cfg.reward_weights.as_dict()}
         self.episode_lin_err_sum = zeros((n,), ref)
@@ -173,11 +172,7 @@ class LocomotionEnv:
         self.episode_step[ids] = 0
         self.last_action[ids] = 0.0
         self.last_joint_vel[ids] = self.world.joint_vel_rad_s[ids]
-        self.push_time_left_s[host_ids] = self.rng.uniform(
-            *self.cfg.push.interval_s, host_ids.size
-        )
-        self.last_push_w[ids] = 0.0
-        self.time_since_push_s[ids] = obs_lib.LAST_PUSH_AGE_CAP_S
+        self.pushes.reset(host_ids, ids)
         self.episode_return[ids] = 0.0
         self.episode_lin_err_sum[ids] = 0.0
         self.episode_foot_down_steps[ids] = 0.0
@@ -211,7 +206,7 @@ class LocomotionEnv:
         dt = constants.POLICY_DT_S
         self.episode_step += 1
         self._apply_friction_changes(self.friction.step(dt))
-        self._apply_pushes(dt)
+        self.pushes.step(self.world, dt)
 
         w = self.world
         base_lin_vel_b = w.base_lin_vel_b
@@ -329,24 +324,6 @@ class LocomotionEnv:
         if ids.size:
             self.world.set_ground_friction(ids, self.friction.coefficient[ids])
 
-    def _apply_pushes(self, dt: float) -> None:
-        if not self.cfg.push.enabled:
-            return
-        self.time_since_push_s = (self.time_since_push_s + dt).clip(
-            None, obs_lib.LAST_PUSH_AGE_CAP_S
-        )
-        self.push_time_left_s -= dt
-        due = np.nonzero(self.push_time_left_s <= 0)[0]
-        if due.size:
-            v = self.cfg.push.velocity_half_range_m_s
-            kick = np.zeros((due.size, 3))
-            kick[:, 0:2] = self.rng.uniform(-v, v, (due.size, 2))
-            self.world.add_base_velocity_w(due, kick)
-            at = like(due, self._ref, "int64")
-            self.last_push_w[at] = like(kick[:, 0:2], self._ref)
-            self.time_since_push_s[at] = 0.0
-            self.push_time_left_s[due] = self.rng.uniform(*self.cfg.push.interval_s, due.size)
-
     # ------------------------------------------------------------------------------ observation
     def _as_env_array(self, action: Array) -> Array:
         """Actions in the env's kind and float type (a host copy, or an upload, if needed)."""
@@ -394,8 +371,8 @@ class LocomotionEnv:
             base_z[:, None],
             w.base_lin_vel_b,
             w.base_ang_vel_b,
-            self.last_push_w,
-            self.time_since_push_s[:, None],
+            self.pushes.last_push_w,
+            self.pushes.time_since_push_s[:, None],
         ]
         if self.terrain is not None:
             parts.append(height_scan(self.terrain, w.base_pos_w, yaw_from_quat(w.base_quat_wxyz)))
