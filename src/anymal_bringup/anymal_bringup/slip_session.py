@@ -163,9 +163,9 @@ class SlipRun:
         try:
             spin = (lambda t: spin_for(executor, t)) if node else None
             codes = launcher.stop(timeout_s=10.0 if self.stop_requested < 2 else 0.5, spin=spin)
-            if node is not None:  # drain: what the nodes say they sent, up to 2 s
+            if node is not None:  # drain: what the nodes say they sent, up to 5 s
                 sent = self._published_by_nodes()
-                end, least = time.monotonic() + 2.0, time.monotonic() + 0.5
+                end, least = time.monotonic() + 5.0, time.monotonic() + 0.5
                 while time.monotonic() < end:
                     spin_for(executor, 0.05)
                     counts = node.recorder.counts

@@ -127,7 +127,7 @@ def spin_node(factory: Callable[[], Node], args: list[str] | None = None) -> int
                 write_stats(
                     path, {**stats_fn(), "cpu_s": cpu, "cpu_after_startup_s": cpu - cpu_ready}
                 )
-            flush_publishers(node)
+            flush_publishers(node, timeout_s=3.0)
             node.destroy_node()
         rclpy.try_shutdown()
     return code
