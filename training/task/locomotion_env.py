@@ -100,7 +100,8 @@ class LocomotionEnv:
         )
         self.commands = VelocityCommand(cfg.commands, n, self.rng)
         self.feet = rew.FeetAirTime(n, like=self._ref)
-        self.stance_share = rew.StanceShare(n, like=self._ref)
+        balance = "feet_stance_balance" in cfg.reward_weights.as_dict()  # its state only if used
+        self.stance_share = rew.StanceShare(n, like=self._ref) if balance else None
         self.obs_dim = obs_lib.obs_dim(cfg.observation, cfg.height_scan)
         self.privileged_dim = obs_lib.privileged_dim(self.terrain is not None)
         self.estimator_dim = len(obs_lib.ESTIMATOR_OUTPUTS)
@@ -167,7 +168,8 @@ class LocomotionEnv:
         self.world.set_ground_friction(host_ids, self.friction.coefficient[host_ids])
         self.commands.resample(host_ids)
         self.feet.reset(ids)
-        self.stance_share.reset(ids)
+        if self.stance_share is not None:
+            self.stance_share.reset(ids)
         self.actuator.reset(host_ids)
         self.episode_step[ids] = 0
         self.last_action[ids] = 0.0
@@ -215,7 +217,8 @@ class LocomotionEnv:
         joint_acc = (joint_vel - self.last_joint_vel) / dt
         in_contact = w.foot_contact_force_n > constants.CONTACT_FORCE_THRESHOLD_N
         first_contact, last_air = self.feet.update(in_contact, dt)
-        self.stance_share.update(in_contact, dt)
+        if self.stance_share is not None:
+            self.stance_share.update(in_contact, dt)
         command = like(self.commands.command, self._ref)  # host draws, device math
         terms = rew.reward_terms(
             self.cfg.reward_weights,
