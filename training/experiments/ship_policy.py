@@ -41,7 +41,22 @@ def repo_relative(path: str | None) -> str | None:
     return str(p.relative_to(REPO)) if p.is_absolute() and p.is_relative_to(REPO) else path
 
 
+def check_inputs(run: Path, eval_dir: Path | None) -> None:
+    """Every file `ship` reads, checked before it writes anything: no half-shipped directory."""
+    needed = [run / "checkpoints" / "last.pt", run / "policy" / POLICY_FILE,
+              run / "policy" / METADATA_FILE, run / "progress.csv"]  # fmt: skip
+    if eval_dir is not None:
+        needed += [eval_dir / "per_run.json", eval_dir / "table.md"]
+    missing = [str(path) for path in needed if not path.is_file()]
+    if missing:
+        raise ValueError(
+            f"cannot ship {run}: missing {', '.join(missing)} (RUN is a train.py output "
+            "directory, --eval an evaluate.py output or docs/results/<experiment>)"
+        )
+
+
 def ship(run: Path, dest: Path, eval_dir: Path | None, command: str) -> Path:
+    check_inputs(run, eval_dir)
     data = load_checkpoint(run / "checkpoints" / "last.pt")
     meta = data["metadata"]
     dest.mkdir(parents=True, exist_ok=True)
@@ -121,4 +136,4 @@ def main(argv: list[str] | None = None) -> None:
 
 
 if __name__ == "__main__":
-    run_cli(main, "ship_policy.py")
+    run_cli(main, "ship_policy.py", errors=(ValueError,))

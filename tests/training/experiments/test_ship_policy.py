@@ -40,3 +40,16 @@ def test_a_card_names_a_path_inside_the_repository_relative_to_it():
     assert repo_relative(str(REPO / "results" / "x" / "last.pt")) == "results/x/last.pt"
     assert repo_relative("/elsewhere/last.pt") == "/elsewhere/last.pt"
     assert repo_relative(None) is None
+
+
+def test_shipping_with_a_missing_evaluation_names_the_file_and_writes_nothing(tmp_path):
+    import pytest
+
+    run = tmp_path / "run"
+    for rel in ("checkpoints/last.pt", "policy/policy.pt", "policy/policy.json", "progress.csv"):
+        (run / rel).parent.mkdir(parents=True, exist_ok=True)
+        (run / rel).write_text("")
+    dest = tmp_path / "policies" / "p"
+    with pytest.raises(ValueError, match="per_run.json"):
+        ship(run, dest, tmp_path / "no_eval", "cmd")
+    assert not dest.exists()
