@@ -61,6 +61,16 @@ def test_missing_file_gives_clear_error(tmp_path):
         DeployedPolicy.load(tmp_path / "nope")
 
 
+def test_a_run_directory_instead_of_a_policy_says_what_to_pass(tmp_path):
+    (tmp_path / "checkpoints").mkdir()
+    (tmp_path / "checkpoints" / "last.pt").write_bytes(b"")
+    with pytest.raises(PolicyLoadError, match="--iterations 0"):  # a checkpoint only: export it
+        DeployedPolicy.load(tmp_path)
+    export_untrained_policy(tmp_path / "policy")
+    with pytest.raises(PolicyLoadError, match="its exported policy is .*policy"):
+        DeployedPolicy.load(tmp_path)
+
+
 def test_corrupt_policy_file_gives_clear_error(tmp_path):
     d = export_untrained_policy(tmp_path)
     (d / "policy.pt").write_bytes(b"not a torchscript archive")

@@ -56,6 +56,18 @@ class PolicyLoadError(ValueError):
     """Missing, corrupt or incompatible policy file."""
 
 
+def _run_dir_hint(path: Path) -> str:
+    """What to pass instead when `path` is a training run (or a campaign's kept checkpoint)."""
+    if not (path / "checkpoints" / "last.pt").is_file():
+        return ""
+    if (path / "policy" / POLICY_FILE).is_file():
+        return f"; {path} is a training run: its exported policy is {path / 'policy'}"
+    return (
+        f"; {path} holds a training checkpoint, not an export: write one with "
+        f"`python training/train.py --resume {path} --iterations 0` (then pass {path / 'policy'})"
+    )
+
+
 def _resolve(path: str | Path) -> tuple[Path, Path | None]:
     p = Path(path)
     if p.is_dir():
@@ -129,7 +141,7 @@ class DeployedPolicy:
         """Load a policy directory (policy.pt + policy.json) or a policy.pt file."""
         pt, meta_path = _resolve(path)
         if not pt.is_file():
-            raise PolicyLoadError(f"policy file {pt} does not exist")
+            raise PolicyLoadError(f"policy file {pt} does not exist{_run_dir_hint(Path(path))}")
         extra = {"metadata.json": ""}
         try:
             module = torch.jit.load(str(pt), map_location="cpu", _extra_files=extra)

@@ -53,3 +53,16 @@ def test_shipping_with_a_missing_evaluation_names_the_file_and_writes_nothing(tm
     with pytest.raises(ValueError, match="per_run.json"):
         ship(run, dest, tmp_path / "no_eval", "cmd")
     assert not dest.exists()
+
+
+def test_a_checkpoint_without_an_export_is_exported_by_a_zero_iteration_resume(tmp_path):
+    import shutil
+
+    cfg = tmp_path / "tiny.yaml"
+    cfg.write_text(yaml.safe_dump(TINY))
+    run = tmp_path / "run"
+    train.main(["--algo", "ppo", "--friction", "RR", "--config", str(cfg), "--no-progress",
+                "--out", str(run), "--iterations", "1"])  # fmt: skip
+    shutil.rmtree(run / "policy")  # what a campaign keeps of a finished run: the checkpoint
+    train.main(["--resume", str(run), "--iterations", "0", "--no-progress"])
+    assert DeployedPolicy.load(run / "policy").metadata["iteration"] == 1
