@@ -128,3 +128,36 @@ def test_a_search_killed_mid_trial_resumes_without_repeating_a_finished_trial(tm
     rows = (second / "progress.csv").read_text().splitlines()[1:]
     assert [int(r.split(",")[0]) for r in rows] == list(range(1, 41))  # no row twice
     assert (tmp_path / "docs" / "tiny" / "returns.png").stat().st_size > 0
+
+
+def test_configurations_rank_by_the_return_at_the_first_rung_not_the_untrained_start(tmp_path):
+    """At a small budget every curve peaks at iteration 1; the table must not rank by that."""
+    import csv
+    import json
+
+    from training.experiments.tune import report
+
+    def trial(name, returns):
+        d = tmp_path / "runs" / name
+        d.mkdir(parents=True)
+        lr = 1e-3 if name.startswith("a") else 2e-3
+        (d / "params.json").write_text(json.dumps(
+            {"gru_layers": 1, "gru_hidden_size": 8, "seq_len": 16, "learning_rate": lr,
+             "seed": 0}))  # fmt: skip
+        with (d / "progress.csv").open("w", newline="") as f:
+            w = csv.DictWriter(f, fieldnames=["iteration", "env_steps", "episode_return"])
+            w.writeheader()
+            for i, r in enumerate(returns, 1):
+                w.writerow({"iteration": i, "env_steps": i * 64, "episode_return": r})
+
+    trial("a_falls_then_climbs", [-0.5, -5.0, -4.0, -1.0, -1.0, -1.0])  # peak -0.5 at it. 1
+    trial("b_better_start", [-0.1, -6.0, -6.0, -6.0, -6.0, -6.0])  # higher peak, then nothing
+    rows = {t["learning_rate"]: t for t in report.collect(tmp_path / "runs", rung_samples=4 * 64)}
+    a, b = rows[1e-3], rows[2e-3]
+    assert a["max_return_iteration"] == b["max_return_iteration"] == 1
+    assert b["max_return"] > a["max_return"] and a["rung_return"] > b["rung_return"]
+    setup = load_setup(
+        _write(tmp_path, steps=6 * 64, asha={"grace_iterations": 4, "reduction_factor": 2})
+    )
+    md = report.table_md(setup, [a, b])
+    assert md.index("| 1.00e-03 |") < md.index("| 2.00e-03 |")  # a ranks first

@@ -38,7 +38,7 @@ from training.experiments.tune.setup import (
     PARAMS,
     RETURN_WINDOW,
     TuneSetup,
-    base_runner,
+    grace_samples,
     load_setup,
     trial_name,
     trial_overrides,
@@ -141,8 +141,7 @@ def search(setup: TuneSetup, runs_dir: Path, address: str | None) -> None:
         "learning_rate": tune.loguniform(lr_lo, lr_hi) if log else tune.uniform(lr_lo, lr_hi),
     }
     # ASHA's clock is samples, not iterations: a 256-step sequence makes iterations twice as long.
-    base = base_runner(setup)
-    grace = min(setup.steps, setup.grace_iterations * base.num_envs * base.num_steps_per_env)
+    grace = grace_samples(setup)
     import optuna
 
     optuna.logging.set_verbosity(optuna.logging.WARNING)

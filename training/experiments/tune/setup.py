@@ -107,6 +107,12 @@ def base_runner(setup: TuneSetup) -> Any:
     ).runner
 
 
+def grace_samples(setup: TuneSetup) -> int:
+    """ASHA's first rung in samples: every trial trains at least this much, so all compare here."""
+    base = base_runner(setup)
+    return min(setup.steps, setup.grace_iterations * base.num_envs * base.num_steps_per_env)
+
+
 def trial_overrides(setup: TuneSetup, params: dict[str, Any], seed: int) -> dict[str, Any]:
     """train.py --config for one trial; rollouts as long as the sequence (a multiple of it)."""
     base = base_runner(setup).num_steps_per_env
