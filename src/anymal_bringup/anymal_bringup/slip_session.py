@@ -30,6 +30,7 @@ from anymal_ros.spin import make_executor, spin_for
 from anymal_sim import lockstep
 from terrain_manager.terrain_file import write_terrain_file
 
+HIDDEN_STATE_TOPIC = "/rl2_controller/hidden_state"  # the controller node's ~/hidden_state
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)  # each stops the run cleanly
 
 
@@ -211,14 +212,25 @@ class SlipRun:
                 continue
             if all(node.count_subscribers(t) >= n for t, n in self.REQUIRED_SUBSCRIBERS.items()):
                 rec = node.recorder
-                topics_in = "/clock" in rec.topics and "/joint_torques" in rec.topics
-                if topics_in and not rec.unmatched():
+                if set(self._first_step_topics(rec)) <= set(rec.topics) and not rec.unmatched():
                     settle = time.monotonic() + 1.0
                     while time.monotonic() < settle:
                         spin_for(executor, 0.05)
                         node.poll()
                     return "ready"
         return "startup_timeout"
+
+    def _first_step_topics(self, rec: object) -> list[str]:
+        """Topics whose step-0 message the bag must hold: the recorder is subscribed before start.
+
+        The controller's GRU state is published from the first tick; a subscription made after
+        it (discovery is slow on a loaded machine) lost that sample. Every topic already seen
+        from the project's own nodes counts too (e.g. `~/ground_estimate`).
+        """
+        topics = {"/clock", "/joint_torques", *rec.own_types}
+        if not self.a.no_hidden:
+            topics.add(HIDDEN_STATE_TOPIC)
+        return sorted(topics)
 
     def _play(self, node: LauncherNode, executor: object, launcher: Launcher) -> str:
         future = node.start_client.call_async(Trigger.Request())
