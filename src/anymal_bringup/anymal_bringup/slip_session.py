@@ -28,9 +28,10 @@ from anymal_bringup.scenario import Scenario
 from anymal_bringup.scoring import summarize
 from anymal_ros.spin import make_executor, spin_for
 from anymal_sim import lockstep
+from rl2_controller.node_params import resolved_topic
 from terrain_manager.terrain_file import write_terrain_file
 
-HIDDEN_STATE_TOPIC = "/rl2_controller/hidden_state"  # the controller node's ~/hidden_state
+HIDDEN_STATE_TOPIC = resolved_topic("hidden_topic")  # the controller node's ~/hidden_state
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)  # each stops the run cleanly
 
 

@@ -67,7 +67,7 @@ from rl2_controller.deployment import (
     load_policy,
     projected_gravity,
 )
-from rl2_controller.node_params import CONTROLLER_PARAMS, LIVE_PARAMS
+from rl2_controller.node_params import CONTROLLER_PARAMS, LIVE_PARAMS, NODE_NAME
 from rl2_controller.observation import build_observation, proprio_dim
 from rl2_controller.policy_outputs import PolicyOutputs
 
@@ -87,7 +87,7 @@ class Rl2ControllerNode(Node):
     """Observation -> policy -> joint targets at every policy tick of sim time."""
 
     def __init__(self) -> None:
-        super().__init__("rl2_controller")
+        super().__init__(NODE_NAME)
         p = declare_params(self, CONTROLLER_PARAMS, live=LIVE_PARAMS)
         self.p = p
         self.stats_file = p.stats_file

@@ -17,6 +17,9 @@ def cmd_limits_ok(value: list[float]) -> str | None:
     return None if len(value) == 3 and min(value) >= 0 else "must be 3 values >= 0"
 
 
+NODE_NAME = "rl2_controller"
+
+
 CONTROLLER_PARAMS: dict[str, tuple[Any, str]] = {
     "policy_path": ("", "policy dir or policy.pt (empty: the shipped RR policy)"),
     "joint_states_topic": ("joint_states", "sensor_msgs/JointState in"),
@@ -49,6 +52,14 @@ CONTROLLER_PARAMS: dict[str, tuple[Any, str]] = {
     "stats_file": ("", "write counters as JSON here at exit"),
     "executor": ("events", "events | single"),
 }
+
+
+def resolved_topic(param: str) -> str:
+    """A topic parameter's default as an absolute name ("~/x" -> "/rl2_controller/x")."""
+    name = CONTROLLER_PARAMS[param][0]
+    return f"/{NODE_NAME}/{name[2:]}" if name.startswith("~/") else f"/{name}"
+
+
 LIVE_PARAMS: dict[str, Validator] = {
     "cmd_vel_timeout_s": non_negative,
     "cmd_vel_max_lead_s": positive,
