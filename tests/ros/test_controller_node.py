@@ -144,6 +144,31 @@ def test_state_is_subscribed_only_once_a_targets_reader_is_matched(controller):
     assert sim.graph.node.count_subscribers("/c/joint_states") == 1
 
 
+def test_with_min_output_subscribers_the_state_waits_for_a_gru_state_reader(
+    graph, untrained_policy
+):
+    # The slip test's recorder: a state that arrives early (a foreign publisher's, or step 0)
+    # is answered with targets AND a GRU state, and a sample written before its writer matched
+    # the recorder's reader was lost from the bag.
+    proc = graph.start(
+        "rl2_controller", "rl2_controller_outputs", policy_path=str(untrained_policy),
+        joint_states_topic="/o/joint_states", odom_topic="/o/odom", cmd_vel_topic="/o/cmd_vel",
+        joint_targets_topic="/o/targets", hidden_topic="/o/hidden", publish_hidden=True,
+        reset_event_topic="/o/reset_event", session_topic="/o/session",
+        min_output_subscribers=1,
+    )  # fmt: skip
+    targets: list[JointState] = []
+    graph.node.create_subscription(JointState, "/o/targets", targets.append, reliable_qos(10))
+    graph.wait_for_topic("/o/hidden", timeout_s=90.0)
+    graph.spin_for(1.5)
+    assert graph.node.count_subscribers("/o/joint_states") == 0  # the targets alone: not yet
+    hidden: list[Float32MultiArray] = []
+    graph.node.create_subscription(Float32MultiArray, "/o/hidden", hidden.append, reliable_qos(10))
+    graph.wait_for_subscriber("/o/joint_states", timeout_s=30.0)
+    graph.wait_for_subscriber("/o/odom")
+    assert graph.stop(proc) == 0, graph.logs()
+
+
 @pytest.mark.parametrize(
     "bad", ["nan_joint", "short_joint", "unknown_names", "nan_odom", "bad_quaternion", "no_odom"]
 )

@@ -24,6 +24,7 @@ from anymal_bringup import integrity
 from anymal_bringup.bag_data import read_bag
 from anymal_bringup.launcher import Launcher, isolation_plan
 from anymal_bringup.launcher_node import LauncherNode
+from anymal_bringup.recorder import BagRecorder
 from anymal_bringup.scenario import Scenario
 from anymal_bringup.scoring import summarize
 from anymal_ros.spin import make_executor, spin_for
@@ -92,6 +93,7 @@ class SlipRun:
                 "policy_backend": a.policy_backend,
                 "stats_file": stats["rl2_controller"],
                 "min_target_subscribers": 2,  # the actuator and the recorder
+                "min_output_subscribers": 1,  # the recorder: tick 0's GRU state is in the bag
             },
             "anymal_sim": {
                 "mode": a.mode, "real_time_factor": a.rtf, "duration_s": s.duration_s,
@@ -213,7 +215,7 @@ class SlipRun:
                 continue
             if all(node.count_subscribers(t) >= n for t, n in self.REQUIRED_SUBSCRIBERS.items()):
                 rec = node.recorder
-                if set(self._first_step_topics(rec)) <= set(rec.topics) and not rec.unmatched():
+                if self._first_step_topics(rec) <= set(rec.topics) and not rec.unmatched():
                     settle = time.monotonic() + 1.0
                     while time.monotonic() < settle:
                         spin_for(executor, 0.05)
@@ -221,17 +223,18 @@ class SlipRun:
                     return "ready"
         return "startup_timeout"
 
-    def _first_step_topics(self, rec: object) -> list[str]:
+    def _first_step_topics(self, rec: BagRecorder) -> set[str]:
         """Topics whose step-0 message the bag must hold: the recorder is subscribed before start.
 
         The controller's GRU state is published from the first tick; a subscription made after
         it (discovery is slow on a loaded machine) lost that sample. Every topic already seen
-        from the project's own nodes counts too (e.g. `~/ground_estimate`).
+        from the project's own nodes counts too (e.g. `~/ground_estimate`). This is the reader
+        side; the writers wait for the recorder themselves (the nodes' `min_*_subscribers`).
         """
         topics = {"/clock", "/joint_torques", *rec.own_types}
         if not self.a.no_hidden:
             topics.add(HIDDEN_STATE_TOPIC)
-        return sorted(topics)
+        return topics
 
     def _play(self, node: LauncherNode, executor: object, launcher: Launcher) -> str:
         future = node.start_client.call_async(Trigger.Request())

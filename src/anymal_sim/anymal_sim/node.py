@@ -119,6 +119,7 @@ class AnymalSimNode(Node):
 
         steady = steady_clock()
         self._watchdog = self.create_timer(1.0, self._on_watchdog, clock=steady, autostart=False)
+        self._watchdog_timeout_s = 1.0  # the armed timeout (wall s), for its log line
         self._rt_timer = None
         self._start_requested = False
         self._start_gate: MatchGate | None = None
@@ -258,6 +259,7 @@ class AnymalSimNode(Node):
 
     # ------------------------------------------------------------------ stepping
     def _arm_watchdog(self, timeout_s: float) -> None:
+        self._watchdog_timeout_s = timeout_s
         period_ns = int(timeout_s * 1e9)
         if self._watchdog.timer_period_ns != period_ns:
             self._watchdog.timer_period_ns = period_ns
@@ -269,7 +271,7 @@ class AnymalSimNode(Node):
             self.counters["timeouts"] += 1
             self.trouble.report(
                 f"no torques for t={self.step * constants.PHYSICS_DT_S:.3f} s within "
-                f"{self.p.lockstep_timeout_s:g} s",
+                f"{self._watchdog_timeout_s:g} s",
                 "timeout",
             )
             self._advance(None)

@@ -14,6 +14,7 @@
     absurd_cmd: 10.0
     joint_targets_topic: joint_targets
     min_target_subscribers: 1    # state subscribed once this many target readers match
+    min_output_subscribers: 0    # ... and this many readers of ~/hidden_state and ~/ground_estimate (a recorder)
     observation: ""              # empty: the export's variant (with_lin_vel | no_lin_vel); else must match it
     ground_estimate_topic: ~/ground_estimate  # JointState (names mu, base_lin_vel_x/y/z), estimator policies only
     publish_hidden: false

@@ -14,8 +14,9 @@ actuator's PD holds it with damping) and the last action is zeroed. The policy r
 next valid tick. A missing, corrupt or incompatible policy stops the node at start-up (exit 2).
 
 Start-up: the state and odometry are subscribed only once min_target_subscribers readers of
-the targets are matched, so the sim (which waits for its state readers) cannot send step 0
-before the first targets can reach the actuator.
+the targets (and min_output_subscribers readers of each optional output below) are matched, so
+the sim (which waits for its state readers) cannot send step 0 before the first targets can
+reach the actuator and the recorder.
 
 A policy with a ground estimator (v2 exports) also publishes its estimate on
 ~/ground_estimate every tick: a sensor_msgs/JointState used as a stamped named vector (names
@@ -147,9 +148,13 @@ class Rl2ControllerNode(Node):
         # The state is subscribed only once the targets' readers are matched (see MatchGate):
         # the sim, which counts our state readers, then cannot start before the targets of
         # its first tick can be delivered.
+        # A recorder counts too (min_output_subscribers): the GRU state of tick 0 is published
+        # with its targets, and a sample written before its writer matched a reader is lost.
         targets = self.pub_targets
         links = [(f"{targets.topic} readers", targets.publisher.get_subscription_count,
                   p.min_target_subscribers)]  # fmt: skip
+        links += [(f"{out.topic} readers", out.publisher.get_subscription_count,
+                   p.min_output_subscribers) for out in self.outputs.publishers]  # fmt: skip
         self.input_gate = MatchGate(self, links, self._subscribe_state)
         self.diagnostics = Diagnostics(self, self._diagnostics)
         meta = self.policy.metadata

@@ -33,6 +33,7 @@ CONTROLLER_PARAMS: dict[str, tuple[Any, str]] = {
     "absurd_cmd": (10.0, "commands beyond this are invalid (-> zero command)"),
     "joint_targets_topic": ("joint_targets", "sensor_msgs/JointState out"),
     "min_target_subscribers": (1, "state subscribed once this many target readers"),
+    "min_output_subscribers": (0, "... and this many readers of each optional output"),
     "observation": ("", f"empty: the export's; else one of {list(OBSERVATIONS)}"),
     "ground_estimate_topic": ("~/ground_estimate", "JointState out (estimator only)"),
     "publish_hidden": (False, "publish the GRU state (analysis)"),
