@@ -119,7 +119,6 @@ class AnymalSimNode(Node):
 
         steady = steady_clock()
         self._watchdog = self.create_timer(1.0, self._on_watchdog, clock=steady, autostart=False)
-        self._watchdog_timeout_s = 1.0  # the armed timeout (wall s), for its log line
         self._rt_timer = None
         self._start_requested = False
         self._start_gate: MatchGate | None = None
@@ -259,7 +258,7 @@ class AnymalSimNode(Node):
 
     # ------------------------------------------------------------------ stepping
     def _arm_watchdog(self, timeout_s: float) -> None:
-        self._watchdog_timeout_s = timeout_s
+        self._watchdog_timeout_s = timeout_s  # for its log line (set before it can fire)
         period_ns = int(timeout_s * 1e9)
         if self._watchdog.timer_period_ns != period_ns:
             self._watchdog.timer_period_ns = period_ns

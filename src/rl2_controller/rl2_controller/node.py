@@ -145,11 +145,9 @@ class Rl2ControllerNode(Node):
         self._watchdog = self.create_timer(
             p.input_timeout_s / WATCHDOG_CHECKS, self._on_watchdog, clock=steady_clock()
         )
-        # The state is subscribed only once the targets' readers are matched (see MatchGate):
-        # the sim, which counts our state readers, then cannot start before the targets of
-        # its first tick can be delivered.
-        # A recorder counts too (min_output_subscribers): the GRU state of tick 0 is published
-        # with its targets, and a sample written before its writer matched a reader is lost.
+        # The state is subscribed only once the readers of the targets (and, for a recorder, of
+        # each GRU state/estimate output) are matched (MatchGate): the sim, which counts our state
+        # readers, then cannot start before the outputs of its first tick can be delivered.
         targets = self.pub_targets
         links = [(f"{targets.topic} readers", targets.publisher.get_subscription_count,
                   p.min_target_subscribers)]  # fmt: skip
