@@ -21,12 +21,20 @@ def ci95(values: np.ndarray) -> tuple[float, float]:
     return float(v.mean()), float(t95_half_width(v.std(ddof=1), v.size))
 
 
+def welch_p(a: np.ndarray, b: np.ndarray) -> float:
+    """Two-sided p of Welch's t-test; 1 for spread-free equal values, 0 for spread-free
+    different ones, nan with fewer than 2 values on a side.
+    """
+    if a.size < 2 or b.size < 2:
+        return float("nan")
+    if np.ptp(a) == 0 and np.ptp(b) == 0:  # no spread: the t-test is undefined (p = nan)
+        return 1.0 if a[0] == b[0] else 0.0
+    return float(stats.ttest_ind(a, b, equal_var=False).pvalue)
+
+
 def equivalent(a: np.ndarray, b: np.ndarray) -> bool:
     """Not significantly different (Welch's two-sided t-test at ALPHA); spread-free equal
     values count as equivalent.
     """
-    if a.size < 2 or b.size < 2:
-        return False
-    if np.ptp(a) == 0 and np.ptp(b) == 0:  # no spread: the t-test is undefined (p = nan)
-        return bool(a[0] == b[0])
-    return bool(stats.ttest_ind(a, b, equal_var=False).pvalue >= ALPHA)
+    p = welch_p(a, b)
+    return bool(p >= ALPHA)  # nan (too few values) compares False

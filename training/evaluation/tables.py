@@ -4,8 +4,9 @@ One block per training condition, rows = test conditions: mean ± 95 % CI over s
 (t-distribution, n-1 dof); with a single seed the CI is over episodes and marked †. Bold = best
 mean of the row; '*' = not significantly different from the best (Welch's two-sided t-test,
 α = 0.05, on the per-seed means; identical spread-free values count as equivalent). "vs. PPO" =
-(algo − PPO) / |PPO|, "–" (or "0 %" if both are) where PPO is 0; on rough terrain those columns
-are the thesis's Table 4.9 (relative improvement over PPO).
+(algo − PPO) / |PPO|, "–" (or "0 %" if both are) where PPO is 0, followed by Welch's p against
+PPO over the per-seed means once both have two seeds; on rough terrain those columns are the
+thesis's Table 4.9 (relative improvement over PPO).
 """
 
 from __future__ import annotations
@@ -20,7 +21,7 @@ import numpy as np
 
 from training import CONFIG_DIR
 from training.evaluation.grounds import condition_sort_key, constant_mu
-from training.evaluation.stats import ci95, equivalent
+from training.evaluation.stats import ci95, equivalent, welch_p
 from training.task.conditions import FRICTIONS
 
 THESIS_TABLES = CONFIG_DIR / "thesis_tables.yaml"  # the thesis's published numbers
@@ -120,8 +121,13 @@ def build_tables(results: list[dict[str, Any]], metric: str) -> tuple[str, list[
                     ppo = summary["ppo"][0]
                     pct = 100.0 * (m - ppo) / abs(ppo) if ppo else float("nan")
                     # PPO at exactly 0 (e.g. no falls): a ratio is undefined, say so plainly.
-                    row_md.append(f"{pct:+.0f} %" if ppo else "0 %" if m == 0 else "–")
+                    vs_ppo = f"{pct:+.0f} %" if ppo else "0 %" if m == 0 else "–"
                     row_csv[f"{a}_vs_ppo_pct"] = pct
+                    if not by_episode:  # the issue's test: Welch's p over seeds, not episodes
+                        p = welch_p(vals, summary["ppo"][2])
+                        vs_ppo += f" (p {p:.2f})"
+                        row_csv[f"{a}_vs_ppo_p"] = p
+                    row_md.append(vs_ppo)
             lines.append("| " + " | ".join(row_md) + " |")
             rows.append(row_csv)
     return "\n".join(lines), rows
@@ -173,7 +179,8 @@ def table_legend(num_envs: int | str, episodes_per_env: int | str, seed: int | s
     return ("\nmean ± 95 % CI over seeds (t-distribution); † = some algorithm of the row has one "
             "seed, so every cell of that row gives the CI over its pooled episodes. "
             "**bold** = best of the row; * = not significantly different from the best "
-            f"(Welch's t-test, α = 0.05). K = {num_envs} robots × {episodes_per_env} "
+            "(Welch's t-test, α = 0.05); (p …) after vs. PPO = Welch's p against PPO "
+            f"over the per-seed means. K = {num_envs} robots × {episodes_per_env} "
             f"episode(s), evaluation seed {seed}.\n")  # fmt: skip
 
 

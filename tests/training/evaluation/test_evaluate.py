@@ -1,6 +1,7 @@
 """Thesis-style table: t-interval over seeds, bold best, '*' for equivalent, vs. PPO."""
 
 import numpy as np
+from scipy import stats
 
 from training.evaluation.grounds import condition_env_config
 from training.evaluation.plots import trailing_median
@@ -34,8 +35,10 @@ def test_best_is_bold_equivalent_is_starred_and_vs_ppo_is_relative():
     assert cells[2].startswith("**21.00")  # Concat best
     assert cells[4].endswith("*")  # Hidden not significantly different
     assert not cells[1].endswith("*")  # PPO clearly worse
-    assert cells[3] == "+91 %"
+    p = stats.ttest_ind([20.0, 21.0, 22.0], [10.0, 11.0, 12.0], equal_var=False).pvalue
+    assert cells[3] == f"+91 % (p {p:.2f})"  # Welch's p against PPO over the seeds
     assert abs(rows[0]["ppo-rnn-concat_vs_ppo_pct"] - 100 * (21 - 11) / 11) < 1e-9
+    assert abs(rows[0]["ppo-rnn-concat_vs_ppo_p"] - p) < 1e-12
 
 
 def test_identical_zero_falls_are_starred_and_get_no_nan_ratio():
@@ -44,7 +47,7 @@ def test_identical_zero_falls_are_starred_and_get_no_nan_ratio():
     line = next(ln for ln in md.splitlines() if ln.startswith("| 0.1"))
     cells = [c.strip() for c in line.strip("|").split("|")]
     assert cells[1].startswith("**0.00") and cells[2] == "0.00 ± 0.00*"
-    assert cells[3] == "0 %" and "nan" not in md
+    assert cells[3] == "0 % (p 1.00)" and "nan" not in md
 
 
 def test_a_row_with_an_algorithm_on_one_seed_compares_episodes_for_every_algorithm():
@@ -58,6 +61,7 @@ def test_a_row_with_an_algorithm_on_one_seed_compares_episodes_for_every_algorit
     line = next(ln for ln in md.splitlines() if ln.startswith("| boxes"))
     cells = [c.strip() for c in line.strip("|").split("|")]
     assert "†" in cells[1] and "†" in cells[2]  # both over episodes, not PPO over its 2 seeds
+    assert "(p " not in md and "ppo-sensor_vs_ppo_p" not in rows[0]  # no p over one seed
     pooled = np.array([1.0, 2.0, 3.0, 5.0, 6.0, 7.0])
     assert rows[0]["ppo_n"] == 6
     assert abs(rows[0]["ppo_ci95"] - ci95(pooled)[1]) < 1e-9
