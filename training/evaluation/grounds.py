@@ -17,6 +17,9 @@ from training.task.env_config import EnvConfig
 # Table 4.8's rows: the rough test terrains.
 CONDITIONS = (*FRICTIONS, *TEST_TERRAINS)
 MU_PREFIX = "mu"  # "mu0.06": a constant-friction test ground
+# Env keys that only shape the reward: evaluation drops a run's values for the defaults, which
+# are the thesis's reward (a fine-tune's extra terms would otherwise change the return's scale).
+THESIS_REWARD_KEYS = ("reward_weights", "base_height_target_m")
 
 
 def mu_condition(mu: float) -> str:
@@ -48,8 +51,10 @@ def condition_env_config(train_env: dict[str, Any], condition: str) -> EnvConfig
     run's friction and spreads the robots evenly over all difficulty levels of that terrain,
     without curriculum. Every run is evaluated on the CPU path (C MuJoCo, numpy), wherever it
     was trained, so that all tables share one simulator and a GPU-trained run needs no GPU.
+    Every run is also scored with the thesis's reward (Table 3.2 weights, unclipped), whatever
+    reward it was trained with, so that returns compare across experiments and with the thesis.
     """
-    env = dict(train_env)
+    env = {k: v for k, v in train_env.items() if k not in THESIS_REWARD_KEYS}
     env["only_positive_rewards"] = False
     env.update(backend="mujoco", device="cpu", arrays="numpy")
     mu = constant_mu(condition)

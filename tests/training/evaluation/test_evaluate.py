@@ -274,3 +274,18 @@ def test_a_gpu_trained_run_is_evaluated_on_the_cpu_path():
     trained = {"friction": "RR", "backend": "warp", "device": "cuda", "arrays": "torch"}
     cfg = condition_env_config(trained, "0.1")
     assert (cfg.backend, cfg.device, cfg.resolved_arrays) == ("mujoco", "cpu", "numpy")
+
+
+def test_a_run_trained_with_extra_reward_terms_is_scored_with_the_thesis_reward():
+    from rl2_controller import rewards as rew
+
+    trained = {
+        "friction": "RR",
+        "observation": "no_lin_vel",
+        "reward_weights": {"feet_slide": -0.25, "base_height_l2": -10.0},
+        "base_height_target_m": 0.6,
+    }
+    cfg = condition_env_config(trained, "RR")
+    assert cfg.reward_weights == rew.RewardWeights()
+    assert cfg.base_height_target_m == rew.BASE_HEIGHT_TARGET_M
+    assert cfg.observation == "no_lin_vel"  # what the policy sees is kept

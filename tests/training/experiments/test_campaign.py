@@ -225,6 +225,33 @@ def test_an_experiment_with_keep_final_commits_its_finished_runs_checkpoints(tmp
     assert c.park_stopped() == []  # kept once, by the run itself
 
 
+def test_re_evaluation_replaces_every_episode_from_the_kept_final_checkpoint(tmp_path):
+    import shutil
+
+    cfg = {
+        "experiments": [{"name": "tiny", "train": "RR", "algos": ["ppo", "ppo-rnn-concat"],
+                         "seeds": [0], "steps": PER_ITERATION, "max_minutes": 10.0,
+                         "eval_envs": 2, "test": ["1.0"], "config": TINY_TRAIN}],
+    }  # fmt: skip
+    path = tmp_path / "campaign.yaml"
+    path.write_text(yaml.safe_dump(cfg))
+    c = Campaign(load_campaign(path), tmp_path / "runs", tmp_path / "results", tmp_path / "docs")
+    c.keeps_final = {"ppo_rr_s0"}  # the Concat run keeps no checkpoint once runs/ is gone
+    assert c.run() == ["ppo_rr_s0", "ppo_rnn_concat_rr_s0"]
+    shutil.rmtree(tmp_path / "runs")  # a fresh clone: only results/ is there
+    episodes = tmp_path / "results" / "ppo_rr_s0" / "per_episode.json"
+    stale = json.loads(episodes.read_text())
+    stale[0]["return"] = [1e6, 1e6]  # what an older evaluation code scored
+    episodes.write_text(json.dumps(stale))
+    assert c.re_evaluate() == ["ppo_rr_s0"]  # the Concat run is skipped, with a message
+    (fresh,) = json.loads(episodes.read_text())
+    assert fresh["test"] == "1.0" and len(fresh["return"]) == 2 and max(fresh["return"]) < 1e3
+    summary = json.loads((tmp_path / "results" / "ppo_rr_s0" / "summary.json").read_text())
+    assert summary["evaluation"]["1.0"]["return"] == pytest.approx(
+        sum(fresh["return"]) / 2, abs=1e-4
+    )
+
+
 @pytest.mark.parametrize(
     ("change", "message"),
     [

@@ -15,6 +15,7 @@ PNGs) from the committed summaries alone, so anyone can regenerate the published
     python training/campaign.py --list                # done / partial / missing per run
     python training/campaign.py --only rr --max-runs 1 --stop-after-minutes 170
     python training/campaign.py --tables              # tables and plots only, no training
+    python training/campaign.py --re-evaluate --only v2_rr_balance_ft  # after an eval change
     python training/campaign.py --ray [--address auto]  # each run a Ray Tune trial (CLUSTER.md)
 
 Ctrl-C, a SIGTERM to the driver (`kill`) or the --stop-after-minutes deadline stops the training
@@ -70,6 +71,12 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--list", action="store_true", help="print the plan and exit")
     p.add_argument("--tables", action="store_true", help="only rebuild tables and plots")
     p.add_argument(
+        "--re-evaluate",
+        action="store_true",
+        help="evaluate the finished runs again (after a change to the evaluation) from runs/<run>/"
+        " or their kept final checkpoint, replacing their episodes; then the tables",
+    )
+    p.add_argument(
         "--park",
         action="store_true",
         help="copy stopped runs to results/in_progress/ and the final checkpoints of continued"
@@ -109,7 +116,10 @@ def main(argv: list[str] | None = None) -> int:
             for path in campaign.park_stopped(a.only):
                 print(f"[campaign] parked {path}")
             return 0
-        if not a.tables and (a.ray or a.address):
+        if a.re_evaluate:
+            for name in campaign.re_evaluate(a.only):
+                print(f"[campaign] re-evaluated {name}")
+        elif not a.tables and (a.ray or a.address):
             from training.experiments.campaign.ray_driver import run_on_ray
 
             run_on_ray(campaign, a.config, a.only, a.max_runs, a.stop_after_minutes, a.address)

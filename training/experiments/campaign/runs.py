@@ -7,7 +7,6 @@
 
 from __future__ import annotations
 
-import csv
 import json
 import shutil
 import signal
@@ -17,24 +16,19 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
-import numpy as np
-import torch
 import yaml
 
-from rl2_controller.checkpoint import code_version, load_checkpoint
+from rl2_controller.checkpoint import load_checkpoint
 from training import REPO
-from training.evaluation.rollout import checkpoint_of, evaluate_runs
-from training.evaluation.tables import METRICS, algo_name, results_to_json, train_label
+from training.evaluation.rollout import checkpoint_of
+from training.evaluation.tables import algo_name, train_label
 from training.experiments.campaign.plan import Experiment, RunSpec
+from training.experiments.campaign.summary import write_summary
 from training.experiments.campaign.tables import experiment_tables
 from training.rl.logger import truncate_progress
 
-CURVE_COLUMNS = ("iteration", "env_steps", "wall_s", "steps_per_s", "episode_return",
-                 "lin_vel_error_m_s", "fall_rate")  # fmt: skip
-
-
 # What a stopped run needs to go on elsewhere: the checkpoint (model, optimizer, counters, GRU
-# state, RNG) and the learning curve so far, which summarize() publishes. Not the snapshots or tb/.
+# state, RNG) and the learning curve so far, which write_summary() publishes; not snapshots/tb.
 PARKED_FILES = ("checkpoints/last.pt", "progress.csv", "commands.txt")
 
 
@@ -265,47 +259,27 @@ class Campaign:
 
     def summarize(self, spec: RunSpec, test: tuple[str, ...], eval_envs: int) -> None:
         """Evaluate the conditions not yet evaluated and (re)write the run's committed summary."""
-        run_dir = self.runs_dir / spec.name
-        data = load_checkpoint(checkpoint_of(run_dir))
-        out = self.summary_dir(spec)
-        out.mkdir(parents=True, exist_ok=True)
-        old = self._episodes(spec, eval_envs)
-        missing = [t for t in test if t not in {r["test"] for r in old}]
-        print(f"[campaign] evaluate {spec.name} on {missing}", flush=True)
-        torch.set_num_threads(1)
-        new = evaluate_runs([run_dir], missing, eval_envs, log=False)
-        for r in new:
-            r["run"] = spec.name
-        episodes = old + results_to_json(new)
-        (out / "per_episode.json").write_text(json.dumps(episodes))
-        with (run_dir / "progress.csv").open() as f, (out / "curve.csv").open("w") as g:
-            w = csv.DictWriter(g, fieldnames=CURVE_COLUMNS, extrasaction="ignore")
-            w.writeheader()
-            w.writerows(csv.DictReader(f))
-        meta, c = data["metadata"], data["counters"]
-        commands = run_dir / "commands.txt"
-        summary = {
-            "run": spec.name,
-            "algo": spec.algo,
-            "train": spec.train,
-            "terrain": spec.terrain,
-            "seed": spec.seed,
-            "step_budget": spec.steps,
-            "env_steps": c["env_steps"],
-            "iterations": c["iteration"],
-            "wall_clock_s": round(c["wall_s"], 1),
-            "actuator": meta["actuator"],
-            "code_version": meta["code_version"],
-            "eval_code_version": code_version(),
-            "eval_envs": eval_envs,
-            "command": commands.read_text().strip() if commands.exists() else None,
-            "machine": "2 shared CPU cores, no GPU",
-            "evaluation": {
-                r["test"]: {m: round(float(np.mean(r[m])), 4) for m in METRICS} for r in episodes
-            },
-            "train_config": data["train_config"],
-        }
-        (out / "summary.json").write_text(json.dumps(summary, indent=1) + "\n")
+        kept = self._episodes(spec, eval_envs)
+        run_dir, out = self.runs_dir / spec.name, self.summary_dir(spec)
+        write_summary(spec, run_dir, out, test, eval_envs, kept)
+
+    def re_evaluate(self, only: list[str] | None = None) -> list[str]:
+        """Evaluate finished runs again on all their conditions (after a change to the evaluation),
+        from runs/<run>/ or their kept final checkpoint; returns the names of those re-evaluated.
+        """
+        done = []
+        for exp, spec, state in self.plan(only):
+            if state != "done":
+                continue
+            sources = [self.runs_dir / spec.name, self.final_dir(spec)]
+            source = next((d for d in sources if checkpoint_of(d).exists()), None)
+            if source is None:
+                print(f"[campaign] {spec.name}: no checkpoint kept, its evaluation stays as it is")
+                continue
+            write_summary(spec, source, self.summary_dir(spec), self.tests_of(spec),
+                          exp.eval_envs, [])  # fmt: skip
+            done.append(spec.name)
+        return done
 
     # ------------------------------------------------------------------ driver
     def tests_of(self, spec: RunSpec) -> tuple[str, ...]:
